@@ -1,0 +1,152 @@
+#include "libcommon/io.hpp"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cerrno>
+#include <csignal>
+#include <cstring>
+#include <fstream>
+#include <iostream>
+#include <iterator>
+#include <sstream>
+
+#include "libcommon/errors.hpp"
+
+namespace lm {
+namespace {
+
+// Registry of pending temporaries that the signal handler may read: fixed-size
+// storage and atomic flags only, because a handler may not allocate or lock.
+constexpr int kSlots = 64;
+constexpr int kPathMax = 4096;
+char g_temp_paths[kSlots][kPathMax];
+std::atomic<bool> g_temp_used[kSlots];
+
+int register_temp(const std::string& path) {
+  if (path.size() >= kPathMax) return -1;
+  for (int i = 0; i < kSlots; ++i) {
+    bool expected = false;
+    if (g_temp_used[i].compare_exchange_strong(expected, true)) {
+      // Publish the path before the handler can see the slot as complete: the
+      // handler checks the flag, and an empty string makes unlink fail harmlessly.
+      g_temp_paths[i][0] = '\0';
+      std::memcpy(g_temp_paths[i], path.c_str(), path.size() + 1);
+      return i;
+    }
+  }
+  return -1;
+}
+
+void unregister_temp(int slot) {
+  if (slot >= 0) g_temp_used[slot] = false;
+}
+
+extern "C" void cleanup_on_signal(int sig) {
+  for (int i = 0; i < kSlots; ++i)
+    if (g_temp_used[i].load()) ::unlink(g_temp_paths[i]);
+  std::signal(sig, SIG_DFL);
+  std::raise(sig);
+}
+
+std::string errno_text() { return std::strerror(errno); }
+
+}  // namespace
+
+std::string display_name(const std::string& path) {
+  return is_std_stream(path) ? std::string("<stdin>") : path;
+}
+
+std::string read_input_bytes(const std::string& path) {
+  if (is_std_stream(path)) {
+    std::ostringstream buffer;
+    buffer << std::cin.rdbuf();
+    return buffer.str();
+  }
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0)
+    throw BadInputError(path + ": cannot open: " + errno_text() + "; check the path");
+  if (S_ISDIR(st.st_mode))
+    throw BadInputError(path + ": is a directory, not a file; give the file inside it");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw BadInputError(path + ": cannot open: " + errno_text() + "; check permissions");
+  std::string bytes;
+  if (S_ISREG(st.st_mode)) bytes.reserve(static_cast<std::size_t>(st.st_size));
+  bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  if (in.bad()) throw BadInputError(path + ": read failed: " + errno_text());
+  return bytes;
+}
+
+void install_output_cleanup_handlers() {
+  static std::atomic<bool> installed{false};
+  if (installed.exchange(true)) return;
+  for (int sig : {SIGINT, SIGTERM, SIGHUP}) std::signal(sig, cleanup_on_signal);
+}
+
+AtomicOutput::AtomicOutput(const std::string& path, bool binary) : path_(path) {
+  if (is_std_stream(path)) {
+    if (binary && ::isatty(STDOUT_FILENO))
+      throw UsageError("refusing to write binary data to a terminal; give -o FILE or redirect stdout");
+    to_stdout_ = true;
+    return;
+  }
+  // The temporary sits beside the target, so rename() stays within one file system.
+  const auto slash = path.find_last_of('/');
+  const std::string dir = slash == std::string::npos ? std::string() : path.substr(0, slash + 1);
+  const std::string base = slash == std::string::npos ? path : path.substr(slash + 1);
+  static std::atomic<int> counter{0};
+  temp_path_ = dir + "." + base + ".tmp." + std::to_string(::getpid()) + "." +
+               std::to_string(counter++);
+  slot_ = register_temp(temp_path_);
+  auto file = std::make_unique<std::ofstream>(temp_path_, std::ios::binary | std::ios::trunc);
+  if (!*file) {
+    const std::string reason = errno_text();
+    unregister_temp(slot_);
+    throw BadInputError(path + ": cannot create output: " + reason +
+                        "; check that the folder exists and is writable");
+  }
+  file_ = std::move(file);
+}
+
+AtomicOutput::~AtomicOutput() {
+  if (to_stdout_ || committed_) return;
+  file_.reset();
+  ::unlink(temp_path_.c_str());
+  unregister_temp(slot_);
+}
+
+std::ostream& AtomicOutput::stream() { return to_stdout_ ? std::cout : *file_; }
+
+void AtomicOutput::commit() {
+  if (committed_) return;
+  if (to_stdout_) {
+    std::cout.flush();
+    if (!std::cout) throw ResourceError("writing to stdout failed (closed pipe or full disk)");
+    committed_ = true;
+    return;
+  }
+  file_->flush();
+  const bool ok = static_cast<bool>(*file_);
+  static_cast<std::ofstream&>(*file_).close();
+  if (!ok) throw ResourceError(path_ + ": writing failed: " + errno_text() + "; is the disk full?");
+  // fsync so a crash after rename cannot leave an empty file under the final name.
+  const int fd = ::open(temp_path_.c_str(), O_RDONLY);
+  if (fd >= 0) {
+    ::fsync(fd);
+    ::close(fd);
+  }
+  if (::rename(temp_path_.c_str(), path_.c_str()) != 0)
+    throw ResourceError(path_ + ": cannot move the finished output into place: " + errno_text());
+  unregister_temp(slot_);
+  committed_ = true;
+}
+
+void write_output_atomically(const std::string& path, const std::string& bytes, bool binary) {
+  AtomicOutput out(path, binary);
+  out.stream().write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  out.commit();
+}
+
+}  // namespace lm

@@ -1,0 +1,35 @@
+// provenance.hpp — where an output came from: tool, version, command line and
+// the SHA-256 of every input. Every writer stores one; a file made from files
+// that carried their own provenance keeps theirs as its history, so the whole
+// chain (stl2sdf → sdfedit → octmesh …) can be traced from the last file.
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace lm {
+
+struct InputRecord {
+  std::string path;    // as given on the command line ("-" for stdin)
+  std::string sha256;  // hex digest of the bytes read
+};
+
+struct Provenance {
+  std::string tool;
+  std::string version;       // levelmesh version
+  std::string command_line;  // argv joined, shell-quoted where needed
+  std::vector<InputRecord> inputs;
+  // Provenance records of the inputs, oldest first, as JSON text each (opaque
+  // here; formats store and return them unchanged).
+  std::vector<std::string> history;
+
+  void add_input(const std::string& path, const std::string& bytes);
+
+  std::string to_json() const;                         // deterministic: no time stamps
+  static Provenance from_json(const std::string& json);  // throws BadInputError when malformed
+};
+
+// argv joined into one line, quoting arguments that a shell would split.
+std::string join_command_line(int argc, const char* const* argv);
+
+}  // namespace lm

@@ -1,0 +1,203 @@
+// sha256.cpp — FIPS 180-4 SHA-256. Written from the standard's description
+// (sections 4.1.2, 4.2.2, 5.1.1, 5.3.3 and 6.2); verified against the NIST
+// example vectors in tests/unit/libcommon/test_sha256.cpp.
+#include "libcommon/sha256.hpp"
+
+#include <algorithm>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <memory>
+#include <vector>
+
+#include "libcommon/errors.hpp"
+
+namespace lm {
+namespace {
+
+// FIPS 180-4 4.2.2: the first 32 bits of the fractional parts of the cube
+// roots of the first 64 primes.
+constexpr std::uint32_t kRoundConstants[64] = {
+    0x428a2f98, 0x71374491, 0xb5c0fbcf, 0xe9b5dba5, 0x3956c25b, 0x59f111f1, 0x923f82a4, 0xab1c5ed5,
+    0xd807aa98, 0x12835b01, 0x243185be, 0x550c7dc3, 0x72be5d74, 0x80deb1fe, 0x9bdc06a7, 0xc19bf174,
+    0xe49b69c1, 0xefbe4786, 0x0fc19dc6, 0x240ca1cc, 0x2de92c6f, 0x4a7484aa, 0x5cb0a9dc, 0x76f988da,
+    0x983e5152, 0xa831c66d, 0xb00327c8, 0xbf597fc7, 0xc6e00bf3, 0xd5a79147, 0x06ca6351, 0x14292967,
+    0x27b70a85, 0x2e1b2138, 0x4d2c6dfc, 0x53380d13, 0x650a7354, 0x766a0abb, 0x81c2c92e, 0x92722c85,
+    0xa2bfe8a1, 0xa81a664b, 0xc24b8b70, 0xc76c51a3, 0xd192e819, 0xd6990624, 0xf40e3585, 0x106aa070,
+    0x19a4c116, 0x1e376c08, 0x2748774c, 0x34b0bcb5, 0x391c0cb3, 0x4ed8aa4a, 0x5b9cca4f, 0x682e6ff3,
+    0x748f82ee, 0x78a5636f, 0x84c87814, 0x8cc70208, 0x90befffa, 0xa4506ceb, 0xbef9a3f7, 0xc67178f2,
+};
+
+// FIPS 180-4 5.3.3: the first 32 bits of the fractional parts of the square
+// roots of the first 8 primes.
+constexpr std::array<std::uint32_t, 8> kInitialState = {
+    0x6a09e667, 0xbb67ae85, 0x3c6ef372, 0xa54ff53a, 0x510e527f, 0x9b05688c, 0x1f83d9ab, 0x5be0cd19,
+};
+
+constexpr std::size_t kBlockBytes = 64;
+constexpr std::size_t kFileChunkBytes = std::size_t{1} << 20;
+
+inline std::uint32_t rotate_right(std::uint32_t v, int bits) {
+  return (v >> bits) | (v << (32 - bits));
+}
+
+// SHA-256 is defined on big-endian words, independent of the host byte order.
+inline std::uint32_t load_big_endian(const std::uint8_t* p) {
+  return (std::uint32_t{p[0]} << 24) | (std::uint32_t{p[1]} << 16) | (std::uint32_t{p[2]} << 8) |
+         std::uint32_t{p[3]};
+}
+
+std::string to_hex(const std::array<std::uint8_t, 32>& digest) {
+  static const char kDigits[] = "0123456789abcdef";
+  std::string hex(64, '0');
+  for (std::size_t i = 0; i < digest.size(); ++i) {
+    hex[2 * i] = kDigits[digest[i] >> 4];
+    hex[2 * i + 1] = kDigits[digest[i] & 0xf];
+  }
+  return hex;
+}
+
+[[noreturn]] void throw_unreadable(const std::string& path, int error_number) {
+  throw BadInputError(path + ": cannot read: " + std::strerror(error_number) + "; check the path");
+}
+
+}  // namespace
+
+Sha256::Sha256() : state_(kInitialState), buffer_{} {}
+
+void Sha256::compress(const std::uint8_t* block) {
+  // Message schedule (6.2.2 step 1), expanded in full: 256 bytes on the stack
+  // is cheaper than the index juggling of a rolling 16-word window.
+  std::uint32_t w[64];
+  for (int t = 0; t < 16; ++t) w[t] = load_big_endian(block + 4 * t);
+  for (int t = 16; t < 64; ++t) {
+    const std::uint32_t s0 =
+        rotate_right(w[t - 15], 7) ^ rotate_right(w[t - 15], 18) ^ (w[t - 15] >> 3);
+    const std::uint32_t s1 =
+        rotate_right(w[t - 2], 17) ^ rotate_right(w[t - 2], 19) ^ (w[t - 2] >> 10);
+    w[t] = w[t - 16] + s0 + w[t - 7] + s1;
+  }
+
+  std::uint32_t a = state_[0], b = state_[1], c = state_[2], d = state_[3];
+  std::uint32_t e = state_[4], f = state_[5], g = state_[6], h = state_[7];
+  for (int t = 0; t < 64; ++t) {
+    const std::uint32_t big_sigma1 = rotate_right(e, 6) ^ rotate_right(e, 11) ^ rotate_right(e, 25);
+    const std::uint32_t choose = (e & f) ^ (~e & g);
+    const std::uint32_t t1 = h + big_sigma1 + choose + kRoundConstants[t] + w[t];
+    const std::uint32_t big_sigma0 = rotate_right(a, 2) ^ rotate_right(a, 13) ^ rotate_right(a, 22);
+    const std::uint32_t majority = (a & b) ^ (a & c) ^ (b & c);
+    const std::uint32_t t2 = big_sigma0 + majority;
+    h = g;
+    g = f;
+    f = e;
+    e = d + t1;
+    d = c;
+    c = b;
+    b = a;
+    a = t1 + t2;
+  }
+  state_[0] += a;
+  state_[1] += b;
+  state_[2] += c;
+  state_[3] += d;
+  state_[4] += e;
+  state_[5] += f;
+  state_[6] += g;
+  state_[7] += h;
+}
+
+void Sha256::update(const void* data, std::size_t n) {
+  if (finished_) {
+    throw InternalError("Sha256::update called after finish(); use a new Sha256 per message");
+  }
+  if (n == 0) return;  // also makes update(nullptr, 0) safe
+  const auto* bytes = static_cast<const std::uint8_t*>(data);
+  total_bytes_ += n;
+
+  // Top up a partial block first, so full blocks can then be compressed
+  // straight from the caller's memory without copying.
+  if (buffered_ > 0) {
+    const std::size_t take = std::min(n, kBlockBytes - buffered_);
+    std::memcpy(buffer_.data() + buffered_, bytes, take);
+    buffered_ += take;
+    bytes += take;
+    n -= take;
+    if (buffered_ < kBlockBytes) return;
+    compress(buffer_.data());
+    buffered_ = 0;
+  }
+  while (n >= kBlockBytes) {
+    compress(bytes);
+    bytes += kBlockBytes;
+    n -= kBlockBytes;
+  }
+  if (n > 0) {
+    std::memcpy(buffer_.data(), bytes, n);
+    buffered_ = n;
+  }
+}
+
+std::array<std::uint8_t, 32> Sha256::finish() {
+  if (finished_) {
+    throw InternalError("Sha256::finish called twice; use a new Sha256 per message");
+  }
+  // Padding (5.1.1): one 1 bit, zeros up to 56 mod 64 bytes, then the message
+  // length in bits as a 64-bit big-endian integer. If fewer than 8 bytes are
+  // left after the 0x80 marker, the length spills into an extra block.
+  const std::uint64_t total_bits = total_bytes_ * 8;
+  buffer_[buffered_++] = 0x80;
+  if (buffered_ > kBlockBytes - 8) {
+    std::memset(buffer_.data() + buffered_, 0, kBlockBytes - buffered_);
+    compress(buffer_.data());
+    buffered_ = 0;
+  }
+  std::memset(buffer_.data() + buffered_, 0, kBlockBytes - 8 - buffered_);
+  for (int i = 0; i < 8; ++i) {
+    buffer_[kBlockBytes - 1 - i] = static_cast<std::uint8_t>(total_bits >> (8 * i));
+  }
+  compress(buffer_.data());
+  finished_ = true;
+
+  std::array<std::uint8_t, 32> digest;
+  for (std::size_t i = 0; i < state_.size(); ++i) {
+    digest[4 * i] = static_cast<std::uint8_t>(state_[i] >> 24);
+    digest[4 * i + 1] = static_cast<std::uint8_t>(state_[i] >> 16);
+    digest[4 * i + 2] = static_cast<std::uint8_t>(state_[i] >> 8);
+    digest[4 * i + 3] = static_cast<std::uint8_t>(state_[i]);
+  }
+  return digest;
+}
+
+std::string Sha256::finish_hex() { return to_hex(finish()); }
+
+std::string sha256_hex(const void* data, std::size_t n) {
+  Sha256 hasher;
+  hasher.update(data, n);
+  return hasher.finish_hex();
+}
+
+std::string sha256_file_hex(const std::string& path) {
+  // unique_ptr with fclose: the file is closed on every exit path, including
+  // the throws below.
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> file(std::fopen(path.c_str(), "rb"),
+                                                       &std::fclose);
+  if (!file) throw_unreadable(path, errno);
+
+  // Heap buffer: 1 MiB is too large for a thread's stack.
+  std::vector<unsigned char> chunk(kFileChunkBytes);
+  Sha256 hasher;
+  for (;;) {
+    errno = 0;
+    const std::size_t got = std::fread(chunk.data(), 1, chunk.size(), file.get());
+    hasher.update(chunk.data(), got);
+    if (got < chunk.size()) {
+      // A short read is either end of file or an error (e.g. EISDIR when the
+      // path names a directory, which fopen accepts on POSIX).
+      if (std::ferror(file.get())) throw_unreadable(path, errno != 0 ? errno : EIO);
+      break;
+    }
+  }
+  return hasher.finish_hex();
+}
+
+}  // namespace lm

@@ -1,0 +1,30 @@
+# Fuzz targets, one per reader, built with clang's libFuzzer + AddressSanitizer
+# and run for a bounded time over the seed corpus (corpus/<target>/). Any crash,
+# leak or sanitizer report fails the test and leaves the input in the scratch
+# folder. Set LM_FUZZ_SECONDS to fuzz longer.
+find_program(LM_CLANGXX NAMES clang++ clang++-14)
+if(NOT LM_CLANGXX)
+  message(WARNING "clang++ not found: fuzz tests are not built (apt-get install clang libclang-rt-14-dev)")
+  return()
+endif()
+set(LM_FUZZ_SECONDS 45 CACHE STRING "Seconds each fuzz target runs in ctest")
+
+set(common ${PROJECT_SOURCE_DIR}/libcommon/errors.cpp)
+set(surface_sources ${common} ${PROJECT_SOURCE_DIR}/formats/stl.cpp
+  ${PROJECT_SOURCE_DIR}/formats/obj.cpp ${PROJECT_SOURCE_DIR}/formats/surface_io.cpp)
+set(vdb_sources ${common} ${PROJECT_SOURCE_DIR}/formats/vdb_file.cpp
+  ${PROJECT_SOURCE_DIR}/formats/zones.cpp ${PROJECT_SOURCE_DIR}/libcommon/provenance.cpp
+  ${PROJECT_SOURCE_DIR}/libcommon/sha256.cpp ${PROJECT_SOURCE_DIR}/libcommon/io.cpp)
+
+function(lm_fuzz_test name libs)
+  set(sources ${ARGN})
+  add_test(NAME fuzz.${name}
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run_fuzz.sh "${LM_CLANGXX}" "${PROJECT_SOURCE_DIR}"
+            ${CMAKE_CURRENT_BINARY_DIR}/${name} ${LM_FUZZ_SECONDS}
+            ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name} "${libs}"
+            ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_${name}.cpp ${sources})
+  set_tests_properties(fuzz.${name} PROPERTIES LABELS fuzz TIMEOUT 900)
+endfunction()
+
+lm_fuzz_test(surface "-lz" ${surface_sources})
+lm_fuzz_test(vdb "-lopenvdb -ltbb -lblosc -lz -lImath-3_1" ${vdb_sources})

@@ -1,0 +1,394 @@
+// Sign and accuracy of stl2sdf's distance field on the cases the issue names:
+// sealed cavities, leaky input, shuffled orientation, self-intersecting multi-
+// component input, exact distance in the band, enclosed volume, determinism.
+// References are computed here independently (brute-force distance, random-ray
+// parity), never by the code under test.
+#include <gtest/gtest.h>
+#include <openvdb/tools/LevelSetMeasure.h>
+#include <tbb/global_control.h>
+
+#include <map>
+#include <numeric>
+#include <random>
+#include <set>
+
+#include "shapes.hpp"
+#include "tools/stl2sdf/mesh_to_sdf.hpp"
+
+namespace lm {
+namespace {
+
+using test::P3;
+
+SdfFile convert(const Surface& s, double voxel, MeshToSdfStats* stats = nullptr) {
+  std::vector<std::int32_t> zones(s.triangle_zone.begin(), s.triangle_zone.end());
+  return mesh_to_sdf(s, zones, {voxel, 5.0}, stats);
+}
+
+float phi_at(const SdfFile& f, P3 p) {
+  const auto c = f.surface->transform().worldToIndexCellCentered(openvdb::Vec3d(p[0], p[1], p[2]));
+  return f.surface->getConstAccessor().getValue(c);
+}
+
+Surface geometry(const std::string& name) {
+  return read_surface(std::string(LM_GEOMETRY_DIR) + "/" + name);
+}
+
+double largest_extent(const Surface& s) {
+  const auto lo = s.bbox_min(), hi = s.bbox_max();
+  return std::max({hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]});
+}
+
+// Orients every triangle consistently with its first neighbour reached (BFS over
+// manifold edges), then outward by the sign of the enclosed volume.
+Surface oriented(Surface s) {
+  std::map<std::pair<std::uint32_t, std::uint32_t>, std::vector<std::size_t>> edges;
+  for (std::size_t i = 0; i < s.triangles.size(); ++i)
+    for (int k = 0; k < 3; ++k) {
+      auto a = s.triangles[i][k], b = s.triangles[i][(k + 1) % 3];
+      edges[std::minmax(a, b)].push_back(i);
+    }
+  std::vector<int> done(s.triangles.size(), 0);
+  auto has_directed = [&](std::size_t t, std::uint32_t a, std::uint32_t b) {
+    for (int k = 0; k < 3; ++k)
+      if (s.triangles[t][k] == a && s.triangles[t][(k + 1) % 3] == b) return true;
+    return false;
+  };
+  for (std::size_t seed = 0; seed < s.triangles.size(); ++seed) {
+    if (done[seed]) continue;
+    std::vector<std::size_t> queue{seed};
+    done[seed] = 1;
+    while (!queue.empty()) {
+      const std::size_t t = queue.back();
+      queue.pop_back();
+      for (int k = 0; k < 3; ++k) {
+        const auto a = s.triangles[t][k], b = s.triangles[t][(k + 1) % 3];
+        for (std::size_t n : edges[std::minmax(a, b)]) {
+          if (n == t || done[n]) continue;
+          if (has_directed(n, a, b)) std::swap(s.triangles[n][1], s.triangles[n][2]);
+          done[n] = 1;
+          queue.push_back(n);
+        }
+      }
+    }
+  }
+  if (test::enclosed_volume(s) < 0)
+    for (auto& f : s.triangles) std::swap(f[1], f[2]);
+  return s;
+}
+
+TEST(Stl2SdfSign, HollowSphereKeepsItsCavity) {
+  for (bool inner_inward : {true, false}) {  // the inner shell's orientation must not matter
+    const Surface s = test::merge(test::sphere(1.0, {0, 0, 0}, 4), test::sphere(0.5, {0, 0, 0}, 4, inner_inward));
+    MeshToSdfStats stats;
+    const SdfFile f = convert(s, 0.04, &stats);
+    EXPECT_EQ(stats.sign.components, 2u);
+    EXPECT_EQ(stats.sign.bodies, 2u) << "nested shells must stay separate bodies";
+    EXPECT_GT(phi_at(f, {0, 0, 0}), 0) << "the sealed cavity must be outside the solid";
+    EXPECT_GT(phi_at(f, {0.3, 0.1, 0}), 0);
+    EXPECT_LT(phi_at(f, {0.75, 0, 0}), 0) << "the shell itself is solid";
+    EXPECT_LT(phi_at(f, {0, -0.6, 0.3}), 0);
+    EXPECT_GT(phi_at(f, {1.15, 0, 0}), 0);
+    openvdb::tools::LevelSetMeasure<openvdb::FloatGrid> m(*f.surface);
+    const double expected = 4.0 / 3.0 * M_PI * (1.0 - 0.125);
+    EXPECT_NEAR(m.volume(true), expected, 0.02 * expected);
+  }
+}
+
+TEST(Stl2SdfSign, FacetOrientationDoesNotMatter) {
+  const Surface shuffled = geometry("blobby_shuffled_orientation.stl");
+  const Surface consistent = oriented(shuffled);
+  const double voxel = largest_extent(shuffled) / 96;
+  const SdfFile a = convert(shuffled, voxel), b = convert(consistent, voxel);
+  ASSERT_EQ(a.surface->activeVoxelCount(), b.surface->activeVoxelCount());
+  auto bacc = b.surface->getConstAccessor();
+  std::uint64_t differ = 0;
+  for (auto it = a.surface->cbeginValueOn(); it; ++it)
+    if (*it != bacc.getValue(it.getCoord())) ++differ;
+  EXPECT_EQ(differ, 0u);
+  openvdb::tools::LevelSetMeasure<openvdb::FloatGrid> m(*a.surface);
+  const double volume = test::enclosed_volume(consistent);
+  EXPECT_GT(volume, 0);
+  EXPECT_NEAR(m.volume(true), volume, 0.01 * volume);
+}
+
+TEST(Stl2SdfSign, LeakyScanStaysClosedWithNoFlipsAwayFromTheHoles) {
+  const Surface closed = oriented(geometry("blobby_shuffled_orientation.stl"));
+  const double voxel = largest_extent(closed) / 128;
+  // Punch holes about three voxels wide around spread-out vertices.
+  const double hole_radius = 1.5 * voxel;
+  std::vector<P3> centres;
+  for (std::size_t i : {std::size_t(7), closed.vertices.size() / 3, closed.vertices.size() / 2,
+                        (closed.vertices.size() * 5) / 6})
+    centres.push_back(closed.vertices[i]);
+  Surface leaky = closed;
+  leaky.triangles.clear();
+  leaky.triangle_zone.clear();
+  for (std::size_t t = 0; t < closed.triangles.size(); ++t) {
+    const auto& f = closed.triangles[t];
+    bool near_hole = false;
+    for (const auto& c : centres)
+      for (int k = 0; k < 3; ++k) {
+        const P3 d = test::sub(closed.vertices[f[k]], c);
+        near_hole |= std::sqrt(test::dot(d, d)) < hole_radius;
+      }
+    if (!near_hole) {
+      leaky.triangles.push_back(f);
+      leaky.triangle_zone.push_back(0);
+    }
+  }
+  ASSERT_LT(leaky.triangles.size(), closed.triangles.size());
+
+  MeshToSdfStats stats;
+  const SdfFile a = convert(closed, voxel), b = convert(leaky, voxel, &stats);
+  EXPECT_GT(stats.sign.abstaining_lines[0] + stats.sign.abstaining_lines[1] + stats.sign.abstaining_lines[2], 0u)
+      << "lines through the holes must be noticed";
+  auto bacc = b.surface->getConstAccessor();
+  std::uint64_t compared = 0, flipped = 0;
+  for (auto it = a.surface->cbeginValueOn(); it; ++it) {
+    const openvdb::Vec3d w = a.surface->indexToWorld(it.getCoord());
+    double nearest = 1e300;
+    for (const auto& c : centres) {
+      const P3 d{w[0] - c[0], w[1] - c[1], w[2] - c[2]};
+      nearest = std::min(nearest, std::sqrt(test::dot(d, d)));
+    }
+    if (nearest < hole_radius + 6 * voxel) continue;  // the band around a hole may change shape
+    ++compared;
+    if ((*it < 0) != (bacc.getValue(it.getCoord()) < 0)) {
+      ++flipped;
+      ADD_FAILURE() << "sign differs at " << it.getCoord() << ", phi " << *it / voxel << " voxels, "
+                    << nearest / voxel << " voxels from the nearest hole";
+    }
+  }
+  EXPECT_GT(compared, 100000u);
+  EXPECT_EQ(flipped, 0u);
+  // Closed: the enclosed volume is that of the intact blob, less the caps the
+  // flat patches across the holes cut off (the holes span several triangles).
+  openvdb::tools::LevelSetMeasure<openvdb::FloatGrid> ma(*a.surface), mb(*b.surface);
+  EXPECT_NEAR(mb.volume(true), ma.volume(true), 0.01 * ma.volume(true));
+}
+
+// Connected pieces (6-neighbours) of the band voxels with the given sign.
+std::vector<std::uint64_t> sign_regions(const SdfFile& f, bool negative) {
+  std::set<openvdb::Coord> seen;
+  std::vector<std::uint64_t> sizes;
+  auto acc = f.surface->getConstAccessor();
+  for (auto it = f.surface->cbeginValueOn(); it; ++it) {
+    if ((*it < 0) != negative || seen.count(it.getCoord())) continue;
+    std::uint64_t size = 0;
+    std::vector<openvdb::Coord> stack{it.getCoord()};
+    seen.insert(it.getCoord());
+    while (!stack.empty()) {
+      const openvdb::Coord c = stack.back();
+      stack.pop_back();
+      ++size;
+      for (int n = 0; n < 6; ++n) {
+        openvdb::Coord q = c;
+        q[n / 2] += (n % 2) ? 1 : -1;
+        if (!acc.isValueOn(q) || (acc.getValue(q) < 0) != negative || seen.count(q)) continue;
+        seen.insert(q);
+        stack.push_back(q);
+      }
+    }
+    sizes.push_back(size);
+  }
+  std::sort(sizes.rbegin(), sizes.rend());
+  return sizes;
+}
+
+TEST(Stl2SdfSign, TeapotOpenPartsBecomeClosedSolids) {
+  const Surface s = geometry("utah_teapot.obj");
+  const auto lo = s.bbox_min(), hi = s.bbox_max();
+  const SdfFile f = convert(s, largest_extent(s) / 128);
+  // Inside the pot, below the lid: solid.
+  const P3 centre{(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (lo[2] + hi[2]) / 2};
+  EXPECT_LT(phi_at(f, centre), 0);
+  // No stray pockets: one inside region and one outside region in the band,
+  // apart from specks of a few voxels where the open parts' rims meet.
+  const auto inside = sign_regions(f, true), outside = sign_regions(f, false);
+  ASSERT_FALSE(inside.empty());
+  ASSERT_FALSE(outside.empty());
+  const std::uint64_t inside_total = std::accumulate(inside.begin(), inside.end(), std::uint64_t{0});
+  const std::uint64_t outside_total = std::accumulate(outside.begin(), outside.end(), std::uint64_t{0});
+  EXPECT_GT(inside[0], 0.995 * inside_total) << inside.size() << " inside regions";
+  EXPECT_GT(outside[0], 0.995 * outside_total) << outside.size() << " outside regions";
+}
+
+TEST(Stl2SdfSign, SelfIntersectingInputGivesTheUnion) {
+  // The pyturbo blade: stacked airfoil sections whose surfaces pass through one
+  // another (83,580 intersecting pairs), consistently oriented. The solid is the
+  // union of what they enclose: winding number nonzero. Parity alone would carve
+  // the overlaps out.
+  const Surface s = geometry("nasa_pyturbo_blade_selfintersecting.stl");
+  const double voxel = largest_extent(s) / 128;
+  const SdfFile f = convert(s, voxel);
+  std::mt19937 rng(12345);
+  std::vector<openvdb::Coord> samples;
+  for (auto it = f.surface->cbeginValueOn(); it; ++it)
+    if (std::abs(*it) > 1.0 * voxel) samples.push_back(it.getCoord());
+  std::shuffle(samples.begin(), samples.end(), rng);
+  samples.resize(std::min<std::size_t>(samples.size(), 800));
+  int disagree = 0, overlap_samples = 0;
+  auto acc = f.surface->getConstAccessor();
+  for (const auto& c : samples) {
+    const openvdb::Vec3d w = f.surface->indexToWorld(c);
+    int inside_votes = 0;
+    bool overlap = false;
+    for (int r = 0; r < 3; ++r) {
+      const int winding = test::ray_winding(s, {w[0], w[1], w[2]}, test::random_direction(rng));
+      inside_votes += winding != 0;
+      overlap |= std::abs(winding) > 1;
+    }
+    overlap_samples += overlap;
+    if ((inside_votes >= 2) != (acc.getValue(c) < 0)) ++disagree;
+  }
+  // Its sections turn out to meet without enclosing common volume at this
+  // resolution: the overlap case proper is OneSelfOverlappingPieceGivesTheUnion.
+  (void)overlap_samples;
+  EXPECT_EQ(disagree, 0) << "of " << samples.size() << " samples";
+}
+
+TEST(Stl2SdfSign, OneSelfOverlappingPieceGivesTheUnion) {
+  // Two overlapping spheres joined by a bridge (a tube through the air above them)
+  // into ONE closed piece that passes through itself: parity would carve the
+  // overlap out; the winding number is 2 there.
+  Surface a = test::sphere(1.0, {0, 0, 0}, 4), b = test::sphere(1.0, {1.0, 0, 0}, 4);
+  auto nearest_triangle = [](const Surface& s, P3 p) {
+    std::size_t best = 0;
+    double best_d = 1e300;
+    for (std::size_t i = 0; i < s.triangles.size(); ++i) {
+      const auto& f = s.triangles[i];
+      P3 c{0, 0, 0};
+      for (int k = 0; k < 3; ++k)
+        for (int x = 0; x < 3; ++x) c[x] += s.vertices[f[k]][x] / 3;
+      const P3 d = test::sub(c, p);
+      if (test::dot(d, d) < best_d) best_d = test::dot(d, d), best = i;
+    }
+    return best;
+  };
+  const std::size_t ta = nearest_triangle(a, {0, 1, 0}), tb = nearest_triangle(b, {1, 1, 0});
+  // The tube runs along A's hole edges as the removed triangle did, and along B's
+  // as B's removed triangle did, so the file is consistently oriented with both
+  // spheres outward (then the overlap has winding number 2).
+  const auto fa = a.triangles[ta];
+  const std::array<std::uint32_t, 3> fb{b.triangles[tb][0], b.triangles[tb][2], b.triangles[tb][1]};
+  a.triangles.erase(a.triangles.begin() + ta);
+  a.triangle_zone.pop_back();
+  b.triangles.erase(b.triangles.begin() + tb);
+  b.triangle_zone.pop_back();
+  Surface s = test::merge(a, b);
+  const auto base = static_cast<std::uint32_t>(a.vertices.size());
+  for (int k = 0; k < 3; ++k) {
+    const std::uint32_t a0 = fa[k], a1 = fa[(k + 1) % 3], b0 = fb[k] + base, b1 = fb[(k + 1) % 3] + base;
+    s.triangles.push_back({a0, a1, b1});
+    s.triangles.push_back({a0, b1, b0});
+    s.triangle_zone.push_back(0);
+    s.triangle_zone.push_back(0);
+  }
+  const double voxel = 0.03;
+  MeshToSdfStats stats;
+  const SdfFile f = convert(s, voxel, &stats);
+  EXPECT_EQ(stats.sign.components, 1u);
+  std::uint64_t checked = 0, wrong = 0, in_overlap = 0, n = 0;
+  for (auto it = f.surface->cbeginValueOn(); it; ++it) {
+    if (n++ % 16 != 0) continue;  // a spread-out sample keeps the brute force quick
+    const openvdb::Vec3d w = f.surface->indexToWorld(it.getCoord());
+    const double exact = test::distance_to_surface(s, {w[0], w[1], w[2]});
+    if (exact < 1.0 * voxel || w[1] > 0.8) continue;  // (the bridge itself is solid too)
+    const double ra = w.length(), rb = (w - openvdb::Vec3d(1, 0, 0)).length();
+    const bool inside = ra < 1 || rb < 1;
+    in_overlap += ra < 1 && rb < 1;
+    ++checked;
+    wrong += inside != (*it < 0);
+  }
+
+  EXPECT_GT(in_overlap, 100u);
+  EXPECT_EQ(wrong, 0u) << "of " << checked;
+}
+
+TEST(Stl2SdfAccuracy, BandDistanceIsExactWithinFiveHundredthsOfAVoxel) {
+  const Surface s = geometry("fandisk.stl");
+  const double voxel = largest_extent(s) / 128;
+  const SdfFile f = convert(s, voxel);
+  std::vector<openvdb::Coord> all;
+  for (auto it = f.surface->cbeginValueOn(); it; ++it) all.push_back(it.getCoord());
+  std::mt19937 rng(7);
+  std::shuffle(all.begin(), all.end(), rng);
+  all.resize(2000);
+  auto acc = f.surface->getConstAccessor();
+  double worst = 0;
+  int wrong_sign = 0;
+  for (const auto& c : all) {
+    const openvdb::Vec3d w = f.surface->indexToWorld(c);
+    const double exact = test::distance_to_surface(s, {w[0], w[1], w[2]});
+    const float phi = acc.getValue(c);
+    worst = std::max(worst, std::abs(std::abs(phi) - exact) / voxel);
+    if (exact > 0.01 * voxel) {
+      const int n = test::ray_crossings(s, {w[0], w[1], w[2]}, test::random_direction(rng),
+                                        [](std::size_t) { return true; });
+      if ((n % 2 == 1) != (phi < 0)) ++wrong_sign;
+    }
+  }
+  EXPECT_LE(worst, 0.05) << "largest error in voxels";
+  {
+    std::map<int, std::pair<int, double>> by_band;  // |phi| in voxels -> (count > 0.05, worst)
+    for (const auto& c : all) {
+      const openvdb::Vec3d w = f.surface->indexToWorld(c);
+      const double exact = test::distance_to_surface(s, {w[0], w[1], w[2]});
+      const double err = std::abs(std::abs(acc.getValue(c)) - exact) / voxel;
+      auto& e = by_band[static_cast<int>(exact / voxel)];
+      if (err > 0.05) ++e.first;
+      e.second = std::max(e.second, err);
+    }
+    for (auto& [b, e] : by_band) std::cerr << "band " << b << ": " << e.first << " bad, worst " << e.second << "\n";
+  }
+  EXPECT_EQ(wrong_sign, 0);
+}
+
+TEST(Stl2SdfAccuracy, BladeVolumeWithinOnePercentAtResolution256) {
+  const Surface s = geometry("turbine_blade_vtk.stl.gz");
+  const SdfFile f = convert(s, largest_extent(s) / 256);
+  openvdb::tools::LevelSetMeasure<openvdb::FloatGrid> m(*f.surface);
+  const double volume = std::abs(test::enclosed_volume(s));
+  EXPECT_NEAR(m.volume(true), volume, 0.01 * volume);
+}
+
+TEST(Stl2SdfDeterminism, SameFieldAndZonesForOneAndManyThreads) {
+  const Surface blob = oriented(geometry("blobby_shuffled_orientation.stl"));
+  const Surface s = test::merge(blob, test::sphere(0.2 * largest_extent(blob), blob.bbox_max(), 3), 1);
+  const double voxel = largest_extent(s) / 100;
+  SdfFile one, many;
+  {
+    tbb::global_control only_one(tbb::global_control::max_allowed_parallelism, 1);
+    one = convert(s, voxel);
+  }
+  many = convert(s, voxel);
+  ASSERT_EQ(one.surface->activeVoxelCount(), many.surface->activeVoxelCount());
+  auto macc = many.surface->getConstAccessor();
+  auto zone_one = one.zone->getConstAccessor(), zone_many = many.zone->getConstAccessor();
+  std::uint64_t differ = 0, zones_differ = 0;
+  for (auto it = one.surface->cbeginValueOn(); it; ++it) {
+    differ += *it != macc.getValue(it.getCoord());
+    zones_differ += zone_one.getValue(it.getCoord()) != zone_many.getValue(it.getCoord());
+  }
+  EXPECT_EQ(differ, 0u);
+  EXPECT_EQ(zones_differ, 0u);
+}
+
+TEST(Stl2SdfZones, EachBandVoxelTakesTheZoneOfItsClosestSurface) {
+  const Surface s = test::merge(test::sphere(1.0, {0, 0, 0}, 3), test::sphere(1.0, {3, 0, 0}, 3), 1);
+  const SdfFile f = convert(s, 0.05);
+  auto zacc = f.zone->getConstAccessor();
+  std::uint64_t wrong = 0, n = 0;
+  for (auto it = f.surface->cbeginValueOn(); it; ++it) {
+    const openvdb::Vec3d w = f.surface->indexToWorld(it.getCoord());
+    const int expected = w[0] < 1.5 ? 0 : 1;
+    wrong += zacc.getValue(it.getCoord()) != expected;
+    ++n;
+  }
+  EXPECT_GT(n, 1000u);
+  EXPECT_EQ(wrong, 0u);
+}
+
+}  // namespace
+}  // namespace lm

@@ -1,0 +1,140 @@
+#include "tools/stl2sdf/closest_triangle.hpp"
+
+#include <embree3/rtcore.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "libcommon/errors.hpp"
+
+namespace lm {
+namespace {
+
+using V3 = std::array<double, 3>;
+inline V3 minus(const V3& a, const V3& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
+inline double dot3(const V3& a, const V3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+inline V3 cross3(const V3& a, const V3& b) {
+  return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
+}
+
+// Squared distance from P to segment AB.
+double point_segment_distance2(const V3& p, const V3& a, const V3& b) {
+  const V3 ab = minus(b, a), ap = minus(p, a);
+  const double len2 = dot3(ab, ab);
+  double t = len2 > 0 ? dot3(ap, ab) / len2 : 0;
+  t = std::clamp(t, 0.0, 1.0);
+  const V3 d{ap[0] - t * ab[0], ap[1] - t * ab[1], ap[2] - t * ab[2]};
+  return dot3(d, d);
+}
+
+double point_triangle_distance2(const V3& p, const V3& a, const V3& b, const V3& c) {
+  // Inside the prism over the triangle: the distance to the plane. Otherwise the
+  // closest point is on the boundary: the nearest of the three edges.
+  const V3 n = cross3(minus(b, a), minus(c, a));
+  const double n2 = dot3(n, n);
+  if (n2 > 0) {
+    const bool inside = dot3(cross3(minus(b, a), minus(p, a)), n) >= 0 &&
+                        dot3(cross3(minus(c, b), minus(p, b)), n) >= 0 &&
+                        dot3(cross3(minus(a, c), minus(p, c)), n) >= 0;
+    if (inside) {
+      const double h = dot3(minus(p, a), n);
+      return h * h / n2;
+    }
+  }
+  return std::min({point_segment_distance2(p, a, b), point_segment_distance2(p, b, c),
+                   point_segment_distance2(p, c, a)});
+}
+
+struct Query {
+  const std::vector<V3>* points;
+  const std::vector<std::array<std::uint32_t, 3>>* triangles;
+  V3 p;
+  double best2;
+  std::int32_t best;
+  float margin;  // covers the float rounding of the query point in Embree's culling
+};
+
+bool visit(RTCPointQueryFunctionArguments* args) {
+  auto* q = static_cast<Query*>(args->userPtr);
+  const auto& t = (*q->triangles)[args->primID];
+  const auto& P = *q->points;
+  const double d2 = point_triangle_distance2(q->p, P[t[0]], P[t[1]], P[t[2]]);
+  const auto id = static_cast<std::int32_t>(args->primID);
+  if (d2 < q->best2 || (d2 == q->best2 && id < q->best)) {
+    q->best2 = d2;
+    q->best = id;
+    // Shrink the search, rounding up so that float culling never drops an equal.
+    const float r = static_cast<float>(std::sqrt(d2)) + q->margin;
+    if (r < args->query->radius) {
+      args->query->radius = r;
+      return true;
+    }
+  }
+  return false;
+}
+
+}  // namespace
+
+double point_triangle_distance(const V3& p, const V3& a, const V3& b, const V3& c) {
+  return std::sqrt(point_triangle_distance2(p, a, b, c));
+}
+
+struct ClosestTriangle::Impl {
+  const std::vector<V3>* points;
+  const std::vector<std::array<std::uint32_t, 3>>* triangles;
+  RTCDevice device = nullptr;
+  RTCScene scene = nullptr;
+};
+
+ClosestTriangle::ClosestTriangle(const std::vector<V3>& points,
+                                 const std::vector<std::array<std::uint32_t, 3>>& triangles)
+    : impl_(std::make_unique<Impl>()) {
+  impl_->points = &points;
+  impl_->triangles = &triangles;
+  impl_->device = rtcNewDevice(nullptr);
+  if (!impl_->device) throw InternalError("Embree could not create a device");
+  impl_->scene = rtcNewScene(impl_->device);
+  rtcSetSceneBuildQuality(impl_->scene, RTC_BUILD_QUALITY_HIGH);
+  RTCGeometry geom = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_TRIANGLE);
+  auto* vb = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0,
+                                                         RTC_FORMAT_FLOAT3, 3 * sizeof(float),
+                                                         points.size()));
+  auto* ib = static_cast<unsigned*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0,
+                                                            RTC_FORMAT_UINT3, 3 * sizeof(unsigned),
+                                                            triangles.size()));
+  if (!vb || !ib) throw ResourceError("Embree could not allocate the triangle buffers");
+  for (std::size_t i = 0; i < points.size(); ++i)
+    for (int a = 0; a < 3; ++a) vb[3 * i + a] = static_cast<float>(points[i][a]);
+  for (std::size_t i = 0; i < triangles.size(); ++i)
+    for (int a = 0; a < 3; ++a) ib[3 * i + a] = triangles[i][a];
+  rtcCommitGeometry(geom);
+  rtcAttachGeometry(impl_->scene, geom);
+  rtcReleaseGeometry(geom);
+  rtcCommitScene(impl_->scene);
+}
+
+ClosestTriangle::~ClosestTriangle() {
+  if (impl_->scene) rtcReleaseScene(impl_->scene);
+  if (impl_->device) rtcReleaseDevice(impl_->device);
+}
+
+double ClosestTriangle::distance(const V3& p, double radius, std::int32_t& triangle) const {
+  // A float keeps 24 bits: the query point moves by up to 2^-24 of its magnitude.
+  const float margin = static_cast<float>(
+      1e-6 * (std::abs(p[0]) + std::abs(p[1]) + std::abs(p[2]) + radius) + 1e-6);
+  Query q{impl_->points, impl_->triangles, p, std::numeric_limits<double>::infinity(), -1, margin};
+  RTCPointQuery query;
+  query.x = static_cast<float>(p[0]);
+  query.y = static_cast<float>(p[1]);
+  query.z = static_cast<float>(p[2]);
+  query.time = 0;
+  query.radius = static_cast<float>(radius) + margin;
+  RTCPointQueryContext context;
+  rtcInitPointQueryContext(&context);
+  rtcPointQuery(impl_->scene, &query, &context, visit, &q);
+  triangle = q.best;
+  return q.best < 0 ? std::numeric_limits<double>::infinity() : std::sqrt(q.best2);
+}
+
+}  // namespace lm

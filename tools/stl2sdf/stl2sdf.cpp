@@ -1,0 +1,174 @@
+#include "tools/stl2sdf/stl2sdf.hpp"
+
+#include <openvdb/tools/LevelSetMeasure.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "formats/surface.hpp"
+#include "formats/vdb_file.hpp"
+#include "libcommon/errors.hpp"
+#include "libcommon/io.hpp"
+#include "libcommon/log.hpp"
+#include "libcommon/version.hpp"
+#include "tools/stl2sdf/check_input.hpp"
+#include "tools/stl2sdf/mesh_to_sdf.hpp"
+
+namespace lm {
+namespace {
+
+// "parts/Blade v2.stl.gz" -> "Blade_v2": the zone a file's triangles get when
+// neither the command line nor the file names one.
+std::string zone_from_path(const std::string& path) {
+  if (is_std_stream(path)) return "wall";
+  std::string stem = path.substr(path.find_last_of('/') + 1);
+  for (const char* ext : {".gz", ".stl", ".STL", ".obj", ".OBJ"}) {
+    const std::string e = ext;
+    if (stem.size() > e.size() && stem.compare(stem.size() - e.size(), e.size(), e) == 0)
+      stem.resize(stem.size() - e.size());
+  }
+  for (char& c : stem)
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '.' || c == '-')) c = '_';
+  return stem.empty() ? std::string("wall") : stem;
+}
+
+std::string sanitized_zone(const std::string& name) {
+  std::string s = name;
+  for (char& c : s)
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '.' || c == '-')) c = '_';
+  return s;
+}
+
+}  // namespace
+
+void declare_stl2sdf_options(Tool& tool, Stl2SdfOptions& o) {
+  tool.positionals("SURFACE", o.surfaces,
+                   "Input surfaces as PATH[:ZONE[:BCTYPE]] (STL or OBJ, optionally .gz; '-' is stdin). "
+                   "Without ZONE, STL solid names and OBJ groups name the zones, else the file name does",
+                   1);
+  tool.option("-o,--output", o.output, "Output .vdb ('-' is stdout)", "path");
+  tool.option("--voxel", o.voxel, "Voxel size; 0 derives it from --resolution", "world units");
+  tool.option("--resolution", o.resolution, "Voxels across the largest extent of the input", "voxels");
+  tool.option("--band", o.band, "Half width of the narrow band on each side of the surface", "voxels");
+  tool.flag("--check-input", o.check_input,
+            "Diagnose the input: open and non-manifold edges, duplicate and degenerate triangles, "
+            "self-intersecting pairs (into the report and on stderr)");
+  tool.flag("--measure", o.measure, "Add the enclosed volume and the surface area to the report");
+}
+
+int run_stl2sdf(const Stl2SdfOptions& o, RunContext& ctx) {
+  if (o.surfaces.empty()) throw UsageError("no input surface; give at least one STL or OBJ file");
+  if (o.voxel < 0 || !std::isfinite(o.voxel)) throw UsageError("--voxel must be a positive number");
+  if (o.voxel == 0 && o.resolution < 2)
+    throw UsageError("--resolution must be at least 2 voxels across");
+  if (!(o.band >= 1) || o.band > 64) throw UsageError("--band must be between 1 and 64 voxels");
+  if (std::count(o.surfaces.begin(), o.surfaces.end(), std::string("-")) > 1)
+    throw UsageError("stdin ('-') can be given only once");
+  // Refuse early, before minutes of work, to write binary to a terminal.
+  AtomicOutput out(o.output, true);
+
+  log::Stopwatch clock;
+  Provenance provenance;
+  provenance.tool = ctx.tool;
+  provenance.version = levelmesh_version();
+  provenance.command_line = ctx.command_line;
+
+  // Read every input into one triangle soup; zone ids index one zone table.
+  Surface all;
+  std::vector<std::int32_t> triangle_zone_id;
+  ZoneTable zones;
+  std::vector<CheckInputReport> checks;
+  for (const auto& spec_text : o.surfaces) {
+    const SurfaceSpec spec = parse_surface_spec(spec_text);
+    const std::string bytes = read_input_bytes(spec.path);
+    provenance.add_input(spec.path, bytes);
+    SurfaceReadOptions ro;
+    ro.default_zone = zone_from_path(spec.path);
+    const Surface s = read_surface_from_bytes(bytes, display_name(spec.path), ro);
+    if (o.check_input) checks.push_back(check_input(s, display_name(spec.path)));
+
+    std::vector<std::int32_t> zone_of_local(s.zone_names.size());
+    for (std::size_t z = 0; z < s.zone_names.size(); ++z)
+      zone_of_local[z] = zones.add(spec.zone.empty() ? sanitized_zone(s.zone_names[z]) : spec.zone,
+                                   spec.bc_type);
+    const auto base = static_cast<std::uint32_t>(all.vertices.size());
+    all.vertices.insert(all.vertices.end(), s.vertices.begin(), s.vertices.end());
+    for (std::size_t t = 0; t < s.triangles.size(); ++t) {
+      const auto& tri = s.triangles[t];
+      all.triangles.push_back({tri[0] + base, tri[1] + base, tri[2] + base});
+      triangle_zone_id.push_back(zone_of_local[s.triangle_zone[t]]);
+    }
+    log::debug(display_name(spec.path) + ": " + std::to_string(s.triangles.size()) +
+               " triangles, " + std::to_string(s.zone_names.size()) + " zone(s)");
+  }
+  const double seconds_read = clock.seconds();
+
+  double voxel = o.voxel;
+  if (voxel == 0) {
+    double extent = 0;
+    std::array<double, 3> lo = all.vertices.front(), hi = all.vertices.front();
+    for (const auto& p : all.vertices)
+      for (int a = 0; a < 3; ++a) lo[a] = std::min(lo[a], p[a]), hi[a] = std::max(hi[a], p[a]);
+    for (int a = 0; a < 3; ++a) extent = std::max(extent, hi[a] - lo[a]);
+    if (!(extent > 0)) throw BadInputError("the input surfaces have no extent (all vertices coincide)");
+    voxel = extent / o.resolution;
+  }
+
+  MeshToSdfStats stats;
+  SdfFile file = mesh_to_sdf(all, triangle_zone_id, {voxel, o.band}, &stats);
+  file.zones = zones;
+  file.provenance = provenance;
+
+  auto& r = ctx.report;
+  r["inputs"] = Report::array();
+  for (const auto& in : provenance.inputs) r["inputs"].push_back({{"path", in.path}, {"sha256", in.sha256}});
+  r["triangles"] = all.triangles.size();
+  r["zones"] = Report::parse(zones.to_json());
+  r["voxel_size"] = voxel;
+  r["band_voxels"] = o.band;
+  r["active_voxels"] = stats.active_voxels;
+  r["sign"] = {{"components", stats.sign.components},
+               {"non_orientable_components", stats.sign.non_orientable_pieces},
+               {"bodies", stats.sign.bodies},
+               {"nested_shell_pairs", stats.sign.nested_pairs},
+               {"crossings", stats.sign.crossings},
+               {"lines", {stats.sign.lines[0], stats.sign.lines[1], stats.sign.lines[2]}},
+               {"abstaining_lines",
+                {stats.sign.abstaining_lines[0], stats.sign.abstaining_lines[1],
+                 stats.sign.abstaining_lines[2]}},
+               {"contested_voxels", stats.contested_voxels},
+               {"undecided_voxels", stats.undecided_voxels},
+               {"propagated_voxels", stats.propagated_voxels},
+               {"defaulted_voxels", stats.defaulted_voxels}};
+  if (o.check_input) {
+    r["check_input"] = Report::array();
+    for (const auto& c : checks) r["check_input"].push_back(Report::parse(c.to_json()));
+  }
+  if (o.measure) {
+    openvdb::tools::LevelSetMeasure<openvdb::FloatGrid> measure(*file.surface);
+    r["volume"] = measure.volume(true);
+    r["area"] = measure.area(true);
+  }
+  const std::uint64_t abstained = stats.sign.abstaining_lines[0] + stats.sign.abstaining_lines[1] +
+                                  stats.sign.abstaining_lines[2];
+  if (abstained > 0)
+    log::info(std::to_string(abstained) + " grid lines pass through holes or gaps of the surface "
+              "and were not used for the sign; " + std::to_string(stats.undecided_voxels) +
+              " voxels were signed from their neighbours");
+
+  log::Stopwatch write_clock;
+  const std::string bytes = write_sdf_bytes(file);
+  out.stream().write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  out.commit();
+  r["seconds"] = {{"read", seconds_read},
+                  {"distance", stats.seconds_distance},
+                  {"sign", stats.seconds_sign},
+                  {"zones", stats.seconds_zones},
+                  {"write", write_clock.seconds()}};
+  log::info("wrote " + display_name(o.output == "-" ? std::string("<stdout>") : o.output) + ": " +
+            std::to_string(stats.active_voxels) + " band voxels of size " + std::to_string(voxel) +
+            ", " + std::to_string(zones.zones().size()) + " zone(s)");
+  return 0;
+}
+
+}  // namespace lm
