@@ -15,6 +15,7 @@ gtest_discover_tests(lm_unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 # Tool tests: tests/tools/<tool>.test (bash), each run in its own scratch folder with the
 # built tools on PATH. contract.test is the meta-test over every tool.
 get_property(LM_TOOLS GLOBAL PROPERTY LM_TOOLS)
+string(REPLACE ";" " " LM_TOOLS "${LM_TOOLS}")  # one ENVIRONMENT entry, space-separated
 file(GLOB LM_TOOL_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tools/*.test)
 foreach(script ${LM_TOOL_TESTS})
   get_filename_component(name ${script} NAME_WE)
