@@ -46,9 +46,17 @@ double point_triangle_distance2(const V3& p, const V3& a, const V3& b, const V3&
                    point_segment_distance2(p, c, a)});
 }
 
+// A sphere around each triangle (its corners' centroid and the farthest corner):
+// |p - centre| - radius >= best rules a triangle out for the price of one square
+// root, and most triangles a query visits are ruled out so.
+struct BoundingSphere {
+  float x, y, z, r;
+};
+
 struct Query {
   const std::vector<V3>* points;
   const std::vector<std::array<std::uint32_t, 3>>* triangles;
+  const BoundingSphere* spheres;
   V3 p;
   double best2;
   std::int32_t best;
@@ -57,6 +65,10 @@ struct Query {
 
 bool visit(RTCPointQueryFunctionArguments* args) {
   auto* q = static_cast<Query*>(args->userPtr);
+  const BoundingSphere& b = q->spheres[args->primID];
+  const double cx = q->p[0] - b.x, cy = q->p[1] - b.y, cz = q->p[2] - b.z;
+  const double reach = std::sqrt(cx * cx + cy * cy + cz * cz) - b.r;
+  if (reach > 0 && reach * reach > q->best2 * (1 + 1e-6)) return false;
   const auto& t = (*q->triangles)[args->primID];
   const auto& P = *q->points;
   const double d2 = point_triangle_distance2(q->p, P[t[0]], P[t[1]], P[t[2]]);
@@ -81,6 +93,7 @@ double point_triangle_distance(const V3& p, const V3& a, const V3& b, const V3& 
 }
 
 struct ClosestTriangle::Impl {
+  std::vector<BoundingSphere> spheres;
   const std::vector<V3>* points;
   const std::vector<std::array<std::uint32_t, 3>>* triangles;
   RTCDevice device = nullptr;
@@ -106,8 +119,21 @@ ClosestTriangle::ClosestTriangle(const std::vector<V3>& points,
   if (!vb || !ib) throw ResourceError("Embree could not allocate the triangle buffers");
   for (std::size_t i = 0; i < points.size(); ++i)
     for (int a = 0; a < 3; ++a) vb[3 * i + a] = static_cast<float>(points[i][a]);
-  for (std::size_t i = 0; i < triangles.size(); ++i)
+  impl_->spheres.resize(triangles.size());
+  for (std::size_t i = 0; i < triangles.size(); ++i) {
     for (int a = 0; a < 3; ++a) ib[3 * i + a] = triangles[i][a];
+    V3 c{0, 0, 0};
+    for (int k = 0; k < 3; ++k)
+      for (int a = 0; a < 3; ++a) c[a] += points[triangles[i][k]][a] / 3;
+    double r2 = 0;
+    for (int k = 0; k < 3; ++k) {
+      const V3 d = minus(points[triangles[i][k]], c);
+      r2 = std::max(r2, dot3(d, d));
+    }
+    // Rounded outward: the sphere must contain the triangle despite float storage.
+    impl_->spheres[i] = {static_cast<float>(c[0]), static_cast<float>(c[1]), static_cast<float>(c[2]),
+                         static_cast<float>(std::sqrt(r2) * (1 + 1e-5) + 1e-5 * (std::abs(c[0]) + std::abs(c[1]) + std::abs(c[2])) + 1e-6)};
+  }
   rtcCommitGeometry(geom);
   rtcAttachGeometry(impl_->scene, geom);
   rtcReleaseGeometry(geom);
@@ -123,7 +149,7 @@ double ClosestTriangle::distance(const V3& p, double radius, std::int32_t& trian
   // A float keeps 24 bits: the query point moves by up to 2^-24 of its magnitude.
   const float margin = static_cast<float>(
       1e-6 * (std::abs(p[0]) + std::abs(p[1]) + std::abs(p[2]) + radius) + 1e-6);
-  Query q{impl_->points, impl_->triangles, p, std::numeric_limits<double>::infinity(), -1, margin};
+  Query q{impl_->points, impl_->triangles, impl_->spheres.data(), p, std::numeric_limits<double>::infinity(), -1, margin};
   RTCPointQuery query;
   query.x = static_cast<float>(p[0]);
   query.y = static_cast<float>(p[1]);

@@ -79,6 +79,7 @@ SdfFile mesh_to_sdf(const Surface& surface, const std::vector<std::int32_t>& tri
   // edges). They are upper bounds, so an Embree point query within that radius
   // finds the exact distance and the closest triangle (ties: lowest index, so
   // zones do not depend on threads).
+  stats.seconds_openvdb = clock.seconds();
   {
     const ClosestTriangle closest(sign_points, surface.triangles);
     openvdb::tree::LeafManager<openvdb::FloatTree> band_leaves(field->tree());

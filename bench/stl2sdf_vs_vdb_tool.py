@@ -1,0 +1,119 @@
+#!/usr/bin/env python3
+"""stl2sdf against OpenVDB's own mesh-to-level-set (vdb_tool -mesh2ls), side by side.
+
+Both tools get the same STL, the same voxel size and the same band half-width,
+and run alternately REPEATS times each (so machine noise hits both alike); the
+median wall time, CPU time (user + sys) and peak resident memory of each are
+compared as ratios. Also checks stl2sdf's memory target: peak RSS within twice
+the output grids' in-memory size plus the input.
+
+Usage: bench/stl2sdf_vs_vdb_tool.py [--bin BUILD/bin] [--resolutions 512,1024]
+                                    [--repeats 3] [--markdown OUT.md]
+"""
+import argparse
+import gzip
+import json
+import os
+import re
+import shutil
+import statistics
+import struct
+import subprocess
+import sys
+import tempfile
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+BLADE = os.path.join(HERE, "..", "tests", "data", "geometry", "turbine_blade_vtk.stl.gz")
+
+
+def timed(cmd):
+    """Runs CMD under GNU time; returns (wall s, cpu s, peak RSS bytes)."""
+    out = subprocess.run(["/usr/bin/time", "-v"] + cmd, stdout=subprocess.DEVNULL,
+                         stderr=subprocess.PIPE, text=True)
+    if out.returncode != 0:
+        sys.exit("benchmark command failed: %s\n%s" % (" ".join(cmd), out.stderr[-2000:]))
+    def field(name):
+        return re.search(re.escape(name) + r":\s*(.+)", out.stderr).group(1).strip()
+    wall = field("Elapsed (wall clock) time (h:mm:ss or m:ss)").split(":")
+    wall_s = sum(float(x) * 60 ** i for i, x in enumerate(reversed(wall)))
+    cpu = float(field("User time (seconds)")) + float(field("System time (seconds)"))
+    rss = int(field("Maximum resident set size (kbytes)")) * 1024
+    return wall_s, cpu, rss
+
+
+def largest_extent(stl_path):
+    data = open(stl_path, "rb").read()
+    n = struct.unpack_from("<I", data, 80)[0]
+    lo, hi = [1e300] * 3, [-1e300] * 3
+    for i in range(n):
+        v = struct.unpack_from("<9f", data, 84 + 50 * i + 12)
+        for k in range(3):
+            for a in range(3):
+                lo[a] = min(lo[a], v[3 * k + a])
+                hi[a] = max(hi[a], v[3 * k + a])
+    return max(hi[a] - lo[a] for a in range(3)), n
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--bin", default=os.path.join(HERE, "..", "build", "bin"))
+    ap.add_argument("--resolutions", default="512,1024")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--band", type=float, default=5.0)
+    ap.add_argument("--markdown", help="write the result table (Markdown) here too")
+    args = ap.parse_args()
+    vdb_tool = shutil.which("vdb_tool")
+    if not vdb_tool:
+        sys.exit("vdb_tool not found: apt-get install libopenvdb-tools")
+    stl2sdf = os.path.join(args.bin, "stl2sdf")
+
+    work = tempfile.mkdtemp(prefix="lm_bench_")
+    stl = os.path.join(work, "blade.stl")  # both tools read the same uncompressed file
+    with gzip.open(BLADE, "rb") as src, open(stl, "wb") as dst:
+        shutil.copyfileobj(src, dst)
+    extent, triangles = largest_extent(stl)
+    rows = []
+    for res in [int(r) for r in args.resolutions.split(",")]:
+        voxel = extent / res
+        ours_cmd = [stl2sdf, stl, "--voxel", repr(voxel), "--band", str(args.band), "-q",
+                    "--report", os.path.join(work, "r.json"), "-o", os.path.join(work, "ours.vdb")]
+        peer_cmd = [vdb_tool, "-quiet", "-read", stl, "-mesh2ls", "voxel=%r" % voxel,
+                    "width=%g" % args.band, "-write", os.path.join(work, "peer.vdb")]
+        ours, peer = [], []
+        for _ in range(args.repeats):
+            ours.append(timed(ours_cmd))
+            peer.append(timed(peer_cmd))
+        report = json.load(open(os.path.join(work, "r.json")))
+        med = lambda runs, i: statistics.median(r[i] for r in runs)
+        target = 2 * report["grid_bytes"] + report["input_bytes"]
+        rows.append({
+            "resolution": res, "voxel": voxel, "band_voxels": report["active_voxels"],
+            "ours_wall": med(ours, 0), "peer_wall": med(peer, 0),
+            "ours_cpu": med(ours, 1), "peer_cpu": med(peer, 1),
+            "ours_rss": med(ours, 2), "peer_rss": med(peer, 2),
+            "memory_target": target,
+        })
+    shutil.rmtree(work)
+
+    mib = lambda b: b / 2 ** 20
+    lines = [
+        "| resolution | band voxels | wall s (stl2sdf / vdb_tool) | wall ratio | CPU s (stl2sdf / vdb_tool) | CPU ratio | peak MiB (stl2sdf / vdb_tool) | memory ratio | stl2sdf peak / (2 grid + input) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append("| %d | %d | %.2f / %.2f | %.2f | %.2f / %.2f | %.2f | %.0f / %.0f | %.2f | %.2f |" % (
+            r["resolution"], r["band_voxels"], r["ours_wall"], r["peer_wall"],
+            r["ours_wall"] / r["peer_wall"], r["ours_cpu"], r["peer_cpu"],
+            r["ours_cpu"] / r["peer_cpu"], mib(r["ours_rss"]), mib(r["peer_rss"]),
+            r["ours_rss"] / r["peer_rss"], r["ours_rss"] / r["memory_target"]))
+    table = "\n".join(lines)
+    print("turbine_blade_vtk.stl.gz (%d triangles), band %g voxels, median of %d alternating runs"
+          % (triangles, args.band, args.repeats))
+    print(table)
+    if args.markdown:
+        with open(args.markdown, "w") as f:
+            f.write(table + "\n")
+
+
+if __name__ == "__main__":
+    main()
