@@ -85,7 +85,10 @@ int run_stl2sdf(const Stl2SdfOptions& o, RunContext& ctx) {
     SurfaceReadOptions ro;
     ro.default_zone = zone_from_path(spec.path);
     const Surface s = read_surface_from_bytes(bytes, display_name(spec.path), ro);
-    if (o.check_input) checks.push_back(check_input(s, display_name(spec.path)));
+    if (o.check_input) {
+      checks.push_back(check_input(s, display_name(spec.path)));
+      log::info(checks.back().summary());
+    }
 
     std::vector<std::int32_t> zone_of_local(s.zone_names.size());
     for (std::size_t z = 0; z < s.zone_names.size(); ++z)
