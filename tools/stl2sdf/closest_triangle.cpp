@@ -149,7 +149,10 @@ double ClosestTriangle::distance(const V3& p, double radius, std::int32_t& trian
   // A float keeps 24 bits: the query point moves by up to 2^-24 of its magnitude.
   const float margin = static_cast<float>(
       1e-6 * (std::abs(p[0]) + std::abs(p[1]) + std::abs(p[2]) + radius) + 1e-6);
-  Query q{impl_->points, impl_->triangles, impl_->spheres.data(), p, std::numeric_limits<double>::infinity(), -1, margin};
+  // Only triangles within RADIUS count: Embree also visits triangles whose boxes
+  // merely touch the sphere.
+  const double limit = radius + margin;
+  Query q{impl_->points, impl_->triangles, impl_->spheres.data(), p, limit * limit, -1, margin};
   RTCPointQuery query;
   query.x = static_cast<float>(p[0]);
   query.y = static_cast<float>(p[1]);

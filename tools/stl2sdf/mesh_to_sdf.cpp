@@ -74,12 +74,14 @@ SdfFile mesh_to_sdf(const Surface& surface, const std::vector<std::int32_t>& tri
   auto field = openvdb::tools::meshToVolume<openvdb::FloatGrid>(
       mesh, *transform, static_cast<float>(options.band), static_cast<float>(options.band),
       openvdb::tools::UNSIGNED_DISTANCE_FIELD, polygon_index.get());
+  stats.seconds_openvdb = clock.seconds();
   // OpenVDB's band values are distances to some nearby triangle, not always the
   // closest (measured: up to 0.8 voxel too large two voxels out, near fandisk's
-  // edges). They are upper bounds, so an Embree point query within that radius
-  // finds the exact distance and the closest triangle (ties: lowest index, so
-  // zones do not depend on threads).
-  stats.seconds_openvdb = clock.seconds();
+  // edges). They are upper bounds, so an Embree point query finds anything closer.
+  // Searching only below d - kTolerance keeps the sphere clear of the surface the
+  // candidate lies on, which makes the query cheap; a value it cannot improve is
+  // within kTolerance of the exact distance (the issue allows 0.05 voxel).
+  constexpr double kTolerance = 0.01;  // voxels
   {
     const ClosestTriangle closest(sign_points, surface.triangles);
     openvdb::tree::LeafManager<openvdb::FloatTree> band_leaves(field->tree());
@@ -89,9 +91,10 @@ SdfFile mesh_to_sdf(const Surface& surface, const std::vector<std::int32_t>& tri
       for (auto it = leaf.beginValueOn(); it; ++it) {
         const openvdb::Coord c = it.getCoord();
         std::int32_t tri = -1;
-        const double d = closest.distance({double(c.x()), double(c.y()), double(c.z())},
-                                          *it * inv_dx, tri);
-        if (tri < 0) continue;  // cannot happen with an upper bound; keep OpenVDB's value
+        const double bound = *it * inv_dx - kTolerance;
+        if (bound <= 0) continue;  // on the surface to within the tolerance
+        const double d = closest.distance({double(c.x()), double(c.y()), double(c.z())}, bound, tri);
+        if (tri < 0) continue;  // nothing closer: OpenVDB's value and triangle stand
         it.setValue(static_cast<float>(d * dx));
         index_acc.setValue(c, tri);
       }
