@@ -108,7 +108,9 @@ ClosestTriangle::ClosestTriangle(const std::vector<V3>& points,
   impl_->device = rtcNewDevice(nullptr);
   if (!impl_->device) throw InternalError("Embree could not create a device");
   impl_->scene = rtcNewScene(impl_->device);
-  rtcSetSceneBuildQuality(impl_->scene, RTC_BUILD_QUALITY_HIGH);
+  // Default (medium) quality: HIGH, with spatial splits, cost more to build than
+  // all the queries together (measured with callgrind on the blade).
+  rtcSetSceneBuildQuality(impl_->scene, RTC_BUILD_QUALITY_MEDIUM);
   RTCGeometry geom = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_TRIANGLE);
   auto* vb = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0,
                                                          RTC_FORMAT_FLOAT3, 3 * sizeof(float),
