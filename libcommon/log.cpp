@@ -57,6 +57,11 @@ void Progress::advance(std::uint64_t n) {
   draw(done);
 }
 
+void Progress::reach(std::uint64_t done) {
+  const std::uint64_t before = done_.load();
+  if (done > before) advance(done - before);
+}
+
 void Progress::draw(std::uint64_t done) {
   if (done > total_) done = total_;
   const int width = 30;

@@ -35,6 +35,8 @@ class Progress {
   Progress& operator=(const Progress&) = delete;
 
   void advance(std::uint64_t n = 1);
+  // Moves the bar to DONE (for steps that report absolute progress).
+  void reach(std::uint64_t done);
 
  private:
   void draw(std::uint64_t done);

@@ -29,6 +29,18 @@ struct IndexSpaceTriangles {
   }
 };
 
+// OpenVDB reports its progress through an "interrupter"; this one only moves a
+// progress bar (levelmesh stops on SIGINT/SIGTERM instead, cleaning up outputs).
+struct ProgressInterrupter {
+  log::Progress* bar;
+  void start(const char* = nullptr) {}
+  void end() {}
+  bool wasInterrupted(int percent = -1) {
+    if (percent >= 0) bar->reach(static_cast<std::uint64_t>(percent));
+    return false;
+  }
+};
+
 // The largest grid we agree to build: beyond this the band alone would not fit
 // the machine, and a typo in --voxel is the likely cause.
 constexpr double kMaxVoxelsAcross = 1 << 16;
@@ -71,9 +83,14 @@ SdfFile mesh_to_sdf(const Surface& surface, const std::vector<std::int32_t>& tri
   log::Stopwatch clock;
   auto polygon_index = openvdb::Int32Grid::create(-1);
   IndexSpaceTriangles mesh{&index_points, &surface.triangles};
-  auto field = openvdb::tools::meshToVolume<openvdb::FloatGrid>(
-      mesh, *transform, static_cast<float>(options.band), static_cast<float>(options.band),
+  openvdb::FloatGrid::Ptr field;
+  {
+    log::Progress bar("distance band", 100);
+    ProgressInterrupter interrupter{&bar};
+    field = openvdb::tools::meshToVolume<openvdb::FloatGrid>(
+      interrupter, mesh, *transform, static_cast<float>(options.band), static_cast<float>(options.band),
       openvdb::tools::UNSIGNED_DISTANCE_FIELD, polygon_index.get());
+  }
   stats.seconds_openvdb = clock.seconds();
   // OpenVDB's band values are distances to some nearby triangle, not always the
   // closest (measured: up to 0.8 voxel too large two voxels out, near fandisk's
@@ -86,7 +103,9 @@ SdfFile mesh_to_sdf(const Surface& surface, const std::vector<std::int32_t>& tri
     const ClosestTriangle closest(sign_points, surface.triangles);
     openvdb::tree::LeafManager<openvdb::FloatTree> band_leaves(field->tree());
     const float inv_dx = static_cast<float>(1.0 / dx);
+    log::Progress progress("exact distances", band_leaves.leafCount());
     band_leaves.foreach ([&](openvdb::FloatTree::LeafNodeType& leaf, std::size_t) {
+      progress.advance();
       auto index_acc = polygon_index->getAccessor();
       for (auto it = leaf.beginValueOn(); it; ++it) {
         const openvdb::Coord c = it.getCoord();
@@ -120,7 +139,9 @@ SdfFile mesh_to_sdf(const Surface& surface, const std::vector<std::int32_t>& tri
   // since a line that passes through two holes is wrong yet looks consistent, and
   // the neighbours' lines mostly miss those holes.
   const float one_voxel = static_cast<float>(dx);
+  log::Progress sign_progress("sign", leaves.leafCount());
   leaves.foreach ([&](LeafT& leaf, std::size_t) {
+    sign_progress.advance();
     auto& undecided = undecided_parts.local();
     auto acc = field->getConstAccessor();
     for (auto it = leaf.beginValueOn(); it; ++it) {
