@@ -53,10 +53,18 @@ struct BoundingSphere {
   float x, y, z, r;
 };
 
+// The triangle's plane as unit normal and offset: the distance to the plane is a
+// lower bound of the distance to the triangle, and near a smooth surface it rules
+// out almost every neighbour of the closest triangle with one dot product.
+struct Plane {
+  double nx, ny, nz, offset;  // all zero for a degenerate triangle (no bound)
+};
+
 struct Query {
   const std::vector<V3>* points;
   const std::vector<std::array<std::uint32_t, 3>>* triangles;
   const BoundingSphere* spheres;
+  const Plane* planes;
   V3 p;
   double best2;
   std::int32_t best;
@@ -69,6 +77,9 @@ bool visit(RTCPointQueryFunctionArguments* args) {
   const double cx = q->p[0] - b.x, cy = q->p[1] - b.y, cz = q->p[2] - b.z;
   const double reach = std::sqrt(cx * cx + cy * cy + cz * cz) - b.r;
   if (reach > 0 && reach * reach > q->best2 * (1 + 1e-6)) return false;
+  const Plane& pl = q->planes[args->primID];
+  const double h = pl.nx * q->p[0] + pl.ny * q->p[1] + pl.nz * q->p[2] - pl.offset;
+  if (h * h > q->best2 * (1 + 1e-9)) return false;
   const auto& t = (*q->triangles)[args->primID];
   const auto& P = *q->points;
   const double d2 = point_triangle_distance2(q->p, P[t[0]], P[t[1]], P[t[2]]);
@@ -94,6 +105,7 @@ double point_triangle_distance(const V3& p, const V3& a, const V3& b, const V3& 
 
 struct ClosestTriangle::Impl {
   std::vector<BoundingSphere> spheres;
+  std::vector<Plane> planes;
   const std::vector<V3>* points;
   const std::vector<std::array<std::uint32_t, 3>>* triangles;
   RTCDevice device = nullptr;
@@ -122,6 +134,7 @@ ClosestTriangle::ClosestTriangle(const std::vector<V3>& points,
   for (std::size_t i = 0; i < points.size(); ++i)
     for (int a = 0; a < 3; ++a) vb[3 * i + a] = static_cast<float>(points[i][a]);
   impl_->spheres.resize(triangles.size());
+  impl_->planes.resize(triangles.size());
   for (std::size_t i = 0; i < triangles.size(); ++i) {
     for (int a = 0; a < 3; ++a) ib[3 * i + a] = triangles[i][a];
     V3 c{0, 0, 0};
@@ -132,6 +145,11 @@ ClosestTriangle::ClosestTriangle(const std::vector<V3>& points,
       const V3 d = minus(points[triangles[i][k]], c);
       r2 = std::max(r2, dot3(d, d));
     }
+    const auto& A = points[triangles[i][0]];
+    const V3 n = cross3(minus(points[triangles[i][1]], A), minus(points[triangles[i][2]], A));
+    const double len = std::sqrt(dot3(n, n));
+    impl_->planes[i] = len > 0 ? Plane{n[0] / len, n[1] / len, n[2] / len, dot3(n, A) / len}
+                               : Plane{0, 0, 0, 0};
     // Rounded outward: the sphere must contain the triangle despite float storage.
     impl_->spheres[i] = {static_cast<float>(c[0]), static_cast<float>(c[1]), static_cast<float>(c[2]),
                          static_cast<float>(std::sqrt(r2) * (1 + 1e-5) + 1e-5 * (std::abs(c[0]) + std::abs(c[1]) + std::abs(c[2])) + 1e-6)};
@@ -154,7 +172,7 @@ double ClosestTriangle::distance(const V3& p, double radius, std::int32_t& trian
   // Only triangles within RADIUS count: Embree also visits triangles whose boxes
   // merely touch the sphere.
   const double limit = radius + margin;
-  Query q{impl_->points, impl_->triangles, impl_->spheres.data(), p, limit * limit, -1, margin};
+  Query q{impl_->points, impl_->triangles, impl_->spheres.data(), impl_->planes.data(), p, limit * limit, -1, margin};
   RTCPointQuery query;
   query.x = static_cast<float>(p[0]);
   query.y = static_cast<float>(p[1]);
