@@ -330,18 +330,6 @@ TEST(Stl2SdfAccuracy, BandDistanceIsExactWithinFiveHundredthsOfAVoxel) {
     }
   }
   EXPECT_LE(worst, 0.05) << "largest error in voxels";
-  {
-    std::map<int, std::pair<int, double>> by_band;  // |phi| in voxels -> (count > 0.05, worst)
-    for (const auto& c : all) {
-      const openvdb::Vec3d w = f.surface->indexToWorld(c);
-      const double exact = test::distance_to_surface(s, {w[0], w[1], w[2]});
-      const double err = std::abs(std::abs(acc.getValue(c)) - exact) / voxel;
-      auto& e = by_band[static_cast<int>(exact / voxel)];
-      if (err > 0.05) ++e.first;
-      e.second = std::max(e.second, err);
-    }
-    for (auto& [b, e] : by_band) std::cerr << "band " << b << ": " << e.first << " bad, worst " << e.second << "\n";
-  }
   EXPECT_EQ(wrong_sign, 0);
 }
 
