@@ -19,13 +19,14 @@ namespace {
 
 // Mesh adapter for OpenVDB: triangles with vertices in index space (quirk 10).
 struct IndexSpaceTriangles {
-  const std::vector<openvdb::Vec3d>* points;
+  const std::vector<std::array<double, 3>>* points;  // already in index space
   const std::vector<std::array<std::uint32_t, 3>>* triangles;
   std::size_t polygonCount() const { return triangles->size(); }
   std::size_t pointCount() const { return points->size(); }
   std::size_t vertexCount(std::size_t) const { return 3; }
   void getIndexSpacePoint(std::size_t n, std::size_t v, openvdb::Vec3d& pos) const {
-    pos = (*points)[(*triangles)[n][v]];
+    const auto& p = (*points)[(*triangles)[n][v]];
+    pos = openvdb::Vec3d(p[0], p[1], p[2]);
   }
 };
 
@@ -69,12 +70,10 @@ SdfFile mesh_to_sdf(const Surface& surface, const std::vector<std::int32_t>& tri
 
   // Index space: voxel (i,j,k) has its centre at world (i,j,k) * dx.
   auto transform = openvdb::math::Transform::createLinearTransform(dx);
-  std::vector<openvdb::Vec3d> index_points(surface.vertices.size());
-  std::vector<std::array<double, 3>> sign_points(surface.vertices.size());
+  std::vector<std::array<double, 3>> index_points(surface.vertices.size());
   for (std::size_t i = 0; i < surface.vertices.size(); ++i) {
     const auto& p = surface.vertices[i];
-    index_points[i] = openvdb::Vec3d(p[0] / dx, p[1] / dx, p[2] / dx);
-    sign_points[i] = {index_points[i][0], index_points[i][1], index_points[i][2]};
+    index_points[i] = {p[0] / dx, p[1] / dx, p[2] / dx};
   }
 
   // 1. Unsigned distance in the band, and the closest triangle of each voxel.
@@ -100,7 +99,7 @@ SdfFile mesh_to_sdf(const Surface& surface, const std::vector<std::int32_t>& tri
   // within kTolerance of the exact distance (the issue allows 0.05 voxel).
   constexpr double kTolerance = 0.01;  // voxels
   {
-    const ClosestTriangle closest(sign_points, surface.triangles);
+    const ClosestTriangle closest(index_points, surface.triangles);
     openvdb::tree::LeafManager<openvdb::FloatTree> band_leaves(field->tree());
     const float inv_dx = static_cast<float>(1.0 / dx);
     log::Progress progress("exact distances", band_leaves.leafCount());
@@ -124,7 +123,7 @@ SdfFile mesh_to_sdf(const Surface& surface, const std::vector<std::int32_t>& tri
   // 2. Sign from the parity of line crossings, voted over three axes.
   log::Stopwatch sign_clock;
   const openvdb::CoordBBox box = field->evalActiveVoxelBoundingBox();
-  ParitySign signer(sign_points, surface.triangles, {box.min().x(), box.min().y(), box.min().z()},
+  ParitySign signer(index_points, surface.triangles, {box.min().x(), box.min().y(), box.min().z()},
                     {box.max().x(), box.max().y(), box.max().z()});
   stats.sign = signer.stats();
 
@@ -241,24 +240,28 @@ SdfFile mesh_to_sdf(const Surface& surface, const std::vector<std::int32_t>& tri
   }
   stats.active_voxels = field->activeVoxelCount();
 
-  // 3. Zones: each band voxel takes the zone of its closest triangle.
+  // 3. Zones: each band voxel takes the zone of its closest triangle. The
+  // closest-triangle grid becomes the zone grid in place (one grid less at the
+  // peak), trimmed and completed to the band's exact topology.
   log::Stopwatch zone_clock;
-  auto zone = openvdb::Int32Grid::create(-1);
+  openvdb::Int32Grid::Ptr zone = polygon_index;
   zone->setName("zone");
   zone->setTransform(field->transform().copy());
-  zone->tree().topologyUnion(field->tree());
+  zone->tree().topologyIntersection(field->tree());
+  zone->tree().topologyUnion(field->tree());  // voxels without an index keep -1: fallback below
   {
     openvdb::tree::LeafManager<openvdb::Int32Tree> zone_leaves(zone->tree());
     const std::int32_t fallback = triangle_zone_id.empty() ? 0 : triangle_zone_id.front();
     zone_leaves.foreach ([&](openvdb::Int32Tree::LeafNodeType& leaf, std::size_t) {
-      auto index_acc = polygon_index->getConstAccessor();
       for (auto it = leaf.beginValueOn(); it; ++it) {
-        const std::int32_t tri = index_acc.getValue(it.getCoord());
+        const std::int32_t tri = *it;
         it.setValue(tri >= 0 && static_cast<std::size_t>(tri) < triangle_zone_id.size()
                         ? triangle_zone_id[static_cast<std::size_t>(tri)]
                         : fallback);
       }
+      for (auto it = leaf.beginValueOff(); it; ++it) it.setValue(-1);
     });
+    zone->tree().root().setBackground(-1, /*updateChildNodes=*/true);
   }
   stats.seconds_zones = zone_clock.seconds();
 

@@ -165,8 +165,7 @@ int run_stl2sdf(const Stl2SdfOptions& o, RunContext& ctx) {
               " voxels were signed from their neighbours");
 
   log::Stopwatch write_clock;
-  const std::string bytes = write_sdf_bytes(file);
-  out.stream().write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  write_sdf(file, out.stream());
   out.commit();
   r["seconds"] = {{"read", seconds_read},
                   {"distance", stats.seconds_distance},
