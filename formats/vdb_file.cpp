@@ -86,7 +86,7 @@ SdfFile read_sdf_bytes(const std::string& bytes, const std::string& name) {
   return file;
 }
 
-std::string write_sdf_bytes(const SdfFile& file) {
+void write_sdf(const SdfFile& file, std::ostream& out) {
   initialize_openvdb();
   if (!file.surface || !file.zone) throw InternalError("write_sdf: the surface or zone grid is missing");
   file.surface->setName("surface");
@@ -97,15 +97,21 @@ std::string write_sdf_bytes(const SdfFile& file) {
   meta.insertMeta("levelmesh:format", openvdb::StringMetadata(kSdfFormat));
   meta.insertMeta("levelmesh:zones", openvdb::StringMetadata(file.zones.to_json()));
   meta.insertMeta("levelmesh:provenance", openvdb::StringMetadata(file.provenance.to_json()));
-  std::ostringstream out(std::ios::binary);
   openvdb::io::Stream stream(out);
   stream.setCompression(openvdb::io::COMPRESS_ACTIVE_MASK | openvdb::io::COMPRESS_BLOSC);
   stream.write(grids, meta);
+}
+
+std::string write_sdf_bytes(const SdfFile& file) {
+  std::ostringstream out(std::ios::binary);
+  write_sdf(file, out);
   return out.str();
 }
 
 void write_sdf(const SdfFile& file, const std::string& path) {
-  write_output_atomically(path, write_sdf_bytes(file), true);
+  AtomicOutput out(path, true);
+  write_sdf(file, out.stream());
+  out.commit();
 }
 
 }  // namespace lm

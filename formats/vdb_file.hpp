@@ -47,6 +47,8 @@ SdfFile read_sdf_bytes(const std::string& bytes, const std::string& display_name
 // Serialises FILE (grids uncompressed-Blosc where available). Throws InternalError
 // when the grids break the layout above (a levelmesh bug, not bad input).
 std::string write_sdf_bytes(const SdfFile& file);
+// Serialises FILE onto OUT (no copy of the whole file in memory).
+void write_sdf(const SdfFile& file, std::ostream& out);
 // Writes atomically to PATH ("-": stdout, refused on a terminal).
 void write_sdf(const SdfFile& file, const std::string& path);
 
