@@ -3,5 +3,5 @@
 add_library(lm_formats STATIC stl.cpp obj.cpp surface_io.cpp zones.cpp)
 target_link_libraries(lm_formats PUBLIC lm_common ZLIB::ZLIB)
 
-add_library(lm_formats_vdb STATIC vdb_file.cpp)
+add_library(lm_formats_vdb STATIC vdb_file.cpp vdb_validate.cpp)
 target_link_libraries(lm_formats_vdb PUBLIC lm_formats OpenVDB::openvdb TBB::tbb)

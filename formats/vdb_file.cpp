@@ -1,4 +1,5 @@
 #include "formats/vdb_file.hpp"
+#include "formats/vdb_validate.hpp"
 #include "formats/vdb_version.hpp"
 
 #include <openvdb/io/Stream.h>
@@ -33,11 +34,18 @@ SdfFile read_sdf_bytes(const std::string& bytes, const std::string& name) {
       bytes[2] != 'D' || bytes[3] != 'V')
     throw BadInputError(name + ": not an OpenVDB file; give a .vdb written by stl2sdf or sdfedit");
 
+  // OpenVDB trusts every length in the stream; walk the layout first so a damaged file
+  // fails here, with a message, instead of inside OpenVDB's allocations.
+  validate_vdb_stream(bytes, name);
+
   openvdb::GridPtrVecPtr grids;
   openvdb::MetaMap::Ptr meta;
   try {
     std::istringstream in(bytes, std::ios::binary);
-    openvdb::io::Stream stream(in);
+    // delayLoad=false: read the stream in order, as validated. The delayed path copies the
+    // bytes to a temporary file, seeks by the stored offsets and loads leaves lazily, each
+    // a place where a damaged file would fail later, or not at all.
+    openvdb::io::Stream stream(in, /*delayLoad=*/false);
     grids = stream.getGrids();
     meta = stream.getMetadata();
   } catch (const std::exception& e) {

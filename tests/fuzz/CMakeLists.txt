@@ -13,6 +13,7 @@ set(common ${PROJECT_SOURCE_DIR}/libcommon/errors.cpp)
 set(surface_sources ${common} ${PROJECT_SOURCE_DIR}/formats/stl.cpp
   ${PROJECT_SOURCE_DIR}/formats/obj.cpp ${PROJECT_SOURCE_DIR}/formats/surface_io.cpp)
 set(vdb_sources ${common} ${PROJECT_SOURCE_DIR}/formats/vdb_file.cpp
+  ${PROJECT_SOURCE_DIR}/formats/vdb_validate.cpp
   ${PROJECT_SOURCE_DIR}/formats/zones.cpp ${PROJECT_SOURCE_DIR}/libcommon/provenance.cpp
   ${PROJECT_SOURCE_DIR}/libcommon/sha256.cpp ${PROJECT_SOURCE_DIR}/libcommon/io.cpp)
 
