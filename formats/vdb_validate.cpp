@@ -262,7 +262,7 @@ void blosc_decode(const Walker& w, std::string_view chunk, std::size_t start,
     openvdb::compression::bloscDecompress(scratch.data(), static_cast<std::size_t>(expected),
                                           scratch.size(), chunk.data());
   } catch (const std::exception&) {
-    w.corrupt(what + " does not decompress", start);
+    w.corrupt(what + ": blosc data does not decompress", start);
   }
 }
 
@@ -282,7 +282,7 @@ void blosc_block(Walker& w, std::uint64_t expected, const char* what,
   try {
     openvdb::io::bloscFromStream(in, decode->data(), static_cast<std::size_t>(expected));
   } catch (const std::exception&) {
-    w.corrupt(std::string(what) + " does not decompress", start);
+    w.corrupt(std::string(what) + ": blosc data does not decompress", start);
   }
 }
 
@@ -607,7 +607,7 @@ void scale_map(Walker& w, bool uniform) {
   const double det = s[0] * s[1] * s[2];
   if (!(std::abs(det) >= 3e-15) || !std::isfinite(det))
     w.corrupt("transform scale is singular or out of range", at);
-  for (int i = 0; i < 3; ++i) {
+  for (std::size_t i = 0; i < 3; ++i) {
     const double inv = 1.0 / s[i];
     if (!close(v[1][i], std::abs(s[i])) || !close(v[2][i], inv) || !close(v[3][i], inv * inv) ||
         !close(v[4][i], inv / 2))

@@ -206,6 +206,28 @@ TEST(VdbValidate, SingleByteCorruptionsAreRefusedOrReadable) {
   EXPECT_GT(accepted, 0u);
 }
 
+// OpenVDB leaks a root child whose internal-node values fail to decompress (a fuzzer finding),
+// so those blocks are decoded: any change to one is refused or reads cleanly.
+TEST(VdbValidate, InternalNodeBlocksThatDoNotDecompressAreRefused) {
+  const std::string bytes = stream_bytes({sphere(3.0f)}, openvdb::io::COMPRESS_BLOSC);
+  // Buffer count, background, tile and child counts, child origin, two 4096-byte masks, flag.
+  const std::size_t size_at = topology_start(bytes) + 4 + 4 + 8 + 12 + 8192 + 1;
+  std::int64_t size = 0;
+  for (int i = 7; i >= 0; --i) size = (size << 8) | static_cast<unsigned char>(bytes[size_at + i]);
+  ASSERT_GT(size, 16);
+  std::size_t undecodable = 0;
+  for (std::size_t at = size_at + 8; at < size_at + 8 + std::size_t(size); ++at) {
+    for (unsigned char x : {0x01, 0x80, 0xff}) {
+      std::string damaged = bytes;
+      damaged[at] = static_cast<char>(static_cast<unsigned char>(damaged[at]) ^ x);
+      const std::string why = rejection(damaged);
+      if (why.find("does not decompress") != std::string::npos) ++undecodable;
+      if (why.empty()) EXPECT_TRUE(openvdb_reads(damaged)) << "byte " << at << " ^ " << int(x);
+    }
+  }
+  EXPECT_GT(undecodable, 0u);
+}
+
 TEST(VdbValidate, RejectsLengthsAndCountsTheBytesDoNotHold) {
   const std::string bytes = stream_bytes({sphere(3.0f)}, openvdb::io::COMPRESS_BLOSC);
   std::string damaged = bytes;
