@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "libcommon/errors.hpp"
+#include "libcommon/union_find.hpp"
 
 namespace lm {
 namespace {
@@ -24,24 +25,6 @@ using Segment = Kernel::Segment_3;
 using CgalTriangle = Kernel::Triangle_3;
 using TriangleIndices = std::array<std::uint32_t, 3>;
 
-class UnionFind {
- public:
-  explicit UnionFind(std::size_t n) : parent_(n) { std::iota(parent_.begin(), parent_.end(), 0u); }
-  std::uint32_t find(std::uint32_t x) {
-    while (parent_[x] != x) x = parent_[x] = parent_[parent_[x]];
-    return x;
-  }
-  // True when A and B were in different groups.
-  bool unite(std::uint32_t a, std::uint32_t b) {
-    a = find(a), b = find(b);
-    if (a == b) return false;
-    parent_[std::max(a, b)] = std::min(a, b);
-    return true;
-  }
-
- private:
-  std::vector<std::uint32_t> parent_;
-};
 
 // Both orientations of an edge map to one key: smaller index in the high half.
 inline std::uint64_t edge_key(std::uint32_t a, std::uint32_t b) {

@@ -10,6 +10,8 @@
 #include <map>
 #include <numeric>
 
+#include "libcommon/union_find.hpp"
+
 namespace lm {
 namespace {
 
@@ -43,21 +45,6 @@ ComponentState& state_of(std::vector<ComponentState>& states, std::uint32_t comp
   return states.back();
 }
 
-class UnionFind {
- public:
-  explicit UnionFind(std::size_t n) : parent_(n) { std::iota(parent_.begin(), parent_.end(), 0u); }
-  std::uint32_t find(std::uint32_t x) {
-    while (parent_[x] != x) x = parent_[x] = parent_[parent_[x]];
-    return x;
-  }
-  void unite(std::uint32_t a, std::uint32_t b) {
-    a = find(a), b = find(b);
-    if (a != b) parent_[std::max(a, b)] = std::min(a, b);  // smallest id is the root: deterministic
-  }
-
- private:
-  std::vector<std::uint32_t> parent_;
-};
 
 // Edge function of sample (su, sv) against the edge AB, with A and B taken in
 // lexicographic order so that every triangle sharing the edge computes the same

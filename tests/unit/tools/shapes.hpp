@@ -106,26 +106,33 @@ inline double distance_to_surface(const Surface& s, P3 p) {
   return best;
 }
 
-// Number of triangles of S (those with select[i], or all) a ray from P along DIR
-// crosses (Moller-Trumbore). With random directions, edge hits have probability zero.
+// Where a ray from P along DIR crosses triangle ABC (Moller-Trumbore): 0 when it
+// misses, else the side it crosses from: +1 from the back, -1 from the front.
+inline int ray_crossing(P3 p, P3 dir, P3 a, P3 b, P3 c) {
+  const P3 e1 = sub(b, a), e2 = sub(c, a);
+  const P3 h = cross(dir, e2);
+  const double det = dot(e1, h);
+  if (std::abs(det) < 1e-300) return 0;
+  const double inv = 1 / det;
+  const P3 sv = sub(p, a);
+  const double u = inv * dot(sv, h);
+  if (u < 0 || u > 1) return 0;
+  const P3 q = cross(sv, e1);
+  const double v = inv * dot(dir, q);
+  if (v < 0 || u + v > 1) return 0;
+  if (inv * dot(e2, q) <= 0) return 0;
+  return det > 0 ? -1 : 1;
+}
+
+// Number of triangles of S (those with select[i]) a ray from P along DIR crosses.
+// With random directions, edge hits have probability zero.
 template <class Select>
 inline int ray_crossings(const Surface& s, P3 p, P3 dir, Select select) {
   int n = 0;
   for (std::size_t i = 0; i < s.triangles.size(); ++i) {
     if (!select(i)) continue;
     const auto& f = s.triangles[i];
-    const P3 a = s.vertices[f[0]], e1 = sub(s.vertices[f[1]], a), e2 = sub(s.vertices[f[2]], a);
-    const P3 h = cross(dir, e2);
-    const double det = dot(e1, h);
-    if (std::abs(det) < 1e-300) continue;
-    const double inv = 1 / det;
-    const P3 sv = sub(p, a);
-    const double u = inv * dot(sv, h);
-    if (u < 0 || u > 1) continue;
-    const P3 q = cross(sv, e1);
-    const double v = inv * dot(dir, q);
-    if (v < 0 || u + v > 1) continue;
-    if (inv * dot(e2, q) > 0) ++n;
+    n += ray_crossing(p, dir, s.vertices[f[0]], s.vertices[f[1]], s.vertices[f[2]]) != 0;
   }
   return n;
 }
@@ -137,24 +144,10 @@ inline P3 random_direction(std::mt19937& rng) {
   return {d[0] / n, d[1] / n, d[2] / n};
 }
 
-// Winding number of S around P, counted along a ray from P along DIR: +1 for
-// each triangle crossed from its back, -1 from its front (Moller-Trumbore).
+// Winding number of S around P, counted along a ray from P along DIR.
 inline int ray_winding(const Surface& s, P3 p, P3 dir) {
   int w = 0;
-  for (const auto& f : s.triangles) {
-    const P3 a = s.vertices[f[0]], e1 = sub(s.vertices[f[1]], a), e2 = sub(s.vertices[f[2]], a);
-    const P3 h = cross(dir, e2);
-    const double det = dot(e1, h);
-    if (std::abs(det) < 1e-300) continue;
-    const double inv = 1 / det;
-    const P3 sv = sub(p, a);
-    const double u = inv * dot(sv, h);
-    if (u < 0 || u > 1) continue;
-    const P3 q = cross(sv, e1);
-    const double v = inv * dot(dir, q);
-    if (v < 0 || u + v > 1) continue;
-    if (inv * dot(e2, q) > 0) w += det > 0 ? -1 : 1;
-  }
+  for (const auto& f : s.triangles) w += ray_crossing(p, dir, s.vertices[f[0]], s.vertices[f[1]], s.vertices[f[2]]);
   return w;
 }
 
