@@ -58,11 +58,7 @@ SdfFile mesh_to_sdf(const Surface& surface, const std::vector<std::int32_t>& tri
   if (!(options.band >= 1)) throw UsageError("--band must be at least 1 voxel");
 
   const double dx = options.voxel;
-  std::array<double, 3> lo{std::numeric_limits<double>::max(), std::numeric_limits<double>::max(),
-                           std::numeric_limits<double>::max()};
-  std::array<double, 3> hi{-lo[0], -lo[1], -lo[2]};
-  for (const auto& p : surface.vertices)
-    for (int a = 0; a < 3; ++a) lo[a] = std::min(lo[a], p[a]), hi[a] = std::max(hi[a], p[a]);
+  const auto lo = surface.bbox_min(), hi = surface.bbox_max();
   for (int a = 0; a < 3; ++a)
     if ((hi[a] - lo[a]) / dx > kMaxVoxelsAcross)
       throw UsageError("voxel size " + std::to_string(dx) + " gives more than 65536 voxels across "

@@ -17,6 +17,14 @@
 namespace lm {
 namespace {
 
+// NAME with every character FLUENT and OpenFOAM refuse replaced by '_'.
+std::string sanitized_zone(const std::string& name) {
+  std::string s = name;
+  for (char& c : s)
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '.' || c == '-')) c = '_';
+  return s;
+}
+
 // "parts/Blade v2.stl.gz" -> "Blade_v2": the zone a file's triangles get when
 // neither the command line nor the file names one.
 std::string zone_from_path(const std::string& path) {
@@ -27,16 +35,7 @@ std::string zone_from_path(const std::string& path) {
     if (stem.size() > e.size() && stem.compare(stem.size() - e.size(), e.size(), e) == 0)
       stem.resize(stem.size() - e.size());
   }
-  for (char& c : stem)
-    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '.' || c == '-')) c = '_';
-  return stem.empty() ? std::string("wall") : stem;
-}
-
-std::string sanitized_zone(const std::string& name) {
-  std::string s = name;
-  for (char& c : s)
-    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '.' || c == '-')) c = '_';
-  return s;
+  return stem.empty() ? std::string("wall") : sanitized_zone(stem);
 }
 
 }  // namespace
@@ -109,9 +108,7 @@ int run_stl2sdf(const Stl2SdfOptions& o, RunContext& ctx) {
   double voxel = o.voxel;
   if (voxel == 0) {
     double extent = 0;
-    std::array<double, 3> lo = all.vertices.front(), hi = all.vertices.front();
-    for (const auto& p : all.vertices)
-      for (int a = 0; a < 3; ++a) lo[a] = std::min(lo[a], p[a]), hi[a] = std::max(hi[a], p[a]);
+    const auto lo = all.bbox_min(), hi = all.bbox_max();
     for (int a = 0; a < 3; ++a) extent = std::max(extent, hi[a] - lo[a]);
     if (!(extent > 0)) throw BadInputError("the input surfaces have no extent (all vertices coincide)");
     voxel = extent / o.resolution;
