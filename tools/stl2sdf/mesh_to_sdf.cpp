@@ -1,6 +1,5 @@
 #include "tools/stl2sdf/mesh_to_sdf.hpp"
 
-#include <openvdb/tools/MeshToVolume.h>
 #include <openvdb/tools/SignedFloodFill.h>
 #include <openvdb/tree/LeafManager.h>
 #include <tbb/combinable.h>
@@ -12,35 +11,10 @@
 
 #include "libcommon/errors.hpp"
 #include "libcommon/log.hpp"
-#include "tools/stl2sdf/closest_triangle.hpp"
+#include "tools/stl2sdf/band_distance.hpp"
 
 namespace lm {
 namespace {
-
-// Mesh adapter for OpenVDB: triangles with vertices in index space (quirk 10).
-struct IndexSpaceTriangles {
-  const std::vector<std::array<double, 3>>* points;  // already in index space
-  const std::vector<std::array<std::uint32_t, 3>>* triangles;
-  std::size_t polygonCount() const { return triangles->size(); }
-  std::size_t pointCount() const { return points->size(); }
-  std::size_t vertexCount(std::size_t) const { return 3; }
-  void getIndexSpacePoint(std::size_t n, std::size_t v, openvdb::Vec3d& pos) const {
-    const auto& p = (*points)[(*triangles)[n][v]];
-    pos = openvdb::Vec3d(p[0], p[1], p[2]);
-  }
-};
-
-// OpenVDB reports its progress through an "interrupter"; this one only moves a
-// progress bar (levelmesh stops on SIGINT/SIGTERM instead, cleaning up outputs).
-struct ProgressInterrupter {
-  log::Progress* bar;
-  void start(const char* = nullptr) {}
-  void end() {}
-  bool wasInterrupted(int percent = -1) {
-    if (percent >= 0) bar->reach(static_cast<std::uint64_t>(percent));
-    return false;
-  }
-};
 
 // The largest grid we agree to build: beyond this the band alone would not fit
 // the machine, and a typo in --voxel is the likely cause.
@@ -63,57 +37,26 @@ SdfFile mesh_to_sdf(const Surface& surface, const std::vector<std::int32_t>& tri
     if ((hi[a] - lo[a]) / dx > kMaxVoxelsAcross)
       throw UsageError("voxel size " + std::to_string(dx) + " gives more than 65536 voxels across "
                        "the surface; use a larger --voxel or a smaller --resolution");
+  // Voxel coordinates are 32-bit in OpenVDB, and the band's tiles use 21 bits a side.
+  constexpr double kMaxIndex = double(1 << 24);
+  for (int a = 0; a < 3; ++a)
+    if (std::max(std::abs(lo[a]), std::abs(hi[a])) / dx + options.band > kMaxIndex)
+      throw UsageError("the surface lies more than 16.7 million voxels from the origin; translate it "
+                       "nearer the origin or use a larger --voxel");
 
   // Index space: voxel (i,j,k) has its centre at world (i,j,k) * dx.
-  auto transform = openvdb::math::Transform::createLinearTransform(dx);
   std::vector<std::array<double, 3>> index_points(surface.vertices.size());
   for (std::size_t i = 0; i < surface.vertices.size(); ++i) {
     const auto& p = surface.vertices[i];
     index_points[i] = {p[0] / dx, p[1] / dx, p[2] / dx};
   }
 
-  // 1. Unsigned distance in the band, and the closest triangle of each voxel.
-  // OpenVDB computes exact point-triangle distances here; it signs by flood fill
-  // from outside, which fills sealed cavities (quirk 9), so we sign ourselves.
+  // 1. Exact unsigned distance in the band, and the closest triangle of each voxel.
   log::Stopwatch clock;
-  auto polygon_index = openvdb::Int32Grid::create(-1);
-  IndexSpaceTriangles mesh{&index_points, &surface.triangles};
-  openvdb::FloatGrid::Ptr field;
-  {
-    log::Progress bar("distance band", 100);
-    ProgressInterrupter interrupter{&bar};
-    field = openvdb::tools::meshToVolume<openvdb::FloatGrid>(
-      interrupter, mesh, *transform, static_cast<float>(options.band), static_cast<float>(options.band),
-      openvdb::tools::UNSIGNED_DISTANCE_FIELD, polygon_index.get());
-  }
-  stats.seconds_openvdb = clock.seconds();
-  // OpenVDB's band values are distances to some nearby triangle, not always the
-  // closest (measured: up to 0.8 voxel too large two voxels out, near fandisk's
-  // edges). They are upper bounds, so an Embree point query finds anything closer.
-  // Searching only below d - kTolerance keeps the sphere clear of the surface the
-  // candidate lies on, which makes the query cheap; a value it cannot improve is
-  // within kTolerance of the exact distance (the issue allows 0.05 voxel).
-  constexpr double kTolerance = 0.01;  // voxels
-  {
-    const ClosestTriangle closest(index_points, surface.triangles);
-    openvdb::tree::LeafManager<openvdb::FloatTree> band_leaves(field->tree());
-    const float inv_dx = static_cast<float>(1.0 / dx);
-    log::Progress progress("exact distances", band_leaves.leafCount());
-    band_leaves.foreach ([&](openvdb::FloatTree::LeafNodeType& leaf, std::size_t) {
-      progress.advance();
-      auto index_acc = polygon_index->getAccessor();
-      for (auto it = leaf.beginValueOn(); it; ++it) {
-        const openvdb::Coord c = it.getCoord();
-        std::int32_t tri = -1;
-        const double bound = *it * inv_dx - kTolerance;
-        if (bound <= 0) continue;  // on the surface to within the tolerance
-        const double d = closest.distance({double(c.x()), double(c.y()), double(c.z())}, bound, tri);
-        if (tri < 0) continue;  // nothing closer: OpenVDB's value and triangle stand
-        it.setValue(static_cast<float>(d * dx));
-        index_acc.setValue(c, tri);
-      }
-    });
-  }
+  BandDistance band = band_distance(index_points, surface.triangles, options.band, dx);
+  openvdb::FloatGrid::Ptr field = band.distance;
+  openvdb::Int32Grid::Ptr polygon_index = band.closest;
+  stats.distance_evaluations = band.distance_evaluations;
   stats.seconds_distance = clock.seconds();
 
   // 2. Sign from the parity of line crossings, voted over three axes.

@@ -26,7 +26,8 @@ struct MeshToSdfStats {
   std::uint64_t undecided_voxels = 0;    // of those, still tied after the neighbours' votes
   std::uint64_t propagated_voxels = 0;   // of those, signed from neighbours on their side
   std::uint64_t defaulted_voxels = 0;    // of those, signed by any neighbour or left outside
-  double seconds_openvdb = 0, seconds_distance = 0, seconds_sign = 0, seconds_zones = 0;
+  std::uint64_t distance_evaluations = 0;  // point-triangle distances computed
+  double seconds_distance = 0, seconds_sign = 0, seconds_zones = 0;
 };
 
 // Signed distance field of SURFACE (world units) with per-voxel zones.

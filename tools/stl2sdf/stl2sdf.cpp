@@ -127,6 +127,7 @@ int run_stl2sdf(const Stl2SdfOptions& o, RunContext& ctx) {
   r["voxel_size"] = voxel;
   r["band_voxels"] = o.band;
   r["active_voxels"] = stats.active_voxels;
+  r["distance_evaluations"] = stats.distance_evaluations;
   // Memory the result and the input take while the tool runs: the yardstick of
   // the peak-memory target (bench/stl2sdf_vs_vdb_tool.py).
   r["grid_bytes"] = file.surface->memUsage() + file.zone->memUsage();
@@ -166,7 +167,6 @@ int run_stl2sdf(const Stl2SdfOptions& o, RunContext& ctx) {
   out.commit();
   r["seconds"] = {{"read", seconds_read},
                   {"distance", stats.seconds_distance},
-                  {"distance_openvdb", stats.seconds_openvdb},
                   {"sign", stats.seconds_sign},
                   {"zones", stats.seconds_zones},
                   {"write", write_clock.seconds()}};

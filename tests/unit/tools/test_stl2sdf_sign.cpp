@@ -306,7 +306,7 @@ TEST(Stl2SdfSign, OneSelfOverlappingPieceGivesTheUnion) {
   EXPECT_EQ(wrong, 0u) << "of " << checked;
 }
 
-TEST(Stl2SdfAccuracy, BandDistanceIsExactWithinFiveHundredthsOfAVoxel) {
+TEST(Stl2SdfAccuracy, BandDistanceIsExactToAThousandthOfAVoxel) {
   const Surface s = geometry("fandisk.stl");
   const double voxel = largest_extent(s) / 128;
   const SdfFile f = convert(s, voxel);
@@ -329,8 +329,37 @@ TEST(Stl2SdfAccuracy, BandDistanceIsExactWithinFiveHundredthsOfAVoxel) {
       if ((n % 2 == 1) != (phi < 0)) ++wrong_sign;
     }
   }
-  EXPECT_LE(worst, 0.05) << "largest error in voxels";
+  EXPECT_LE(worst, 1e-3) << "largest error in voxels";  // the issue allows 0.05
   EXPECT_EQ(wrong_sign, 0);
+}
+
+// The band holds exactly the voxels closer to the surface than the band's width:
+// none missing (a mesher would find holes in the band) and none beyond it.
+TEST(Stl2SdfAccuracy, BandHoldsEveryVoxelWithinItsWidthAndNoOther) {
+  const Surface s = geometry("fandisk.stl");
+  const double voxel = largest_extent(s) / 64;
+  const double band = 5;
+  const SdfFile f = convert(s, voxel);
+  const auto lo = s.bbox_min(), hi = s.bbox_max();
+  std::mt19937 rng(11);
+  auto acc = f.surface->getConstAccessor();
+  int checked = 0, near = 0, wrong = 0;
+  while (checked < 3000) {
+    openvdb::Coord c;
+    for (int a = 0; a < 3; ++a) {
+      std::uniform_int_distribution<int> pick(int(std::floor(lo[a] / voxel - band - 2)),
+                                              int(std::ceil(hi[a] / voxel + band + 2)));
+      c[a] = pick(rng);
+    }
+    const openvdb::Vec3d w = f.surface->indexToWorld(c);
+    const double exact = test::distance_to_surface(s, {w[0], w[1], w[2]}) / voxel;
+    if (std::abs(exact - band) < 1e-4) continue;  // too close to the edge to call
+    ++checked;
+    near += exact < band;
+    wrong += (exact < band) != acc.isValueOn(c);
+  }
+  EXPECT_GT(near, 300);  // the sample reaches into the band
+  EXPECT_EQ(wrong, 0) << "of " << checked;
 }
 
 TEST(Stl2SdfAccuracy, BladeVolumeWithinOnePercentAtResolution256) {
