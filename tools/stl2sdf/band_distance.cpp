@@ -95,6 +95,7 @@ struct PreparedTriangle {
 
 struct TileScratch {
   std::vector<double> distance2 = std::vector<double>(kTileVoxels);
+  std::vector<double> distance = std::vector<double>(kTileVoxels);  // sqrt of distance2
   std::vector<std::int32_t> closest = std::vector<std::int32_t>(kTileVoxels);
 };
 
@@ -180,6 +181,7 @@ BandDistance band_distance(const std::vector<std::array<double, 3>>& points,
     for (std::size_t tile = r.begin(); tile != r.end(); ++tile) {
       const openvdb::Coord origin = tile_origin(bins[tile_begin[tile]].first);
       std::fill(buffer.distance2.begin(), buffer.distance2.end(), band2);
+      std::fill(buffer.distance.begin(), buffer.distance.end(), band);
       std::fill(buffer.closest.begin(), buffer.closest.end(), -1);
       for (std::size_t b = tile_begin[tile]; b < tile_begin[tile + 1]; ++b) {
         const std::uint32_t t = bins[b].second;
@@ -196,6 +198,12 @@ BandDistance band_distance(const std::vector<std::array<double, 3>>& points,
           if (std::abs(n[a]) > std::abs(n[row])) row = a;
         const int u = (row + 1) % 3, v = (row + 2) % 3;
         const double plane = dot(n, tri.vertex[0]);
+        Vec centre;
+        for (int a = 0; a < 3; ++a)
+          centre[a] = (tri.vertex[0][a] + tri.vertex[1][a] + tri.vertex[2][a]) / 3.0;
+        double radius = 0;
+        for (const Vec& corner : tri.vertex) radius = std::max(radius, std::sqrt(dot(sub(corner, centre), sub(corner, centre))));
+        radius *= 1 + 1e-12;  // rounding must not make the bound exceed the distance
         for (int iu = lo[u]; iu <= hi[u]; ++iu)
           for (int iv = lo[v]; iv <= hi[v]; ++iv) {
             int first = lo[row], last = hi[row];
@@ -206,6 +214,14 @@ BandDistance band_distance(const std::vector<std::array<double, 3>>& points,
               first = std::max(first, static_cast<int>(std::ceil(std::min(a0, a1))));
               last = std::min(last, static_cast<int>(std::floor(std::max(a0, a1))));
             }
+            // Only voxels within BAND of the triangle's bounding sphere can be in
+            // its band: clip the row to that sphere as well.
+            const double du = iu - centre[u], dv = iv - centre[v];
+            const double chord2 = (band + radius) * (band + radius) - du * du - dv * dv;
+            if (chord2 < 0) continue;
+            const double half_chord = std::sqrt(chord2);
+            first = std::max(first, static_cast<int>(std::ceil(centre[row] - half_chord)));
+            last = std::min(last, static_cast<int>(std::floor(centre[row] + half_chord)));
             Vec p;
             p[u] = iu, p[v] = iv;
             for (int ir = first; ir <= last; ++ir) {
@@ -214,13 +230,19 @@ BandDistance band_distance(const std::vector<std::array<double, 3>>& points,
               const int y = (row == 1 ? ir : u == 1 ? iu : iv) - origin[1];
               const int z = (row == 2 ? ir : u == 2 ? iu : iv) - origin[2];
               const int cell = (x * kTile + y) * kTile + z;
+              // |p − centre| − radius bounds the distance from below: a voxel that
+              // already has a closer triangle is skipped for the price of a dot.
+              const Vec to_centre = sub(p, centre);
+              const double reach = buffer.distance[cell] + radius;
+              if (dot(to_centre, to_centre) >= reach * reach) continue;
+              ++evaluated;
               const double d2 = tri.distance2(p);
               if (d2 < buffer.distance2[cell]) {
                 buffer.distance2[cell] = d2;
+                buffer.distance[cell] = std::sqrt(d2);
                 buffer.closest[cell] = static_cast<std::int32_t>(t);
               }
             }
-            if (last >= first) evaluated += static_cast<std::uint64_t>(last - first + 1);
           }
       }
       // Leaves with at least one voxel in the band.
