@@ -152,7 +152,7 @@ FfdLattice::FfdLattice(std::array<int, 3> counts, Vec3 box_min, Vec3 box_max)
     if (counts[a] < 2 || counts[a] > kMaxCount)
       throw UsageError(std::string("lattice count ") + count_name[a] + " is " + std::to_string(counts[a]) +
                        "; it must be 2.." + std::to_string(kMaxCount) + " control points");
-    if (!std::isfinite(box_min[a]) || !std::isfinite(box_max[a]))
+    if (!std::isfinite(box_min[a]) || !std::isfinite(box_max[a]) || !std::isfinite(box_max[a] - box_min[a]))
       throw UsageError(std::string("box is not finite on ") + kAxisName[a]);
     if (!(box_min[a] < box_max[a]))
       throw UsageError(std::string("box is empty or inverted on ") + kAxisName[a] + ": min " + num(box_min[a]) +
@@ -162,8 +162,8 @@ FfdLattice::FfdLattice(std::array<int, 3> counts, Vec3 box_min, Vec3 box_max)
     binom1_[a] = binomial_row(counts[a] - 2);
   }
   disp_.assign(static_cast<std::size_t>(counts[0]) * counts[1] * counts[2], Vec3{0, 0, 0});
-  hull_lo_ = box_min_;
-  hull_hi_ = box_max_;
+  row_moved_.assign(static_cast<std::size_t>(counts[1]) * counts[2], 0);
+  recompute_bounds();
 }
 
 void FfdLattice::check_index(int i, int j, int k) const {
@@ -186,19 +186,40 @@ void FfdLattice::move(int i, int j, int k, const Vec3& displacement) {
     if (!std::isfinite(displacement[a]))
       throw UsageError(std::string("displacement D") + "XYZ"[a] + " is not finite");
   Vec3& d = disp_[index(i, j, k)];
+  const Vec3 old = d;
   const bool was_zero = d[0] == 0 && d[1] == 0 && d[2] == 0;
   for (int a = 0; a < 3; ++a) d[a] += displacement[a];
   const bool is_zero = d[0] == 0 && d[1] == 0 && d[2] == 0;
   moved_ += (was_zero && !is_zero) - (!was_zero && is_zero);
-  // The control points' bounds, from scratch (a move may also shrink them).
+  const Vec3* row = &disp_[index(0, j, k)];
+  row_moved_[k * counts_[1] + j] = std::any_of(row, row + counts_[0], [](const Vec3& e) {
+    return e[0] != 0 || e[1] != 0 || e[2] != 0;
+  });
+  // The control points' bounds: growing them suffices unless the point was on one
+  // (it may have been the only point there); then they are found again from scratch.
+  const Vec3 r = rest_point(i, j, k);
+  const Vec3 before{r[0] + old[0], r[1] + old[1], r[2] + old[2]};
+  bool on_bound = false;
+  for (int a = 0; a < 3; ++a) on_bound = on_bound || before[a] == hull_lo_[a] || before[a] == hull_hi_[a];
+  if (!on_bound) {
+    for (int a = 0; a < 3; ++a) {
+      hull_lo_[a] = std::min(hull_lo_[a], r[a] + d[a]);
+      hull_hi_[a] = std::max(hull_hi_[a], r[a] + d[a]);
+    }
+    return;
+  }
+  recompute_bounds();
+}
+
+void FfdLattice::recompute_bounds() {
   for (int a = 0; a < 3; ++a) {
     hull_lo_[a] = std::numeric_limits<double>::infinity();
     hull_hi_[a] = -hull_lo_[a];
   }
-  for (int kk = 0; kk < counts_[2]; ++kk)
-    for (int jj = 0; jj < counts_[1]; ++jj)
-      for (int ii = 0; ii < counts_[0]; ++ii) {
-        const Vec3 p = control_point(ii, jj, kk);
+  for (int k = 0; k < counts_[2]; ++k)
+    for (int j = 0; j < counts_[1]; ++j)
+      for (int i = 0; i < counts_[0]; ++i) {
+        const Vec3 p = control_point(i, j, k);
         for (int a = 0; a < 3; ++a) {
           hull_lo_[a] = std::min(hull_lo_[a], p[a]);
           hull_hi_[a] = std::max(hull_hi_[a], p[a]);
@@ -250,6 +271,7 @@ void FfdLattice::eval(const Vec3& u, Vec3& d, std::array<Vec3, 3>* du) const {
     for (int k = 0; k < nz; ++k) {
       double sj0 = 0, sj1 = 0, sj2 = 0;
       for (int j = 0; j < ny; ++j, p += nx) {
+        if (!row_moved_[k * ny + j]) continue;
         double si0 = 0, si1 = 0, si2 = 0;
         for (int i = 0; i < nx; ++i) {
           si0 += bu[i] * p[i][0];
@@ -272,26 +294,42 @@ void FfdLattice::eval(const Vec3& u, Vec3& d, std::array<Vec3, 3>* du) const {
   bernstein_with_derivative(nz - 1, u[2], binom1_[2].data(), bw, gw);
   Vec3 du0{0, 0, 0}, du1{0, 0, 0}, du2{0, 0, 0};
   for (int k = 0; k < nz; ++k) {
-    Vec3 t00{0, 0, 0}, t01{0, 0, 0}, t10{0, 0, 0};  // sums over j: B_j s0, B'_j s0, B_j s1
+    // Sums over j of B_j s0, B'_j s0 and B_j s1 (s0, s1: sums over i of B_i d, B'_i d).
+    double a0 = 0, a1 = 0, a2 = 0, b0 = 0, b1 = 0, b2 = 0, c0 = 0, c1 = 0, c2 = 0;
     for (int j = 0; j < ny; ++j, p += nx) {
-      Vec3 s0{0, 0, 0}, s1{0, 0, 0};  // sums over i: B_i d, B'_i d
-      for (int i = 0; i < nx; ++i)
-        for (int c = 0; c < 3; ++c) {
-          s0[c] += bu[i] * p[i][c];
-          s1[c] += gu[i] * p[i][c];
-        }
-      for (int c = 0; c < 3; ++c) {
-        t00[c] += bv[j] * s0[c];
-        t01[c] += gv[j] * s0[c];
-        t10[c] += bv[j] * s1[c];
+      if (!row_moved_[k * ny + j]) continue;
+      double s0 = 0, s1 = 0, s2 = 0, g0 = 0, g1 = 0, g2 = 0;
+      for (int i = 0; i < nx; ++i) {
+        const double x = p[i][0], y = p[i][1], z = p[i][2];
+        s0 += bu[i] * x;
+        s1 += bu[i] * y;
+        s2 += bu[i] * z;
+        g0 += gu[i] * x;
+        g1 += gu[i] * y;
+        g2 += gu[i] * z;
       }
+      a0 += bv[j] * s0;
+      a1 += bv[j] * s1;
+      a2 += bv[j] * s2;
+      b0 += gv[j] * s0;
+      b1 += gv[j] * s1;
+      b2 += gv[j] * s2;
+      c0 += bv[j] * g0;
+      c1 += bv[j] * g1;
+      c2 += bv[j] * g2;
     }
-    for (int c = 0; c < 3; ++c) {
-      d[c] += bw[k] * t00[c];
-      du0[c] += bw[k] * t10[c];
-      du1[c] += bw[k] * t01[c];
-      du2[c] += gw[k] * t00[c];
-    }
+    d[0] += bw[k] * a0;
+    d[1] += bw[k] * a1;
+    d[2] += bw[k] * a2;
+    du0[0] += bw[k] * c0;
+    du0[1] += bw[k] * c1;
+    du0[2] += bw[k] * c2;
+    du1[0] += bw[k] * b0;
+    du1[1] += bw[k] * b1;
+    du1[2] += bw[k] * b2;
+    du2[0] += gw[k] * a0;
+    du2[1] += gw[k] * a1;
+    du2[2] += gw[k] * a2;
   }
   (*du)[0] = du0;
   (*du)[1] = du1;
@@ -369,6 +407,10 @@ bool FfdLattice::inverse(const Vec3& y, Vec3& x, double tol, int* iterations) co
     if (iterations) *iterations = iters;
     return ok;
   };
+  if (!std::isfinite(y[0]) || !std::isfinite(y[1]) || !std::isfinite(y[2])) {
+    x = y;
+    return finish(false);
+  }
   const bool y_inside = inside_box(y);
   if (moved_ == 0) {
     x = y;
@@ -509,9 +551,9 @@ FfdLattice::FoldReport FfdLattice::check_folding() const {
   // Branch and bound over parameter boxes, smallest lower bound (min coefficient) first.
   // Corner coefficients are exact values of det J, so they give the best point found.
   const double margin = 1e-12 * scale;  // a coefficient above it is surely positive
-  const double gap = 1e-3 * scale;      // wanted accuracy of min_det
+  const double gap = 1e-3;              // wanted accuracy of min_det (det J is a volume ratio)
   const std::size_t work = root.v.size() * static_cast<std::size_t>(std::max({3 * l, 3 * m, 3 * n}));
-  const int max_pieces = static_cast<int>(std::min<std::size_t>(4000, std::max<std::size_t>(64, 200000000 / work)));
+  const int max_pieces = static_cast<int>(std::min<std::size_t>(4000, std::max<std::size_t>(8, 200000000 / work)));
   double best = std::numeric_limits<double>::infinity();
   Vec3 best_u{0.5, 0.5, 0.5};
   const auto consider = [&](const Tensor<double>& t, const Vec3& lo, const Vec3& hi) {

@@ -26,14 +26,15 @@ using Vec3 = std::array<double, 3>;  // same alias as other levelmesh headers de
 
 class FfdLattice {
  public:
-  static constexpr int kMaxCount = 64;  // control points per axis, at most
+  static constexpr int kMaxCount = 32;  // control points per axis, at most
 
   // Rest lattice, no displacement. UsageError when a count is < 2 or > kMaxCount, or the
   // box is non-finite, empty or inverted on some axis (needs box_min < box_max).
   FfdLattice(std::array<int, 3> counts, Vec3 box_min, Vec3 box_max);
 
   // Adds DISPLACEMENT (world units) to control point (I,J,K). UsageError when an index is
-  // out of range or a component is not finite. Cost O(control points) (bounds update).
+  // out of range or a component is not finite. O(1), or O(control points) when the
+  // point was on the bounds of the control points (they are found again).
   void move(int i, int j, int k, const Vec3& displacement);
   // Current displacement of (I,J,K); UsageError when out of range.
   const Vec3& displacement(int i, int j, int k) const;
@@ -54,9 +55,11 @@ class FfdLattice {
   //    positivity could not be proven within the work budget (conservative).
   //  - Branch and bound (smallest lower bound first) also locates the minimum:
   //    WHERE (world, in the box) is the point with the smallest det J found, MIN_DET
-  //    its value (within 1e-3 of the true minimum unless the budget ran out), and
+  //    its value (within 1e-3 of the true minimum unless the budget ran out; det J is
+  //    a volume ratio, 1 where nothing is deformed), and
   //    CONTROL_POINT the control point whose rest position is nearest to WHERE.
-  //  - Cost: milliseconds for 4x4x4, under about a second for 10x10x10.
+  //  - Cost grows as (L M N)^2: milliseconds for 4x4x4, about 0.05 s for 10x10x10,
+  //    0.5 s for 16x16x16 (a bounded number of subdivisions, fewer for large lattices).
   struct FoldReport {
     bool folds = false;                     // see above
     std::array<int, 3> control_point{};     // nearest control point (rest) to WHERE
@@ -69,10 +72,11 @@ class FfdLattice {
   //  - A preimage inside the box is preferred; when Y lies outside the box and no
   //    point of the box maps to it, X = Y (the map is the identity there): true.
   //  - Projected damped Newton inside the box from X0 = Y - d(Y) (Y clamped to the
-  //    box), then from the rest position of the control point nearest to Y.
+  //    box), then from the rest position of the control point whose deformed
+  //    position is nearest to Y.
   //  - Returns false when no preimage was found: Y inside the box but in a gap left by
   //    inward-moved boundary control points (no preimage exists), or no convergence
-  //    (near folds). X is then the best estimate (smallest residual).
+  //    (near folds), or Y not finite. X is then the best estimate (smallest residual).
   //  - With folds a point may have several preimages; one of them is returned.
   //  - ITERATIONS (optional) receives the number of Newton steps taken in total.
   bool inverse(const Vec3& y, Vec3& x, double tol, int* iterations = nullptr) const;
@@ -91,6 +95,8 @@ class FfdLattice {
   int index(int i, int j, int k) const { return (k * counts_[1] + j) * counts_[0] + i; }
   void check_index(int i, int j, int k) const;
   Vec3 rest_point(int i, int j, int k) const;
+  // hull_lo_, hull_hi_ from all control points.
+  void recompute_bounds();
   // Displacement D at box parameters U (in [0,1]^3); with DU (3 columns of dD/du_a,
   // as DU[a][c]) when DU is not null.
   void eval(const Vec3& u, Vec3& d, std::array<Vec3, 3>* du) const;
@@ -104,6 +110,7 @@ class FfdLattice {
   Vec3 box_min_, box_max_, size_;
   std::vector<Vec3> disp_;                  // displacement per control point, index()
   int moved_ = 0;                           // control points with a nonzero displacement
+  std::vector<char> row_moved_;             // per (j,k) row along i: any nonzero? (eval skips)
   Vec3 hull_lo_, hull_hi_;                  // bounds of the control points
   std::array<std::vector<double>, 3> binom_;   // C(deg, i) per axis
   std::array<std::vector<double>, 3> binom1_;  // C(deg - 1, i) per axis

@@ -43,6 +43,17 @@ std::string vec(const Vec3& v) { return num(v[0]) + "," + num(v[1]) + "," + num(
 
 [[noreturn]] void usage(const std::string& message) { throw UsageError("pattern: " + message); }
 
+// A valid example of field KEY, for messages.
+std::string example(const std::string& key) {
+  static const std::map<std::string, std::string> examples = {
+      {"count", "count=5"},          {"polyline", "polyline=0,0,0;10,0,0"},
+      {"arc", "arc=0,0,0;0,0,1;1,0,0;90"}, {"fit", "fit=0,0,0;1,1,0;2,1,0;3,0,0"},
+      {"degree", "degree=3"},        {"spacing", "spacing=ends"},
+      {"align", "align=tangent"},    {"margin", "margin=0.5"}};
+  const auto it = examples.find(key);
+  return it == examples.end() ? key + "=..." : it->second;
+}
+
 // ---- Parsing of field values -----------------------------------------------------
 
 // TEXT split at every SEP, empty pieces kept (so "1,,2" has an empty middle piece).
@@ -76,8 +87,8 @@ int parse_whole(const std::string& text, const std::string& field, long lo, long
   errno = 0;
   const long value = digits ? std::strtol(text.c_str(), nullptr, 10) : -1;
   if (!digits || errno == ERANGE || value < lo || value > hi)
-    usage(field + "=" + text + " is not a whole number " + std::to_string(lo) + ".." +
-          std::to_string(hi) + "; give e.g. " + field + "=" + std::to_string(lo + 1 <= hi ? lo + 1 : lo));
+    usage(field + "=" + text + " must be a whole number in " + std::to_string(lo) + ".." + std::to_string(hi) +
+          "; give e.g. " + example(field));
   return static_cast<int>(value);
 }
 
@@ -161,7 +172,7 @@ std::vector<Vec3> cheb_derivative_t(const std::vector<Vec3>& a) {
   const std::size_t n = a.size();
   if (n <= 1) return {Vec3{}};
   std::vector<Vec3> d(n + 1, Vec3{});
-  for (std::size_t k = n - 1; k >= 1; --k) d[k - 1] = add(d[k + 1], mul(a[k], 2.0 * k));
+  for (std::size_t k = n - 1; k >= 1; --k) d[k - 1] = add(d[k + 1], mul(a[k], 2.0 * static_cast<double>(k)));
   d[0] = mul(d[0], 0.5);
   d.resize(n - 1);
   for (auto& v : d) v = mul(v, 2.0);
@@ -179,21 +190,21 @@ struct Poly {
   double speed(double t) const { return norm(d1(t)); }
 };
 
+// Chebyshev basis T_0..T_{M-1} at u.
+void cheb_basis(double u, int m, double* out) {
+  out[0] = 1;
+  if (m > 1) out[1] = u;
+  for (int j = 2; j < m; ++j) out[j] = 2 * u * out[j - 1] - out[j - 2];
+}
+
 // Least-squares Chebyshev coefficients (degree DEGREE) of POINTS at parameters T.
 std::vector<Vec3> least_squares(const std::vector<Vec3>& points, const std::vector<double>& t, int degree) {
   const int k = static_cast<int>(points.size()), m = degree + 1;
   Eigen::MatrixXd a(k, m), p(k, 3);
+  std::vector<double> basis(m);
   for (int i = 0; i < k; ++i) {
-    const double u = 2 * t[i] - 1;
-    double prev = 1, cur = u;  // T_0, T_1, then the recurrence T_{j+1} = 2u T_j - T_{j-1}
-    a(i, 0) = 1;
-    if (m > 1) a(i, 1) = u;
-    for (int j = 2; j < m; ++j) {
-      const double next = 2 * u * cur - prev;
-      prev = cur;
-      cur = next;
-      a(i, j) = cur;
-    }
+    cheb_basis(2 * t[i] - 1, m, basis.data());
+    for (int j = 0; j < m; ++j) a(i, j) = basis[j];
     for (int c = 0; c < 3; ++c) p(i, c) = points[i][c];
   }
   Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(a);
@@ -215,14 +226,26 @@ double residual2(const std::vector<Vec3>& points, const std::vector<double>& t, 
   return sum;
 }
 
-// Fits pattern.points: chord-length parameters, then (when the fit is not an
-// interpolation) parameter correction: each interior t_i takes a Newton step towards
-// the foot of its point on the curve, the curve is refitted, while the residual falls.
-// If a correction would squeeze a parameter gap below a tenth of its chord-length
-// size (points that double back), the plain chord-length fit is kept.
+// True when every parameter gap is at least FRACTION of its chord-length gap.
+bool gaps_kept(const std::vector<double>& t, const std::vector<double>& chord_t, double fraction) {
+  for (std::size_t i = 0; i + 1 < t.size(); ++i)
+    if (!(t[i + 1] - t[i] >= fraction * (chord_t[i + 1] - chord_t[i]))) return false;
+  return true;
+}
+
+// Fits pattern.points: least squares at chord-length parameters (t_1 = 0, t_k = 1).
+// When that is not an interpolation and leaves a residual, the interior t_i are
+// optimised with the coefficients (damped Gauss-Newton, the parameters eliminated by
+// Schur complement, the coefficients re-solved by QR at each step). The optimised fit
+// is kept only when it passes through every point (RMS residual <= 1e-9 of the chord
+// length) without squeezing a parameter gap below a fifth of its chord-length size:
+// points taken from one polynomial curve of the degree give back that curve. For any
+// other points, free parameters let the curve loop between points, so the plain
+// chord-length fit is kept.
 void fit_curve(PatternSpec& pattern, double chord_total) {
   const auto& pts = pattern.points;
   const std::size_t k = pts.size();
+  const int m = pattern.degree + 1, n = 3 * m;
   std::vector<double> t(k, 0.0);
   for (std::size_t i = 1; i < k; ++i) t[i] = t[i - 1] + norm(sub(pts[i], pts[i - 1]));
   for (auto& ti : t) ti /= chord_total;
@@ -230,35 +253,76 @@ void fit_curve(PatternSpec& pattern, double chord_total) {
   const std::vector<double> chord_t = t;
   std::vector<Vec3> coeffs = least_squares(pts, t, pattern.degree);
   const std::vector<Vec3> chord_coeffs = coeffs;
-  bool squeezed = false;
-  if (k > static_cast<std::size_t>(pattern.degree) + 1) {
+  if (k > static_cast<std::size_t>(m)) {
     double res = residual2(pts, t, Poly(coeffs));
-    const double exact = 1e-30 * chord_total * chord_total * k;  // (1e-15 of the size)^2 per point
-    for (int iter = 0; iter < 1000 && res > exact; ++iter) {
+    const double size2 = chord_total * chord_total * static_cast<double>(k);
+    const double exact = 1e-30 * size2;  // RMS residual 1e-15 of the size: nothing left to gain
+    double lambda = 1e-3;                // Marquardt damping
+    std::vector<double> basis(m);
+    bool stalled = false;
+    for (int iter = 0; iter < 100 && res > exact && !stalled; ++iter) {
+      // Normal equations of the linearised problem in (coefficients, interior t).
       const Poly poly(coeffs);
-      std::vector<double> next = t;
-      for (std::size_t i = 1; i + 1 < k; ++i) {
-        const Vec3 e = sub(poly.at(t[i]), pts[i]), v = poly.d1(t[i]);
-        const double slope = dot(v, v) + dot(e, poly.d2(t[i]));
-        if (!(slope > 0)) continue;
-        const double ti = t[i] - dot(e, v) / slope;  // kept between the neighbours' midpoints
-        next[i] = std::clamp(ti, (t[i - 1] + t[i]) / 2, (t[i] + t[i + 1]) / 2);
+      Eigen::MatrixXd haa = Eigen::MatrixXd::Zero(n, n), hat = Eigen::MatrixXd::Zero(n, k);
+      Eigen::VectorXd ga = Eigen::VectorXd::Zero(n), htt = Eigen::VectorXd::Zero(k), gt = Eigen::VectorXd::Zero(k);
+      for (std::size_t i = 0; i < k; ++i) {
+        cheb_basis(2 * t[i] - 1, m, basis.data());
+        const Vec3 r = sub(poly.at(t[i]), pts[i]), v = poly.d1(t[i]);
+        const bool interior = i > 0 && i + 1 < k;
+        for (int c = 0; c < 3; ++c)
+          for (int j = 0; j < m; ++j) {
+            ga(c * m + j) += basis[j] * r[c];
+            for (int j2 = 0; j2 < m; ++j2) haa(c * m + j, c * m + j2) += basis[j] * basis[j2];
+            if (interior) hat(c * m + j, i) = basis[j] * v[c];
+          }
+        if (interior) {
+          htt(i) = dot(v, v);
+          gt(i) = dot(v, r);
+        }
       }
-      std::vector<Vec3> next_coeffs = least_squares(pts, next, pattern.degree);
-      const double next_res = residual2(pts, next, Poly(next_coeffs));
-      if (!(next_res < res * (1 - 1e-7))) break;  // no more progress worth having
-      for (std::size_t i = 0; i + 1 < k; ++i)
-        if (next[i + 1] - next[i] < 0.1 * (chord_t[i + 1] - chord_t[i])) squeezed = true;
-      if (squeezed) break;
-      t.swap(next);
-      coeffs.swap(next_coeffs);
-      res = next_res;
-      if (std::getenv("LM_PATTERN_DEBUG")) std::fprintf(stderr, "iter %d res %g\n", iter, res);
+      const double floor_t = 1e-12 * std::max(htt.maxCoeff(), 1e-300);
+      bool accepted = false;
+      while (!accepted && lambda < 1e12) {
+        Eigen::MatrixXd schur = haa;
+        for (int j = 0; j < n; ++j) schur(j, j) *= 1 + lambda;
+        Eigen::VectorXd rhs = -ga;
+        Eigen::VectorXd h(k);
+        for (std::size_t i = 1; i + 1 < k; ++i) {
+          h(i) = std::max(htt(i) * (1 + lambda), floor_t);
+          schur.noalias() -= hat.col(i) * hat.col(i).transpose() / h(i);
+          rhs += hat.col(i) * (gt(i) / h(i));
+        }
+        const Eigen::VectorXd da = schur.ldlt().solve(rhs);
+        std::vector<double> next = t;
+        bool ok = da.allFinite();
+        for (std::size_t i = 1; ok && i + 1 < k; ++i) {
+          next[i] = t[i] - (gt(i) + hat.col(i).dot(da)) / h(i);
+          ok = std::isfinite(next[i]);
+        }
+        std::vector<Vec3> next_coeffs;
+        double next_res = res;
+        if (ok && gaps_kept(next, chord_t, 0.1)) {
+          next_coeffs = least_squares(pts, next, pattern.degree);
+          next_res = residual2(pts, next, Poly(next_coeffs));
+        }
+        if (next_res < res) {
+          accepted = true;
+          stalled = res - next_res <= 1e-12 * res;  // converged, to a residual above zero
+          t.swap(next);
+          coeffs.swap(next_coeffs);
+          res = next_res;
+          lambda = std::max(lambda * 0.1, 1e-12);
+        } else {
+          lambda *= 10;
+        }
+      }
+      if (!accepted) break;
     }
-  }
-  if (squeezed) {  // the points double back: keep the plain chord-length fit
-    t = chord_t;
-    coeffs = chord_coeffs;
+    const double through = 1e-18 * size2;  // RMS residual 1e-9 of the size: through the points
+    if (!(res <= through) || !gaps_kept(t, chord_t, 0.2)) {
+      t = chord_t;
+      coeffs = chord_coeffs;
+    }
   }
   pattern.fit_params = t;
   pattern.fit_coefficients = coeffs;
@@ -274,7 +338,6 @@ void tabulate_fit(PatternSpec& pattern) {
   for (int i = 0; i < 4 * start; ++i) rough += integrate(speed, double(i) / (4 * start), double(i + 1) / (4 * start));
   const double tol = 1e-13 * rough;
   std::vector<std::pair<double, double>> panels;  // (end t, integral) in order
-  std::vector<double> t_list{0};
   // Depth-first refinement with an explicit stack, left halves first.
   struct Job { double a, b, whole; int depth; };
   for (int i = 0; i < start; ++i) {
@@ -503,7 +566,7 @@ PatternSpec parse_pattern(const std::string& spec) {
     if (std::find(known.begin(), known.end(), key) == known.end())
       usage("unknown field '" + key + "'; the fields are count, polyline, arc, fit, degree, spacing, align, margin");
     if (fields.count(key)) usage(key + "= is given twice; give each field once");
-    if (value.empty()) usage(key + "= has no value; give one, e.g. count=5");
+    if (value.empty()) usage(key + "= has no value; give one, e.g. " + example(key));
     fields[key] = value;
   }
 

@@ -17,9 +17,10 @@
 //   margin=M                   arc length trimmed from both ends first (0 <= M < length/2)
 // A 360-degree arc with spacing=ends puts the first and last copies at the same place.
 //
-// The fit starts from chord-length parameters t_i (t_1 = 0, t_k = 1) and, when k > D+1,
-// corrects the interior t_i (Hoschek) so each point's residual is normal to the curve:
-// points taken from any polynomial curve of degree <= D are then reproduced exactly.
+// The fit is least squares at chord-length parameters t_i (t_1 = 0, t_k = 1). When the
+// points lie on one polynomial curve of degree <= D (to 1e-9 of their size) but not at
+// its chord-length parameters (a parabola, say), the interior t_i are corrected so the
+// fit gives back that curve exactly; other points keep the plain chord-length fit.
 // Every error is a UsageError with a one-line message naming the field and the fix.
 #pragma once
 

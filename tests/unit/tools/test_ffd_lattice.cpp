@@ -204,6 +204,11 @@ TEST(FfdLattice, InverseFindsPreimagesOfPointsPushedOutOfTheBox) {
   const Vec3 z{0.02, 0.02, 1.05};
   ASSERT_TRUE(lat.inverse(z, x, 1e-12));
   EXPECT_EQ(x, z);
+  // Moving the point back shrinks the deformed bounds to the box again.
+  lat.move(1, 1, 2, {0, 0, -0.3});
+  lat.deformed_bounds(lo, hi);
+  EXPECT_EQ(lo, lat.box_min());
+  EXPECT_EQ(hi, lat.box_max());
 }
 
 TEST(FfdLattice, InverseReportsTheGapLeftByAnInwardBoundary) {
@@ -252,6 +257,32 @@ TEST(FfdLattice, InteriorPointPushedPastItsNeighbourFolds) {
   EXPECT_NEAR(report.min_det, -0.25, 1e-2);
 }
 
+TEST(FfdLattice, TrilinearLatticeFoldsWhenACornerCrossesTheBox) {
+  // 2x2x2 (trilinear) over [0,2]^3: corner (1,1,1) pulled to (c,c,c). At that corner
+  // det J = det of the edge vectors to its neighbours / 8, positive while the corner
+  // stays beyond their plane x+y+z = 4 (c > 4/3); c = 1 gives exactly -1/2.
+  FfdLattice lat({2, 2, 2}, {0, 0, 0}, {2, 2, 2});
+  lat.move(1, 1, 1, {-0.5, -0.5, -0.5});  // c = 1.5
+  auto report = lat.check_folding();
+  EXPECT_FALSE(report.folds);
+  EXPECT_GT(report.min_det, 0.0);
+  lat.move(1, 1, 1, {-0.5, -0.5, -0.5});  // c = 1
+  report = lat.check_folding();
+  EXPECT_TRUE(report.folds);
+  EXPECT_LE(report.min_det, -0.5 + 1e-3);
+  EXPECT_NEAR(det3(lat.jacobian({2, 2, 2})), -0.5, 1e-12);
+  EXPECT_EQ(report.control_point, (std::array<int, 3>{1, 1, 1}));
+  // The inverse of a folded map still terminates; what it returns maps onto Y.
+  std::mt19937 rng(9);
+  for (int n = 0; n < 200; ++n) {
+    const Vec3 y = random_in(rng, {-1, -1, -1}, {3, 3, 3});
+    Vec3 x;
+    if (lat.inverse(y, x, 1e-10)) {
+      EXPECT_LE(dist(lat.map(x), y), 1e-10);
+    }
+  }
+}
+
 TEST(FfdLattice, SmallMovesAndIdentityDoNotFold) {
   FfdLattice lat({3, 3, 3}, {0, 0, 0}, {1, 1, 1});
   auto report = lat.check_folding();
@@ -270,7 +301,7 @@ TEST(FfdLattice, FoldingVerdictAgreesWithDenseSampling) {
   // is positive; and small moves are proven fold-free.
   int folded = 0, clean = 0;
   for (int step = 0; step <= 30; ++step) {
-    const double amount = 0.1 * step;
+    const double amount = 0.2 * step;  // folds from about 4.05 on
     FfdLattice lat({4, 4, 3}, {0, 0, 0}, {1, 1, 1});
     lat.move(1, 2, 1, {amount, -0.3 * amount, 0.2 * amount});
     lat.move(2, 1, 1, {-0.2 * amount, 0.1 * amount, 0});
@@ -285,11 +316,10 @@ TEST(FfdLattice, FoldingVerdictAgreesWithDenseSampling) {
     if (!report.folds) {
       EXPECT_GT(sampled, 0.0) << "amount " << amount;
     }
-    if (report.folds && report.min_det <= 0) {
-      EXPECT_LE(det3(lat.jacobian(report.where)), 1e-9) << "amount " << amount;
-    }
-    if (amount <= 0.2) {
-      EXPECT_FALSE(report.folds) << "amount " << amount;
+    EXPECT_NEAR(det3(lat.jacobian(report.where)), report.min_det, 1e-9) << "amount " << amount;
+    EXPECT_LE(report.min_det, sampled + 1e-3) << "amount " << amount;  // min_det is accurate
+    if (amount <= 3.8) {
+      EXPECT_FALSE(report.folds) << "amount " << amount;  // sampled minimum >= 0.05
     }
     (report.folds ? folded : clean)++;
   }
@@ -330,7 +360,7 @@ TEST(FfdLattice, WildcardMovesAWholeLayer) {
 
 TEST(FfdLattice, ParsersAcceptGoodText) {
   EXPECT_EQ(parse_lattice_counts("4,4,3"), (std::array<int, 3>{4, 4, 3}));
-  EXPECT_EQ(parse_lattice_counts(" 2, 10 ,64"), (std::array<int, 3>{2, 10, 64}));
+  EXPECT_EQ(parse_lattice_counts(" 2, 10 ,32"), (std::array<int, 3>{2, 10, 32}));
   Vec3 lo, hi;
   parse_box("-1,0,2.5,1,1e1,3", lo, hi);
   EXPECT_EQ(lo, (Vec3{-1, 0, 2.5}));
@@ -341,7 +371,7 @@ TEST(FfdLattice, ParsersAcceptGoodText) {
 }
 
 TEST(FfdLattice, ParsersRefuseBadText) {
-  for (const char* text : {"4,4", "4,4,4,4", "4,1,3", "a,4,4", "4,4,", "4.5,4,4", "4,4,65", ""})
+  for (const char* text : {"4,4", "4,4,4,4", "4,1,3", "a,4,4", "4,4,", "4.5,4,4", "4,4,33", ""})
     EXPECT_THROW(parse_lattice_counts(text), UsageError) << text;
   Vec3 lo, hi;
   for (const char* text : {"0,0,0,1,1", "0,0,0,1,1,1,1", "1,0,0,0,1,1", "0,0,0,1,0,1", "0,0,nan,1,1,1",
@@ -362,6 +392,8 @@ TEST(FfdLattice, ParsersRefuseBadText) {
   EXPECT_THROW(FfdLattice({1, 3, 3}, {0, 0, 0}, {1, 1, 1}), UsageError);
   EXPECT_THROW(FfdLattice({3, 3, 3}, {0, 0, 0}, {1, 0, 1}), UsageError);
   EXPECT_THROW(FfdLattice({3, 3, 3}, {0, 0, 0}, {1, NAN, 1}), UsageError);
+  EXPECT_THROW(FfdLattice({3, 3, 3}, {-1e308, 0, 0}, {1e308, 1, 1}), UsageError);
+  EXPECT_THROW(FfdLattice({3, 33, 3}, {0, 0, 0}, {1, 1, 1}), UsageError);
   EXPECT_THROW(lat.move(0, 3, 0, {0, 0, 0}), UsageError);
   EXPECT_THROW(lat.move(0, 0, 0, {0, INFINITY, 0}), UsageError);
   EXPECT_THROW(lat.displacement(0, 0, -1), UsageError);

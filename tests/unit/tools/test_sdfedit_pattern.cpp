@@ -279,18 +279,47 @@ TEST(SdfeditPattern, QuadraticFitThroughSixParabolaPointsIsExact) {
     EXPECT_NEAR(primitive(frames[i].origin[0]) - primitive(us.front()), exact * i / 8, 1e-9 * exact);
 }
 
-TEST(SdfeditPattern, FitLeastSquaresOnNoisyPointsIsSmoothAndOrdered) {
-  // More points than the cubic can interpolate: a least-squares fit whose copies stay
-  // close to the points and come in curve order.
+TEST(SdfeditPattern, CubicFitThroughSevenPointsOfATwistedCubicIsExact) {
+  std::vector<Vec3> pts;
+  std::string spec = "count=5 fit=";
+  for (double u : {-0.8, -0.5, 0.1, 0.3, 0.7, 1.0, 1.4}) {
+    pts.push_back({u, u * u, u * u * u});
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "%s%.17g,%.17g,%.17g", pts.size() > 1 ? ";" : "", u, u * u, u * u * u);
+    spec += buf;
+  }
+  const auto p = parse_pattern(spec);
+  EXPECT_EQ(p.degree, 3);
+  for (const auto& q : pts) EXPECT_LT(distance_to_curve(p, q), 1e-9);
+  Vec3 c, t;
+  for (int i = 0; i <= 50; ++i) {  // on the twisted cubic: y = x^2, z = x^3
+    curve_point(p, i / 50.0, c, t);
+    EXPECT_NEAR(c[1], c[0] * c[0], 1e-9);
+    EXPECT_NEAR(c[2], c[0] * c[0] * c[0], 1e-9);
+  }
+}
+
+TEST(SdfeditPattern, FitOfNoisyPointsIsPlainChordLengthLeastSquares) {
+  // More points than the cubic can interpolate and not on one cubic: the fit keeps
+  // chord-length parameters, stays close to the points and in curve order.
+  const std::vector<Vec3> pts = {{0, 0, 0},    {1, 0.52, 0},     {2, 0.79, 0.01},
+                                 {3, 1.02, 0}, {4, 1.21, -0.01}, {5, 1.40, 0}};
   const auto p = parse_pattern("count=6 fit=0,0,0;1,0.52,0;2,0.79,0.01;3,1.02,0;4,1.21,-0.01;5,1.40,0");
   EXPECT_EQ(p.degree, 3);
-  for (const auto& q : p.points) EXPECT_LT(distance_to_curve(p, q), 0.02);
+  double chord = 0;
+  std::vector<double> t = {0};
+  for (std::size_t i = 1; i < pts.size(); ++i) t.push_back(chord += dist(pts[i], pts[i - 1]));
+  ASSERT_EQ(p.fit_params.size(), pts.size());
+  for (std::size_t i = 0; i < pts.size(); ++i) EXPECT_NEAR(p.fit_params[i], t[i] / chord, 1e-15);
+  EXPECT_GT(curve_length(p), 0.95 * chord);
+  EXPECT_LT(curve_length(p), 1.05 * chord);
+  for (const auto& q : pts) EXPECT_LT(distance_to_curve(p, q), 0.05);
   const auto frames = pattern_frames(p);
   ASSERT_EQ(frames.size(), 6u);
   for (std::size_t i = 0; i + 1 < frames.size(); ++i) EXPECT_LT(frames[i].origin[0], frames[i + 1].origin[0]);
   for (const auto& f : frames) {
     expect_rotation(f.rotation);
-    EXPECT_GT(column(f, 2)[0], 0.5);  // tangents point along the curve, +x
+    EXPECT_GT(column(f, 2)[0], 0.4);  // tangents point along the curve, +x
   }
 }
 

@@ -4,9 +4,12 @@
 // placement, bounds, and the refusal of every malformed spec with a one-line message.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "libcommon/errors.hpp"
