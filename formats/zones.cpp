@@ -1,5 +1,7 @@
 #include "formats/zones.hpp"
 
+#include <cctype>
+
 #include <algorithm>
 #include <nlohmann/json.hpp>
 
@@ -109,6 +111,24 @@ SurfaceSpec parse_surface_spec(const std::string& spec) {
                        "' is not a FLUENT type; use e.g. wall, velocity-inlet, pressure-outlet, symmetry");
   }
   return s;
+}
+
+std::string sanitized_zone_name(const std::string& name) {
+  std::string s = name;
+  for (char& c : s)
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '.' || c == '-')) c = '_';
+  return s;
+}
+
+std::string zone_name_from_path(const std::string& path) {
+  if (path.empty() || path == "-") return "wall";
+  std::string stem = path.substr(path.find_last_of('/') + 1);
+  for (const char* ext : {".gz", ".stl", ".STL", ".obj", ".OBJ", ".vdb"}) {
+    const std::string e = ext;
+    if (stem.size() > e.size() && stem.compare(stem.size() - e.size(), e.size(), e) == 0)
+      stem.resize(stem.size() - e.size());
+  }
+  return stem.empty() ? std::string("wall") : sanitized_zone_name(stem);
 }
 
 }  // namespace lm

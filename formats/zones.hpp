@@ -24,6 +24,13 @@ const std::vector<std::string>& fluent_bc_types();
 // True when NAME uses only the characters FLUENT and OpenFOAM accept.
 bool is_safe_zone_name(const std::string& name);
 
+// NAME with every character FLUENT and OpenFOAM refuse replaced by '_'.
+std::string sanitized_zone_name(const std::string& name);
+
+// "parts/Blade v2.stl.gz" -> "Blade_v2": the zone a file's surface gets when
+// nothing else names it (".gz", ".stl", ".obj", ".vdb" stripped; "-": "wall").
+std::string zone_name_from_path(const std::string& path);
+
 class ZoneTable {
  public:
   // Id of the zone called NAME, adding it (with BC_TYPE) when new. A known name

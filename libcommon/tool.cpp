@@ -96,6 +96,24 @@ void Tool::option(const std::string& names, std::vector<std::string>& values,
   impl_->row(names, "text, repeatable", "", "", help);
 }
 
+void Tool::ordered(const std::string& names, OrderedEvents& events, const std::string& value_kind,
+                   const std::string& help) {
+  const auto dashes = names.rfind("--");
+  const std::string key = names.substr(dashes == std::string::npos ? 0 : dashes + 2);
+  CLI::Option* o = nullptr;
+  if (value_kind.empty()) {
+    o = impl_->app.add_flag_callback(names, [&events, key]() { events.emplace_back(key, ""); }, help);
+  } else {
+    o = impl_->app.add_option_function<std::string>(
+        names, [&events, key](const std::string& v) { events.emplace_back(key, v); }, help);
+    o->allow_extra_args(false);
+  }
+  // Fire at each use, in order, rather than once after parsing.
+  o->trigger_on_parse()->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+  impl_->row(names, value_kind.empty() ? "flag, repeatable, in order" : value_kind + ", repeatable, in order",
+             "", "", help);
+}
+
 void Tool::choice(const std::string& names, std::string& value,
                   const std::vector<std::string>& choices, const std::string& help) {
   impl_->app.add_option(names, value, help)->check(CLI::IsMember(choices))->capture_default_str();

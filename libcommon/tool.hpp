@@ -16,6 +16,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "libcommon/report.hpp"
@@ -51,6 +52,14 @@ class Tool {
               const std::string& unit = "");
   // Repeatable option (each use appends one value).
   void option(const std::string& names, std::vector<std::string>& values, const std::string& help);
+  // Ordered options: each use appends {long name without "--", value} to EVENTS
+  // in command-line order, so options bound to one EVENTS vector keep their
+  // interleaving (sdfedit's "--subtract A --offset 1 --union B" is a sequence).
+  // VALUE_KIND names the value in --help ("tool spec", "world units"); empty
+  // makes the option a flag whose value is "".
+  using OrderedEvents = std::vector<std::pair<std::string, std::string>>;
+  void ordered(const std::string& names, OrderedEvents& events, const std::string& value_kind,
+               const std::string& help);
   // A string option restricted to a set of choices.
   void choice(const std::string& names, std::string& value, const std::vector<std::string>& choices,
               const std::string& help);

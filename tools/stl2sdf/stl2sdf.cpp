@@ -17,27 +17,6 @@
 namespace lm {
 namespace {
 
-// NAME with every character FLUENT and OpenFOAM refuse replaced by '_'.
-std::string sanitized_zone(const std::string& name) {
-  std::string s = name;
-  for (char& c : s)
-    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '.' || c == '-')) c = '_';
-  return s;
-}
-
-// "parts/Blade v2.stl.gz" -> "Blade_v2": the zone a file's triangles get when
-// neither the command line nor the file names one.
-std::string zone_from_path(const std::string& path) {
-  if (is_std_stream(path)) return "wall";
-  std::string stem = path.substr(path.find_last_of('/') + 1);
-  for (const char* ext : {".gz", ".stl", ".STL", ".obj", ".OBJ"}) {
-    const std::string e = ext;
-    if (stem.size() > e.size() && stem.compare(stem.size() - e.size(), e.size(), e) == 0)
-      stem.resize(stem.size() - e.size());
-  }
-  return stem.empty() ? std::string("wall") : sanitized_zone(stem);
-}
-
 }  // namespace
 
 void declare_stl2sdf_options(Tool& tool, Stl2SdfOptions& o) {
@@ -82,7 +61,7 @@ int run_stl2sdf(const Stl2SdfOptions& o, RunContext& ctx) {
     const std::string bytes = read_input_bytes(spec.path);
     provenance.add_input(spec.path, bytes);
     SurfaceReadOptions ro;
-    ro.default_zone = zone_from_path(spec.path);
+    ro.default_zone = zone_name_from_path(spec.path);
     const Surface s = read_surface_from_bytes(bytes, display_name(spec.path), ro);
     if (o.check_input) {
       checks.push_back(check_input(s, display_name(spec.path)));
@@ -91,7 +70,7 @@ int run_stl2sdf(const Stl2SdfOptions& o, RunContext& ctx) {
 
     std::vector<std::int32_t> zone_of_local(s.zone_names.size());
     for (std::size_t z = 0; z < s.zone_names.size(); ++z)
-      zone_of_local[z] = zones.add(spec.zone.empty() ? sanitized_zone(s.zone_names[z]) : spec.zone,
+      zone_of_local[z] = zones.add(spec.zone.empty() ? sanitized_zone_name(s.zone_names[z]) : spec.zone,
                                    spec.bc_type);
     const auto base = static_cast<std::uint32_t>(all.vertices.size());
     all.vertices.insert(all.vertices.end(), s.vertices.begin(), s.vertices.end());
