@@ -253,19 +253,21 @@ void set_block_tile(SdfFile& file, const Coord& origin, bool inside, float backg
   file.zone->tree().addTile(1, origin, -1, false);
 }
 
-// Re-distances the band voxels of BLOCKS: exact distance to the zero isosurface
-// (at ISOVALUE) of the field around them, signed by φ − ISOVALUE; each voxel takes
-// the zone of its closest isosurface triangle. Returns voxels set.
-std::uint64_t redistance(SdfFile& file, const std::vector<Coord>& blocks, float isovalue,
+// Re-distances the voxels of BLOCKS: φ = ±(exact distance to the zero isosurface of
+// the field around them) − SHIFT, signed as φ was, computed out to REACH voxels
+// (at least the band, plus |SHIFT| for an offset); voxels that end within the band
+// are active. Each takes the zone of its closest isosurface triangle. Returns the
+// number of active voxels set.
+std::uint64_t redistance(SdfFile& file, const std::vector<Coord>& blocks, double reach, float shift,
                          EditStats& stats) {
   if (blocks.empty()) return 0;
   const float background = file.surface->background();
   const double voxel = file.voxel_size();
-  const double band = background / voxel;
+  const float isovalue = 0.0f;
   // The isosurface is needed within BAND (+1 for marching cubes) of the blocks;
   // triangles from a copy of the field 2 rings of blocks wider are trusted one ring
   // in (the copy's edge makes a false surface of its own).
-  const int trusted_rings = static_cast<int>(std::ceil((band + 1) / kBlock));
+  const int trusted_rings = static_cast<int>(std::ceil((reach + 1) / kBlock));
   auto dilate = [&](const BlockSet& in, int rings) {
     BlockSet out;
     for (const Coord& b : in)
@@ -337,7 +339,7 @@ std::uint64_t redistance(SdfFile& file, const std::vector<Coord>& blocks, float 
   }
 
   BandDistance exact;
-  if (!iso.triangles.empty()) exact = band_distance(iso.vertices, iso.triangles, band, voxel);
+  if (!iso.triangles.empty()) exact = band_distance(iso.vertices, iso.triangles, reach, voxel);
   std::vector<BlockResult> results(blocks.size());
   std::uint64_t set = 0;
   {
@@ -358,16 +360,17 @@ std::uint64_t redistance(SdfFile& file, const std::vector<Coord>& blocks, float 
         const bool inside = old < isovalue;
         float d = 0;
         const bool near = dacc && dacc->probeValue(c, d);
-        r.active[i] = near;
-        if (near) {
-          r.value[i] = inside ? -d : d;
+        const float v = near ? (inside ? -d : d) - shift : (inside ? -background : background);
+        r.active[i] = near && std::abs(v) < background;
+        if (r.active[i]) {
+          r.value[i] = v;
           const std::int32_t tri = cacc->getValue(c);
           const std::int32_t z = tri >= 0 ? triangle_zone[static_cast<std::size_t>(tri)] : -1;
           r.zone[i] = z >= 0 ? z : zacc.getValue(c);
           if (r.zone[i] < 0) r.zone[i] = 0;
           ++set;
         } else {
-          r.value[i] = inside ? -background : background;
+          r.value[i] = v < 0 ? -background : background;
           r.zone[i] = -1;
         }
       }
@@ -503,15 +506,18 @@ EditStats csg(SdfFile& file, const EditOperation& op, std::int32_t tool_zone, Pr
     changed.push_back(r->origin);
   }
   stats.blocks_changed = changed.size();
-  stats.voxels_redistanced = redistance(file, changed, 0.0f, stats);
+  stats.voxels_redistanced = redistance(file, changed, background / file.voxel_size(), 0.0f, stats);
   return stats;
 }
 
-EditStats rebuild(SdfFile& file, float isovalue) {
+// Re-distances the whole band, moved outwards by SHIFT (world units; an offset).
+EditStats rebuild(SdfFile& file, double shift) {
   EditStats stats;
-  const std::vector<Coord> blocks = band_blocks(*file.surface, 1);
+  const double voxel = file.voxel_size();
+  const double reach = file.surface->background() / voxel + std::abs(shift) / voxel;
+  const std::vector<Coord> blocks = band_blocks(*file.surface, 1 + static_cast<int>(std::ceil(std::abs(shift) / voxel / kBlock)));
   stats.blocks_changed = blocks.size();
-  stats.voxels_redistanced = redistance(file, blocks, isovalue, stats);
+  stats.voxels_redistanced = redistance(file, blocks, reach, static_cast<float>(shift), stats);
   return stats;
 }
 
@@ -521,36 +527,25 @@ EditStats apply_edit(SdfFile& file, const EditOperation& op, std::int32_t tool_z
   check_transform(file);
   log::Stopwatch clock;
   EditStats stats;
-  const float background = file.surface->background();
   switch (op.kind) {
     case EditKind::Union:
     case EditKind::Subtract:
     case EditKind::Intersect:
       stats = csg(file, op, tool_zone, provenance);
       break;
-    case EditKind::Offset: {
-      // Each step moves the surface by less than the band, so the new surface is
-      // still inside the band that marching cubes sees.
-      const double step_limit = background - 1.5 * file.voxel_size();
-      if (step_limit <= 0) throw UsageError(op.source + ": the band is too narrow to offset; rebuild it wider");
-      double left = op.offset;
-      while (std::abs(left) > 0) {
-        const double step = std::clamp(left, -step_limit, step_limit);
-        const EditStats s = rebuild(file, static_cast<float>(step));
-        stats.blocks_changed += s.blocks_changed, stats.voxels_redistanced += s.voxels_redistanced;
-        stats.triangles += s.triangles;
-        left -= step;
-      }
+    case EditKind::Offset:
+      // One extraction of the surface, distances computed |D| further out, then
+      // shifted: repeated re-extraction would shrink convex parts a little each time.
+      stats = rebuild(file, op.offset);
       break;
-    }
     case EditKind::Smooth: {
       openvdb::tools::LevelSetFilter<openvdb::FloatGrid> filter(*file.surface);
       for (int i = 0; i < op.iterations; ++i) filter.meanCurvature();
-      stats = rebuild(file, 0.0f);
+      stats = rebuild(file, 0.0);
       break;
     }
     case EditKind::Rebuild:
-      stats = rebuild(file, 0.0f);
+      stats = rebuild(file, 0.0);
       break;
   }
   // The zone grid mirrors the band exactly.

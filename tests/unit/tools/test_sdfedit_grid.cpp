@@ -1,0 +1,263 @@
+// sdfedit's engine on grids: analytic volumes, topology change, sealed cavities,
+// zones, |grad phi| after many edits, patterns, STL tools, offsets, misses.
+// References are exact formulas or computed here independently.
+#include <gtest/gtest.h>
+
+#include <openvdb/tools/LevelSetMeasure.h>
+#include <openvdb/tools/VolumeToMesh.h>
+
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <set>
+
+#include "formats/surface.hpp"
+#include "formats/vdb_file.hpp"
+#include "libcommon/errors.hpp"
+#include "tools/sdfedit/edit_grid.hpp"
+#include "tools/sdfedit/operations.hpp"
+
+using namespace lm;
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+// An empty field (everything outside) of the layout stl2sdf writes.
+SdfFile empty_field(double voxel, double band = 5) {
+  initialize_openvdb();
+  SdfFile f;
+  f.surface = openvdb::FloatGrid::create(static_cast<float>(band * voxel));
+  f.surface->setTransform(openvdb::math::Transform::createLinearTransform(voxel));
+  f.surface->setGridClass(openvdb::GRID_LEVEL_SET);
+  f.surface->setName("surface");
+  f.zone = openvdb::Int32Grid::create(-1);
+  f.zone->setTransform(f.surface->transform().copy());
+  f.zone->setName("zone");
+  return f;
+}
+
+EditStats edit(SdfFile& f, const std::string& name, const std::string& argument) {
+  const EditOperation op = parse_operation(name, argument, "test");
+  std::int32_t zone = -1;
+  if (op.is_csg()) zone = f.zones.add(tool_zone_name(op), op.tool.bc_type);
+  Provenance p;
+  return apply_edit(f, op, zone, p);
+}
+
+double volume(const SdfFile& f) {
+  openvdb::tools::LevelSetMeasure<openvdb::FloatGrid> m(*f.surface);
+  return m.volume(true);
+}
+
+float phi(const SdfFile& f, double x, double y, double z) {
+  const auto c = f.surface->transform().worldToIndexCellCentered(openvdb::Vec3d(x, y, z));
+  return f.surface->getConstAccessor().getValue(c);
+}
+
+// Euler characteristic V - E + F of the zero isosurface.
+long euler_characteristic(const SdfFile& f) {
+  std::vector<openvdb::Vec3s> points;
+  std::vector<openvdb::Vec3I> tris;
+  std::vector<openvdb::Vec4I> quads;
+  openvdb::tools::volumeToMesh(*f.surface, points, tris, quads, 0.0);
+  std::set<std::pair<unsigned, unsigned>> edges;
+  auto add = [&](unsigned a, unsigned b) { edges.insert({std::min(a, b), std::max(a, b)}); };
+  for (const auto& t : tris) add(t[0], t[1]), add(t[1], t[2]), add(t[2], t[0]);
+  for (const auto& q : quads) add(q[0], q[1]), add(q[1], q[2]), add(q[2], q[3]), add(q[3], q[0]);
+  std::set<unsigned> used;
+  for (const auto& e : edges) used.insert(e.first), used.insert(e.second);
+  return long(used.size()) - long(edges.size()) + long(tris.size() + quads.size());
+}
+
+}  // namespace
+
+TEST(SdfeditGrid, BoxMinusCylinderVolumeWithinOnePercent) {
+  SdfFile f = empty_field(2.0 / 128);
+  edit(f, "union", "box size=2,2,2 zone=part");
+  EXPECT_NEAR(volume(f), 8.0, 0.01 * 8.0);
+  edit(f, "subtract", "cylinder r=0.5 h=3 zone=hole");
+  const double exact = 8.0 - kPi * 0.25 * 2.0;
+  EXPECT_NEAR(volume(f), exact, 0.01 * exact);
+}
+
+TEST(SdfeditGrid, SphereUnionSphereVolumeWithinOnePercent) {
+  SdfFile f = empty_field(3.0 / 128);
+  edit(f, "union", "sphere r=1");
+  edit(f, "union", "sphere r=1 at=1,0,0");
+  const double lens = kPi * (4 * 1.0 + 1.0) * (2 * 1.0 - 1.0) * (2 * 1.0 - 1.0) / 12;
+  const double exact = 2 * 4.0 / 3 * kPi - lens;
+  EXPECT_NEAR(volume(f), exact, 0.01 * exact);
+}
+
+TEST(SdfeditGrid, BoxIntersectSphereVolumeWithinOnePercent) {
+  SdfFile f = empty_field(2.4 / 128);
+  edit(f, "union", "box size=2,2,2");
+  edit(f, "intersect", "sphere r=1.2");
+  const double r = 1.2, h = r - 1.0;
+  const double exact = 4.0 / 3 * kPi * r * r * r - 6 * kPi * h * h * (3 * r - h) / 3;
+  EXPECT_NEAR(volume(f), exact, 0.01 * exact);
+  EXPECT_GT(phi(f, 1.15, 1.15, 0), 0);  // the box's edge is cut away
+}
+
+TEST(SdfeditGrid, CylinderThroughPlateMakesAThroughHole) {
+  SdfFile f = empty_field(10.0 / 128);
+  edit(f, "union", "box size=10,10,2 zone=plate");
+  EXPECT_EQ(euler_characteristic(f), 2);
+  edit(f, "subtract", "cylinder r=1.5 h=4 zone=hole");
+  EXPECT_EQ(euler_characteristic(f), 0);  // a torus: genus 1
+  // Along the axis, outside from one end to the other.
+  for (double z = -3; z <= 3; z += 0.05) EXPECT_GT(phi(f, 0, 0, z), 0) << "z=" << z;
+  EXPECT_LT(phi(f, 3, 0, 0), 0);  // the plate itself is still there
+}
+
+TEST(SdfeditGrid, ToolWhollyInsideStaysASealedCavity) {
+  SdfFile f = empty_field(4.0 / 128);
+  edit(f, "union", "box size=4,4,4");
+  edit(f, "subtract", "sphere r=1 zone=cavity");
+  EXPECT_GT(phi(f, 0, 0, 0), 0);      // the cavity is empty
+  EXPECT_LT(phi(f, 1.5, 0, 0), 0);    // the wall between it and the outside is solid
+  EXPECT_LT(phi(f, 0, 0, -1.5), 0);
+  const double exact = 64 - 4.0 / 3 * kPi;
+  EXPECT_NEAR(volume(f), exact, 0.01 * exact);
+  EXPECT_EQ(euler_characteristic(f), 4);  // two spheres: the outside and the cavity
+}
+
+TEST(SdfeditGrid, HoleWallVoxelsTakeTheHoleZoneAndTheRestKeepThePart) {
+  SdfFile f = empty_field(10.0 / 128);
+  edit(f, "union", "box size=10,10,2 zone=plate");
+  edit(f, "subtract", "cylinder r=1.5 h=4 zone=hole:wall");
+  const std::int32_t plate = f.zones.find("plate")->id, hole = f.zones.find("hole")->id;
+  const double voxel = f.voxel_size();
+  auto zacc = f.zone->getConstAccessor();
+  std::uint64_t on_hole = 0, on_plate = 0, wrong = 0;
+  for (auto it = f.surface->cbeginValueOn(); it; ++it) {
+    const openvdb::Vec3d w = f.surface->indexToWorld(it.getCoord());
+    // Distances to the hole's wall (|z| <= 1, r = 1.5) and to the plate's faces (the
+    // top and bottom where r >= 1.5, and the four sides), each a piece of surface.
+    const double r = std::hypot(w[0], w[1]), over = std::max(0.0, std::abs(w[2]) - 1.0);
+    const double to_wall = std::hypot(r - 1.5, over);
+    const double to_cap = r >= 1.5 ? std::abs(std::abs(w[2]) - 1.0) : std::hypot(1.5 - r, std::abs(w[2]) - 1.0);
+    const double to_faces = std::min({to_cap, std::abs(std::abs(w[0]) - 5.0), std::abs(std::abs(w[1]) - 5.0)});
+    if (std::abs(to_wall - to_faces) < 1.5 * voxel) continue;  // near both: either is right
+    const std::int32_t z = zacc.getValue(it.getCoord());
+    if (to_wall < to_faces) {
+      ++on_hole;
+      wrong += z != hole;
+    } else if (to_faces < to_wall) {
+      ++on_plate;
+      wrong += z != plate;
+    }
+  }
+  EXPECT_GT(on_hole, 1000u);
+  EXPECT_GT(on_plate, 10000u);
+  EXPECT_EQ(wrong, 0u);
+}
+
+TEST(SdfeditGrid, BandStaysADistanceFieldAfterTenEdits) {
+  SdfFile f = empty_field(6.0 / 128);
+  edit(f, "union", "box size=4,4,2 round=0.2");
+  edit(f, "subtract", "cylinder r=0.4 h=3 at=1,1,0");
+  edit(f, "subtract", "cylinder r=0.3 h=6 at=0,0,0 axis=1,0,0");
+  edit(f, "union", "sphere r=0.8 at=-2,-2,1");
+  edit(f, "union", "capsule r=0.3 h=3 at=0,-2,1 axis=1,1,0");
+  edit(f, "subtract", "box size=1,1,1 at=2,-2,1 rotate=0,0,1,30");
+  edit(f, "union", "torus R=1 r=0.2 at=0,0,1.1");
+  edit(f, "subtract", "cone r1=0.5 r2=0.1 h=1 at=-1,1,1");
+  edit(f, "intersect", "halfspace at=0,0,1.2");
+  edit(f, "subtract", "sphere r=0.5 at=1.5,-0.5,-1");
+  EXPECT_LE(mean_eikonal_error(*f.surface), 0.05);
+
+  // Band voxels exactly where the surface is: every active voxel within the band of
+  // a zero crossing, none missing next to one.
+  const float background = f.surface->background();
+  auto acc = f.surface->getConstAccessor();
+  std::uint64_t crossings = 0, missing = 0;
+  for (auto it = f.surface->cbeginValueOn(); it; ++it) {
+    const openvdb::Coord c = it.getCoord();
+    for (int n = 0; n < 3; ++n) {
+      openvdb::Coord q = c;
+      q[n] += 1;
+      float v;
+      const bool on = acc.probeValue(q, v);
+      if ((v < 0) != (*it < 0)) {
+        ++crossings;
+        missing += !on;
+        EXPECT_LE(std::abs(*it), 1.01 * f.voxel_size());  // two voxels across a crossing
+      }
+    }
+    EXPECT_LT(std::abs(*it), background);
+  }
+  EXPECT_GT(crossings, 10000u);
+  EXPECT_EQ(missing, 0u);
+}
+
+TEST(SdfeditGrid, PatternMakesEveryCopy) {
+  SdfFile f = empty_field(12.0 / 128);
+  edit(f, "union", "box size=12,4,2 zone=plate");
+  const EditStats s = edit(f, "subtract", "cylinder r=0.4 h=3 zone=hole pattern count=5 polyline=-4,0,0;4,0,0 align=0,0,1");
+  EXPECT_EQ(s.copies, 5u);
+  for (int i = 0; i < 5; ++i) EXPECT_GT(phi(f, -4 + 2 * i, 0, 0), 0) << "hole " << i;
+  EXPECT_LT(phi(f, -3, 0, 0), 0);  // between holes
+  EXPECT_EQ(euler_characteristic(f), 2 - 2 * 5);
+}
+
+TEST(SdfeditGrid, StlToolCutsLikeTheSameAnalyticTool) {
+  // A 1 x 1 x 4 box as STL, cut through a plate, against the analytic box.
+  Surface s;
+  for (int i = 0; i < 8; ++i) s.vertices.push_back({i & 1 ? 0.5 : -0.5, i & 2 ? 0.5 : -0.5, i & 4 ? 2.0 : -2.0});
+  const std::uint32_t q[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4}, {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+  for (const auto& f : q) {
+    s.triangles.push_back({f[0], f[1], f[2]});
+    s.triangles.push_back({f[0], f[2], f[3]});
+  }
+  s.triangle_zone.assign(s.triangles.size(), 0);
+  s.zone_names = {"post"};
+  const std::string path = ::testing::TempDir() + "/sdfedit_post.stl";
+  {
+    std::ofstream out(path, std::ios::binary);
+    write_stl_binary(s, out, "post");
+  }
+
+  SdfFile a = empty_field(8.0 / 128), b = empty_field(8.0 / 128);
+  edit(a, "union", "box size=8,8,2");
+  edit(b, "union", "box size=8,8,2");
+  edit(a, "subtract", "stl " + path + " at=1,0,0 rotate=0,0,1,45");
+  edit(b, "subtract", "box size=1,1,4 at=1,0,0 rotate=0,0,1,45");
+  EXPECT_NEAR(volume(a), volume(b), 1e-3 * volume(b));
+  EXPECT_NE(a.zones.find("sdfedit_post"), nullptr);
+  EXPECT_GT(phi(a, 1, 0, 0), 0);
+}
+
+TEST(SdfeditGrid, OffsetGrowsAndShrinksBySphereRadius) {
+  SdfFile f = empty_field(3.0 / 128);
+  edit(f, "union", "sphere r=1");
+  edit(f, "offset", "0.2");
+  EXPECT_NEAR(volume(f), 4.0 / 3 * kPi * std::pow(1.2, 3), 0.01 * 4.0 / 3 * kPi * std::pow(1.2, 3));
+  edit(f, "offset", "-0.5");  // more than the band: several steps
+  EXPECT_NEAR(volume(f), 4.0 / 3 * kPi * std::pow(0.7, 3), 0.01 * 4.0 / 3 * kPi * std::pow(0.7, 3));
+  EXPECT_LE(mean_eikonal_error(*f.surface), 0.05);
+}
+
+TEST(SdfeditGrid, RebuildAndSmoothKeepADistanceField) {
+  SdfFile f = empty_field(3.0 / 128);
+  edit(f, "union", "box size=2,2,2");
+  const double before = volume(f);
+  edit(f, "rebuild", "");
+  EXPECT_NEAR(volume(f), before, 0.005 * before);
+  edit(f, "smooth", "3");
+  EXPECT_LT(volume(f), before);  // curvature flow rounds the edges off
+  EXPECT_GT(volume(f), 0.9 * before);
+  EXPECT_LE(mean_eikonal_error(*f.surface), 0.05);
+}
+
+TEST(SdfeditGrid, ToolThatMissesChangesNothing) {
+  SdfFile f = empty_field(2.0 / 64);
+  edit(f, "union", "sphere r=1");
+  const auto before = f.surface->activeVoxelCount();
+  const double v = volume(f);
+  const EditStats s = edit(f, "subtract", "sphere r=1 at=100,0,0");
+  EXPECT_TRUE(s.missed);
+  EXPECT_EQ(f.surface->activeVoxelCount(), before);
+  EXPECT_DOUBLE_EQ(volume(f), v);
+}
