@@ -71,6 +71,15 @@ Surface read_surface_from_bytes(const std::string& bytes, const std::string& dis
 // lm::ResourceError when the stream fails (e.g. disk full).
 void write_stl_binary(const Surface& surface, std::ostream& out, const std::string& header_text);
 
+// Writes SURFACE as ASCII STL, one "solid NAME" per zone (so read_surface gives the
+// zones back), coordinates with 9 significant digits (float precision, which is all
+// STL holds). Throws lm::ResourceError when the stream fails.
+void write_stl_ascii(const Surface& surface, std::ostream& out);
+
+// Writes SURFACE as Wavefront OBJ, one "g NAME" group per zone, coordinates that
+// round-trip doubles (%.17g). Throws lm::ResourceError when the stream fails.
+void write_obj(const Surface& surface, std::ostream& out);
+
 // Internals shared by formats/{stl,obj,surface_io}.cpp; not for use elsewhere.
 namespace detail {
 

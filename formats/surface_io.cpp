@@ -17,6 +17,8 @@
 #include <string_view>
 
 #include "formats/surface.hpp"
+
+#include <ostream>
 #include "libcommon/errors.hpp"
 
 namespace lm {
@@ -369,6 +371,79 @@ Surface read_surface_from_bytes(const std::string& bytes, const std::string& dis
                             "that the export finished");
   }
   return read_content(inflated, display_name, options);
+}
+
+namespace {
+
+// Triangle indices of each zone, in zone order (zones without triangles skipped).
+std::vector<std::vector<std::size_t>> triangles_by_zone(const Surface& surface) {
+  std::vector<std::vector<std::size_t>> by_zone(std::max<std::size_t>(surface.zone_names.size(), 1));
+  for (std::size_t t = 0; t < surface.triangles.size(); ++t) {
+    const std::size_t z = t < surface.triangle_zone.size() ? surface.triangle_zone[t] : 0;
+    if (z >= by_zone.size()) by_zone.resize(z + 1);
+    by_zone[z].push_back(t);
+  }
+  return by_zone;
+}
+
+std::string zone_label(const Surface& surface, std::size_t zone) {
+  return zone < surface.zone_names.size() && !surface.zone_names[zone].empty()
+             ? surface.zone_names[zone]
+             : "zone" + std::to_string(zone);
+}
+
+void check_stream(std::ostream& out, const char* what) {
+  if (!out) throw ResourceError(std::string(what) + ": writing failed (disk full?)");
+}
+
+}  // namespace
+
+void write_stl_ascii(const Surface& surface, std::ostream& out) {
+  const auto by_zone = triangles_by_zone(surface);
+  char line[256];
+  for (std::size_t z = 0; z < by_zone.size(); ++z) {
+    if (by_zone[z].empty()) continue;
+    const std::string name = zone_label(surface, z);
+    out << "solid " << name << "\n";
+    for (const std::size_t t : by_zone[z]) {
+      const auto& tri = surface.triangles[t];
+      const auto& a = surface.vertices.at(tri[0]);
+      const auto& b = surface.vertices.at(tri[1]);
+      const auto& c = surface.vertices.at(tri[2]);
+      const std::array<double, 3> u = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
+      const std::array<double, 3> v = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
+      std::array<double, 3> n = {u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]};
+      const double len = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+      for (double& x : n) x = len > 0 ? x / len : 0.0;
+      std::snprintf(line, sizeof line, "facet normal %.9g %.9g %.9g\n outer loop\n", n[0], n[1], n[2]);
+      out << line;
+      for (const auto* p : {&a, &b, &c}) {
+        std::snprintf(line, sizeof line, "  vertex %.9g %.9g %.9g\n", (*p)[0], (*p)[1], (*p)[2]);
+        out << line;
+      }
+      out << " endloop\nendfacet\n";
+    }
+    out << "endsolid " << name << "\n";
+  }
+  check_stream(out, "write_stl_ascii");
+}
+
+void write_obj(const Surface& surface, std::ostream& out) {
+  char line[256];
+  for (const auto& p : surface.vertices) {
+    std::snprintf(line, sizeof line, "v %.17g %.17g %.17g\n", p[0], p[1], p[2]);
+    out << line;
+  }
+  const auto by_zone = triangles_by_zone(surface);
+  for (std::size_t z = 0; z < by_zone.size(); ++z) {
+    if (by_zone[z].empty()) continue;
+    out << "g " << zone_label(surface, z) << "\n";
+    for (const std::size_t t : by_zone[z]) {
+      const auto& tri = surface.triangles[t];
+      out << "f " << tri[0] + 1 << ' ' << tri[1] + 1 << ' ' << tri[2] + 1 << "\n";
+    }
+  }
+  check_stream(out, "write_obj");
 }
 
 }  // namespace lm

@@ -28,8 +28,8 @@ using FloatTree = openvdb::FloatTree;
 using FloatLeaf = FloatTree::LeafNodeType;
 using ZoneLeaf = openvdb::Int32Tree::LeafNodeType;
 
-constexpr int kBlock = 8;  // the trees' leaf edge
-constexpr int kBlockVoxels = kBlock * kBlock * kBlock;
+constexpr int kBlock = kBlockEdge;
+static_assert(kBlock == FloatLeaf::DIM, "blocks are the trees' leaves");
 // A block's voxel centres lie within this many voxels of its centre.
 const double kHalfDiagonal = 0.5 * (kBlock - 1) * std::sqrt(3.0);
 
@@ -215,16 +215,13 @@ std::unique_ptr<ToolField> make_tool(const EditOperation& op, const SdfFile& fil
   return std::make_unique<AnalyticTool>(copies, file.surface->transform(), file.surface->background());
 }
 
-struct BlockResult {
-  Coord origin;
-  float value[kBlockVoxels];
-  std::int32_t zone[kBlockVoxels];
-  bool active[kBlockVoxels];
-};
 
 // Writes one recomputed block into the trees: a tile when nothing in it is in the
 // band (so untouched interiors stay sparse), else a leaf.
-void write_block(SdfFile& file, const BlockResult& r, float background) {
+}  // namespace
+
+void write_block(SdfFile& file, const BlockValues& r) {
+  const float background = file.surface->background();
   int active = 0, negative = 0;
   for (int i = 0; i < kBlockVoxels; ++i) active += r.active[i], negative += r.value[i] < 0;
   auto& surface = file.surface->tree();
@@ -248,7 +245,8 @@ void write_block(SdfFile& file, const BlockResult& r, float background) {
   }
 }
 
-void set_block_tile(SdfFile& file, const Coord& origin, bool inside, float background) {
+void write_block_tile(SdfFile& file, const Coord& origin, bool inside) {
+  const float background = file.surface->background();
   file.surface->tree().addTile(1, origin, inside ? -background : background, false);
   file.zone->tree().addTile(1, origin, -1, false);
 }
@@ -258,8 +256,8 @@ void set_block_tile(SdfFile& file, const Coord& origin, bool inside, float backg
 // (at least the band, plus |SHIFT| for an offset); voxels that end within the band
 // are active. Each takes the zone of its closest isosurface triangle. Returns the
 // number of active voxels set.
-std::uint64_t redistance(SdfFile& file, const std::vector<Coord>& blocks, double reach, float shift,
-                         EditStats& stats) {
+std::uint64_t redistance_blocks(SdfFile& file, const std::vector<Coord>& blocks, double reach,
+                                float shift, std::uint64_t* triangle_count) {
   if (blocks.empty()) return 0;
   const float background = file.surface->background();
   const double voxel = file.voxel_size();
@@ -316,7 +314,7 @@ std::uint64_t redistance(SdfFile& file, const std::vector<Coord>& blocks, double
       if (ok) iso.triangles.push_back(t);
     }
   }
-  stats.triangles += iso.triangles.size();
+  if (triangle_count) *triangle_count += iso.triangles.size();
 
   // Each triangle's zone: that of the band voxel nearest its centre.
   std::vector<std::int32_t> triangle_zone(iso.triangles.size(), -1);
@@ -340,7 +338,7 @@ std::uint64_t redistance(SdfFile& file, const std::vector<Coord>& blocks, double
 
   BandDistance exact;
   if (!iso.triangles.empty()) exact = band_distance(iso.vertices, iso.triangles, reach, voxel);
-  std::vector<BlockResult> results(blocks.size());
+  std::vector<BlockValues> results(blocks.size());
   std::uint64_t set = 0;
   {
     auto acc = file.surface->getConstAccessor();
@@ -352,7 +350,7 @@ std::uint64_t redistance(SdfFile& file, const std::vector<Coord>& blocks, double
       cacc = std::make_unique<openvdb::Int32Grid::ConstAccessor>(exact.closest->getConstAccessor());
     }
     for (std::size_t b = 0; b < blocks.size(); ++b) {
-      BlockResult& r = results[b];
+      BlockValues& r = results[b];
       r.origin = blocks[b];
       for (int i = 0; i < kBlockVoxels; ++i) {
         const Coord c = voxel_in_block(r.origin, i);
@@ -376,7 +374,7 @@ std::uint64_t redistance(SdfFile& file, const std::vector<Coord>& blocks, double
       }
     }
   }
-  for (const auto& r : results) write_block(file, r, background);
+  for (const auto& r : results) write_block(file, r);
   return set;
 }
 
@@ -397,7 +395,7 @@ std::vector<Coord> band_blocks(const openvdb::FloatGrid& grid, int rings) {
 
 // The engine places tools and copies blocks in index space, voxel (i,j,k) centred
 // at (i,j,k) * voxel: the layout stl2sdf writes.
-void check_transform(const SdfFile& file) {
+void check_plain_transform(const SdfFile& file) {
   const auto& t = file.surface->transform();
   const double dx = t.voxelSize()[0];
   const openvdb::Vec3d origin = t.indexToWorld(openvdb::Vec3d(0.0));
@@ -406,6 +404,8 @@ void check_transform(const SdfFile& file) {
     throw BadInputError("the field's transform is not a plain voxel scale (rotated or offset grid); "
                         "make the field with stl2sdf");
 }
+
+namespace {
 
 EditStats csg(SdfFile& file, const EditOperation& op, std::int32_t tool_zone, Provenance& provenance) {
   EditStats stats;
@@ -449,7 +449,7 @@ EditStats csg(SdfFile& file, const EditOperation& op, std::int32_t tool_zone, Pr
   // Decide every block in parallel (reads only), then write serially.
   enum Action : std::uint8_t { Keep, Outside, Inside, Voxels };
   std::vector<Action> action(origins.size(), Keep);
-  tbb::combinable<std::vector<std::unique_ptr<BlockResult>>> computed;
+  tbb::combinable<std::vector<std::unique_ptr<BlockValues>>> computed;
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, origins.size(), 16),
                     [&](const tbb::blocked_range<std::size_t>& range) {
     auto acc = file.surface->getConstAccessor();
@@ -476,7 +476,7 @@ EditStats csg(SdfFile& file, const EditOperation& op, std::int32_t tool_zone, Pr
           break;
       }
       action[b] = Voxels;
-      auto r = std::make_unique<BlockResult>();
+      auto r = std::make_unique<BlockValues>();
       r->origin = o;
       tool->block_values(o, tool_value);
       for (int i = 0; i < kBlockVoxels; ++i) {
@@ -493,20 +493,20 @@ EditStats csg(SdfFile& file, const EditOperation& op, std::int32_t tool_zone, Pr
       computed.local().push_back(std::move(r));
     }
   });
-  std::vector<std::unique_ptr<BlockResult>> results;
+  std::vector<std::unique_ptr<BlockValues>> results;
   computed.combine_each([&](auto& part) {
     for (auto& r : part) results.push_back(std::move(r));
   });
   std::sort(results.begin(), results.end(), [](const auto& a, const auto& b) { return a->origin < b->origin; });
   for (std::size_t b = 0; b < origins.size(); ++b)
-    if (action[b] == Outside || action[b] == Inside) set_block_tile(file, origins[b], action[b] == Inside, background);
+    if (action[b] == Outside || action[b] == Inside) write_block_tile(file, origins[b], action[b] == Inside);
   std::vector<Coord> changed;
   for (const auto& r : results) {
-    write_block(file, *r, background);
+    write_block(file, *r);
     changed.push_back(r->origin);
   }
   stats.blocks_changed = changed.size();
-  stats.voxels_redistanced = redistance(file, changed, background / file.voxel_size(), 0.0f, stats);
+  stats.voxels_redistanced = redistance_blocks(file, changed, background / file.voxel_size(), 0.0f, &stats.triangles);
   return stats;
 }
 
@@ -517,14 +517,14 @@ EditStats rebuild(SdfFile& file, double shift) {
   const double reach = file.surface->background() / voxel + std::abs(shift) / voxel;
   const std::vector<Coord> blocks = band_blocks(*file.surface, 1 + static_cast<int>(std::ceil(std::abs(shift) / voxel / kBlock)));
   stats.blocks_changed = blocks.size();
-  stats.voxels_redistanced = redistance(file, blocks, reach, static_cast<float>(shift), stats);
+  stats.voxels_redistanced = redistance_blocks(file, blocks, reach, static_cast<float>(shift), &stats.triangles);
   return stats;
 }
 
 }  // namespace
 
 EditStats apply_edit(SdfFile& file, const EditOperation& op, std::int32_t tool_zone, Provenance& provenance) {
-  check_transform(file);
+  check_plain_transform(file);
   log::Stopwatch clock;
   EditStats stats;
   switch (op.kind) {

@@ -16,6 +16,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "formats/vdb_file.hpp"
 #include "tools/sdfedit/operations.hpp"
@@ -38,6 +39,34 @@ struct EditStats {
 // not fit the band.
 EditStats apply_edit(SdfFile& file, const EditOperation& op, std::int32_t tool_zone,
                      Provenance& provenance);
+
+// Block-level primitives for engines that rebuild a field block by block (sdfedit's
+// CSG, ffd). A block is one 8³ leaf of the trees, named by its origin (multiples
+// of 8); voxel I of a block is at origin + (I >> 6, (I >> 3) & 7, I & 7).
+constexpr int kBlockEdge = 8;
+constexpr int kBlockVoxels = kBlockEdge * kBlockEdge * kBlockEdge;
+struct BlockValues {
+  openvdb::Coord origin;
+  float value[kBlockVoxels];         // φ; inactive voxels are set to ±background by sign
+  std::int32_t zone[kBlockVoxels];   // zone id of active voxels
+  bool active[kBlockVoxels];         // |φ| < background
+};
+// Writes BLOCK into FILE's grids: a tile when no voxel is active and all share a
+// sign (interiors stay sparse), else a leaf. Not thread-safe.
+void write_block(SdfFile& file, const BlockValues& block);
+// Makes the block at ORIGIN a tile, inside (−background) or outside.
+void write_block_tile(SdfFile& file, const openvdb::Coord& origin, bool inside);
+// Re-distances the voxels of BLOCKS (sorted origins): φ = ±(exact distance to the
+// zero isosurface of the field around them) − SHIFT, keeping φ's sign, computed out
+// to REACH voxels (the band, plus |SHIFT| for an offset). Each active voxel takes the
+// zone of its closest isosurface triangle. Returns the voxels left active; adds the
+// isosurface triangles used to *TRIANGLES when given.
+std::uint64_t redistance_blocks(SdfFile& file, const std::vector<openvdb::Coord>& blocks, double reach,
+                                float shift, std::uint64_t* triangles = nullptr);
+// Every block with band voxels, grown by RINGS blocks on each side, sorted.
+std::vector<openvdb::Coord> band_blocks(const openvdb::FloatGrid& grid, int rings);
+// Throws BadInputError unless FILE's voxel (i,j,k) is centred at (i,j,k) * voxel.
+void check_plain_transform(const SdfFile& file);
 
 // Mean of | |∇φ| − 1 | over the band's voxels whose six neighbours are in the band
 // too (central differences), for tests and reports.
