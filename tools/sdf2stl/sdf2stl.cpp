@@ -10,8 +10,29 @@
 #include "libcommon/errors.hpp"
 #include "libcommon/io.hpp"
 #include "libcommon/log.hpp"
+#include "tools/sdf2stl/isosurface.hpp"
 
 namespace lm {
+
+Surface isosurface(const openvdb::FloatGrid& grid, double isovalue, double adaptivity) {
+  std::vector<openvdb::Vec3s> points;
+  std::vector<openvdb::Vec3I> triangles;
+  std::vector<openvdb::Vec4I> quads;
+  openvdb::tools::volumeToMesh(grid, points, triangles, quads, isovalue, adaptivity);
+  Surface s;
+  s.zone_names = {"surface"};
+  s.vertices.reserve(points.size());
+  for (const auto& p : points) s.vertices.push_back({p[0], p[1], p[2]});
+  // OpenVDB's polygons wind clockwise seen from outside (inside negative);
+  // reverse them so normals point out of the solid.
+  for (const auto& t : triangles) s.triangles.push_back({t[2], t[1], t[0]});
+  for (const auto& q : quads) {
+    s.triangles.push_back({q[2], q[1], q[0]});
+    s.triangles.push_back({q[3], q[2], q[0]});
+  }
+  s.triangle_zone.assign(s.triangles.size(), 0);
+  return s;
+}
 
 void declare_sdf2stl_options(Tool& tool, Sdf2StlOptions& o) {
   tool.option("input", o.input, "Input .vdb ('-' is stdin)", "path");
@@ -32,23 +53,7 @@ int run_sdf2stl(const Sdf2StlOptions& o, RunContext& ctx) {
                      " lies outside the narrow band (|phi| < " + std::to_string(bg) +
                      "); choose a value inside it");
 
-  std::vector<openvdb::Vec3s> points;
-  std::vector<openvdb::Vec3I> triangles;
-  std::vector<openvdb::Vec4I> quads;
-  openvdb::tools::volumeToMesh(*file.surface, points, triangles, quads, o.isovalue, o.adaptivity);
-
-  Surface s;
-  s.zone_names = {"surface"};
-  s.vertices.reserve(points.size());
-  for (const auto& p : points) s.vertices.push_back({p[0], p[1], p[2]});
-  // OpenVDB's polygons wind clockwise seen from outside (inside negative);
-  // reverse them so STL normals point out of the solid.
-  for (const auto& t : triangles) s.triangles.push_back({t[2], t[1], t[0]});
-  for (const auto& q : quads) {
-    s.triangles.push_back({q[2], q[1], q[0]});
-    s.triangles.push_back({q[3], q[2], q[0]});
-  }
-  s.triangle_zone.assign(s.triangles.size(), 0);
+  const Surface s = isosurface(*file.surface, o.isovalue, o.adaptivity);
   if (s.triangles.empty())
     log::warning(display_name(o.input) + ": the field has no zero crossing; the STL is empty");
 

@@ -1,7 +1,6 @@
 #include "tools/sdfedit/edit_grid.hpp"
 
 #include <openvdb/tools/LevelSetFilter.h>
-#include <openvdb/tools/VolumeToMesh.h>
 #include <tbb/combinable.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
@@ -16,6 +15,7 @@
 #include "libcommon/errors.hpp"
 #include "libcommon/io.hpp"
 #include "libcommon/log.hpp"
+#include "tools/sdf2stl/isosurface.hpp"
 #include "tools/stl2sdf/band_distance.hpp"
 #include "tools/stl2sdf/mesh_to_sdf.hpp"
 
@@ -127,7 +127,9 @@ class AnalyticTool : public ToolField {
 };
 
 // A tool that is itself a level set in the object's index space (stl and vdb tools,
-// converted by stl2sdf's library at the object's voxel size, with a wider band).
+// converted by stl2sdf's library at the object's voxel size, or a field on the same
+// grid), with a band at least as wide as the object's: a block without a leaf is
+// then wholly beyond the band, on the side its tile value says.
 class GridTool : public ToolField {
  public:
   explicit GridTool(openvdb::FloatGrid::Ptr grid) : grid_(std::move(grid)) {}
@@ -160,26 +162,9 @@ std::unique_ptr<ToolField> surface_tool(const Surface& local, const std::vector<
       placed_surface.triangles.push_back({t[0] + base, t[1] + base, t[2] + base});
   }
   std::vector<std::int32_t> zones(placed_surface.triangles.size(), 0);
-  // A band wider than the object's, by a block, so the block test above is exact.
-  SdfFile tool = mesh_to_sdf(placed_surface, zones, {voxel, band_voxels + kBlock});
+  // The same band as the object's: a block without a leaf is then beyond the band.
+  SdfFile tool = mesh_to_sdf(placed_surface, zones, {voxel, band_voxels});
   return std::make_unique<GridTool>(tool.surface);
-}
-
-Surface surface_of_field(const openvdb::FloatGrid& grid) {
-  std::vector<openvdb::Vec3s> points;
-  std::vector<openvdb::Vec3I> triangles;
-  std::vector<openvdb::Vec4I> quads;
-  openvdb::tools::volumeToMesh(grid, points, triangles, quads, 0.0);
-  Surface s;
-  for (const auto& p : points) s.vertices.push_back({p[0], p[1], p[2]});
-  for (const auto& t : triangles) s.triangles.push_back({t[0], t[1], t[2]});
-  for (const auto& q : quads) {
-    s.triangles.push_back({q[0], q[1], q[2]});
-    s.triangles.push_back({q[0], q[2], q[3]});
-  }
-  s.triangle_zone.assign(s.triangles.size(), 0);
-  s.zone_names = {"wall"};
-  return s;
 }
 
 // The tool of a CSG operation, with every pattern copy placed.
@@ -205,7 +190,14 @@ std::unique_ptr<ToolField> make_tool(const EditOperation& op, const SdfFile& fil
       local = read_surface_from_bytes(bytes, display_name(op.tool.path), {});
     } else {
       const SdfFile tool_file = read_sdf_bytes(bytes, display_name(op.tool.path));
-      local = surface_of_field(*tool_file.surface);
+      // A field on the object's own grid, unmoved, is the tool as it is.
+      const bool same_grid = tool_file.surface->transform() == file.surface->transform() &&
+                             tool_file.surface->background() >= file.surface->background() &&
+                             !op.pattern && op.tool.placement.scale == 1 &&
+                             op.tool.placement.translation == Vec3{0, 0, 0} &&
+                             op.tool.placement.rotation == Placement().rotation;
+      if (same_grid) return std::make_unique<GridTool>(tool_file.surface);
+      local = isosurface(*tool_file.surface);
       if (local.triangles.empty())
         throw BadInputError(op.source + ": " + display_name(op.tool.path) +
                             " has no zero level set to use as a tool");
@@ -291,28 +283,21 @@ std::uint64_t redistance_blocks(SdfFile& file, const std::vector<Coord>& blocks,
       }
     }
   }
-  Surface iso;
+  // Index space; only triangles whose corners all lie in trusted blocks.
+  Surface iso = isosurface(*local, isovalue);
+  local.reset();
   {
-    std::vector<openvdb::Vec3s> points;
-    std::vector<openvdb::Vec3I> tris;
-    std::vector<openvdb::Vec4I> quads;
-    openvdb::tools::volumeToMesh(*local, points, tris, quads, isovalue);
-    local.reset();
-    std::vector<std::array<std::uint32_t, 3>> all;
-    for (const auto& t : tris) all.push_back({t[0], t[1], t[2]});
-    for (const auto& q : quads) {
-      all.push_back({q[0], q[1], q[2]});
-      all.push_back({q[0], q[2], q[3]});
-    }
-    for (const auto& p : points) iso.vertices.push_back({p[0] / voxel, p[1] / voxel, p[2] / voxel});
-    for (const auto& t : all) {
+    for (auto& p : iso.vertices) p = {p[0] / voxel, p[1] / voxel, p[2] / voxel};
+    std::vector<std::array<std::uint32_t, 3>> kept;
+    for (const auto& t : iso.triangles) {
       bool ok = true;
       for (int v = 0; v < 3 && ok; ++v) {
         const auto& p = iso.vertices[t[v]];
         ok = trusted.count(block_of(Coord::round(openvdb::Vec3d(p[0], p[1], p[2])))) > 0;
       }
-      if (ok) iso.triangles.push_back(t);
+      if (ok) kept.push_back(t);
     }
+    iso.triangles.swap(kept);
   }
   if (triangle_count) *triangle_count += iso.triangles.size();
 

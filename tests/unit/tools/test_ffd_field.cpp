@@ -11,36 +11,15 @@
 #include "tools/ffd/ffd.hpp"
 #include "tools/sdfedit/edit_grid.hpp"
 #include "tools/sdfedit/operations.hpp"
+#include "tests/unit/tools/fields.hpp"
 #include "tools/stl2sdf/mesh_to_sdf.hpp"
 
 using namespace lm;
+using lm::test::edit;
+using lm::test::empty_field;
+using lm::test::phi;
 
 namespace {
-
-SdfFile empty_field(double voxel, double band = 5) {
-  initialize_openvdb();
-  SdfFile f;
-  f.surface = openvdb::FloatGrid::create(static_cast<float>(band * voxel));
-  f.surface->setTransform(openvdb::math::Transform::createLinearTransform(voxel));
-  f.surface->setGridClass(openvdb::GRID_LEVEL_SET);
-  f.surface->setName("surface");
-  f.zone = openvdb::Int32Grid::create(-1);
-  f.zone->setTransform(f.surface->transform().copy());
-  f.zone->setName("zone");
-  return f;
-}
-
-void edit(SdfFile& f, const std::string& name, const std::string& argument) {
-  const EditOperation op = parse_operation(name, argument, "test");
-  const std::int32_t zone = op.is_csg() ? f.zones.add(tool_zone_name(op), op.tool.bc_type) : -1;
-  Provenance p;
-  apply_edit(f, op, zone, p);
-}
-
-float phi(const SdfFile& f, double x, double y, double z) {
-  const auto c = f.surface->transform().worldToIndexCellCentered(openvdb::Vec3d(x, y, z));
-  return f.surface->getConstAccessor().getValue(c);
-}
 
 // Where φ crosses zero along the z line through (x, y), searched downwards from z0
 // (linear interpolation between voxel centres).

@@ -16,43 +16,20 @@
 #include "libcommon/errors.hpp"
 #include "tools/sdfedit/edit_grid.hpp"
 #include "tools/sdfedit/operations.hpp"
+#include "tests/unit/tools/fields.hpp"
 
 using namespace lm;
+using lm::test::edit;
+using lm::test::empty_field;
+using lm::test::phi;
 
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-// An empty field (everything outside) of the layout stl2sdf writes.
-SdfFile empty_field(double voxel, double band = 5) {
-  initialize_openvdb();
-  SdfFile f;
-  f.surface = openvdb::FloatGrid::create(static_cast<float>(band * voxel));
-  f.surface->setTransform(openvdb::math::Transform::createLinearTransform(voxel));
-  f.surface->setGridClass(openvdb::GRID_LEVEL_SET);
-  f.surface->setName("surface");
-  f.zone = openvdb::Int32Grid::create(-1);
-  f.zone->setTransform(f.surface->transform().copy());
-  f.zone->setName("zone");
-  return f;
-}
-
-EditStats edit(SdfFile& f, const std::string& name, const std::string& argument) {
-  const EditOperation op = parse_operation(name, argument, "test");
-  std::int32_t zone = -1;
-  if (op.is_csg()) zone = f.zones.add(tool_zone_name(op), op.tool.bc_type);
-  Provenance p;
-  return apply_edit(f, op, zone, p);
-}
-
 double volume(const SdfFile& f) {
   openvdb::tools::LevelSetMeasure<openvdb::FloatGrid> m(*f.surface);
   return m.volume(true);
-}
-
-float phi(const SdfFile& f, double x, double y, double z) {
-  const auto c = f.surface->transform().worldToIndexCellCentered(openvdb::Vec3d(x, y, z));
-  return f.surface->getConstAccessor().getValue(c);
 }
 
 // Euler characteristic V - E + F of the zero isosurface.
