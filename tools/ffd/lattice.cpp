@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "libcommon/errors.hpp"
+#include "libcommon/numbers.hpp"
 
 namespace lm {
 namespace {
@@ -622,16 +623,6 @@ std::vector<std::string> split(const std::string& s, char sep) {
     if (end == std::string::npos) return out;
     start = end + 1;
   }
-}
-
-double parse_number(const std::string& field, const std::string& what) {
-  if (field.empty()) throw UsageError(what + " is empty; expected a number");
-  errno = 0;
-  char* end = nullptr;
-  const double v = std::strtod(field.c_str(), &end);
-  if (end != field.c_str() + field.size()) throw UsageError(what + " '" + field + "' is not a number");
-  if (!std::isfinite(v) || errno == ERANGE) throw UsageError(what + " '" + field + "' is not a finite number");
-  return v;
 }
 
 long parse_integer(const std::string& field, const std::string& what) {

@@ -7,6 +7,7 @@
 
 #include "formats/zones.hpp"
 #include "libcommon/errors.hpp"
+#include "libcommon/numbers.hpp"
 
 namespace lm {
 namespace {
@@ -19,13 +20,7 @@ std::string trim(const std::string& s) {
 }
 
 double parse_offset(const std::string& text) {
-  const std::string t = trim(text);
-  char* end = nullptr;
-  errno = 0;
-  const double v = std::strtod(t.c_str(), &end);
-  if (t.empty() || *end != '\0' || errno == ERANGE || !std::isfinite(v))
-    throw UsageError("offset: '" + t + "' is not a distance; give world units, e.g. offset 0.2");
-  return v;
+  return parse_number(trim(text), "offset: the distance (world units, e.g. offset 0.2)");
 }
 
 int parse_iterations(const std::string& text) {

@@ -13,6 +13,7 @@
 #include <utility>
 
 #include "libcommon/errors.hpp"
+#include "libcommon/numbers.hpp"
 
 namespace lm {
 namespace {
@@ -43,6 +44,15 @@ std::string vec(const Vec3& v) { return num(v[0]) + "," + num(v[1]) + "," + num(
 
 [[noreturn]] void usage(const std::string& message) { throw UsageError("pattern: " + message); }
 
+// libcommon's number parser, its messages prefixed like the rest of this file's.
+double pattern_number(const std::string& text, const std::string& where) {
+  try {
+    return lm::parse_number(text, where);
+  } catch (const UsageError& e) {
+    usage(e.what());
+  }
+}
+
 // A valid example of field KEY, for messages.
 std::string example(const std::string& key) {
   static const std::map<std::string, std::string> examples = {
@@ -68,17 +78,6 @@ std::vector<std::string> split(const std::string& text, char sep) {
   return out;
 }
 
-// A finite number filling all of TEXT; WHERE names it in the message.
-double parse_number(const std::string& text, const std::string& where) {
-  if (text.empty()) usage(where + " is missing a number; write plain decimals like 1.5 or -2e-3");
-  errno = 0;
-  char* end = nullptr;
-  const double value = std::strtod(text.c_str(), &end);
-  if (end != text.c_str() + text.size() || !std::isfinite(value))
-    usage(where + ": '" + text + "' is not a finite number; write plain decimals like 1.5 or -2e-3");
-  return value;  // underflow (ERANGE with a tiny result) is accepted as that tiny value
-}
-
 // A whole number LO..HI filling all of TEXT.
 int parse_whole(const std::string& text, const std::string& field, long lo, long hi) {
   const bool digits = !text.empty() && std::all_of(text.begin(), text.end(), [](char ch) {
@@ -98,7 +97,7 @@ Vec3 parse_vec(const std::string& text, const std::string& where) {
   if (parts.size() != 3)
     usage(where + " '" + text + "' has " + std::to_string(parts.size()) +
           " numbers; write exactly three, x,y,z");
-  return {parse_number(parts[0], where), parse_number(parts[1], where), parse_number(parts[2], where)};
+  return {pattern_number(parts[0], where), pattern_number(parts[1], where), pattern_number(parts[2], where)};
 }
 
 // "x,y,z;x,y,z;..." of field FIELD.
@@ -596,7 +595,7 @@ PatternSpec parse_pattern(const std::string& spec) {
     p.arc_centre = parse_vec(parts[0], "arc= centre");
     p.arc_normal = parse_vec(parts[1], "arc= normal");
     p.arc_start = parse_vec(parts[2], "arc= start point");
-    p.arc_degrees = parse_number(parts[3], "arc= degrees");
+    p.arc_degrees = pattern_number(parts[3], "arc= degrees");
   } else {
     p.curve = PatternCurve::Fit;
     p.points = parse_points(fields["fit"], "fit");
@@ -621,7 +620,7 @@ PatternSpec parse_pattern(const std::string& spec) {
       p.align_direction = parse_vec(a, "align=");
     }
   }
-  if (fields.count("margin")) p.margin = parse_number(fields["margin"], "margin=");
+  if (fields.count("margin")) p.margin = pattern_number(fields["margin"], "margin=");
   prepare_pattern(p);
   return p;
 }

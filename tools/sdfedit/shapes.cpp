@@ -10,19 +10,12 @@
 
 #include "formats/zones.hpp"
 #include "libcommon/errors.hpp"
+#include "libcommon/numbers.hpp"
 
 namespace lm {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-
-// TEXT made safe for a one-line message: control characters become '?', long text is cut.
-std::string shown(const std::string& text) {
-  std::string out;
-  for (unsigned char c : text) out += (std::isprint(c) ? static_cast<char>(c) : '?');
-  if (out.size() > 80) out = out.substr(0, 77) + "...";
-  return out;
-}
 
 std::string number_text(double v) {
   std::ostringstream os;
@@ -322,29 +315,6 @@ void ShapeSpec::bounds(double pad, Vec3& lo, Vec3& hi) const {
     hi[i] = placement.translation[i] + placement.scale * support(*this, u) + pad;
     lo[i] = placement.translation[i] - placement.scale * support(*this, v) - pad;
   }
-}
-
-std::vector<double> parse_number_list(const std::string& text, const std::string& what) {
-  if (text.empty()) throw UsageError(what + "= has no value; write numbers such as 0.5 or 1,2,3");
-  std::vector<double> out;
-  std::size_t start = 0;
-  while (true) {
-    const auto comma = text.find(',', start);
-    const std::string item = text.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
-    const std::string where = what + "=" + shown(text) + ": item " + std::to_string(out.size() + 1);
-    if (item.empty())
-      throw UsageError(where + " is empty; write comma-separated numbers without spaces (e.g. 1,2,3)");
-    char* end = nullptr;
-    const double v = std::strtod(item.c_str(), &end);
-    if (end != item.c_str() + item.size() || std::isspace(static_cast<unsigned char>(item[0])))
-      throw UsageError(where + " '" + shown(item) + "' is not a number; write e.g. 0.5, -2 or 1e-3");
-    if (!std::isfinite(v))
-      throw UsageError(where + " '" + shown(item) + "' is not a finite number; write a finite value such as 0.5");
-    out.push_back(v);
-    if (comma == std::string::npos) break;
-    start = comma + 1;
-  }
-  return out;
 }
 
 ShapeSpec parse_shape(const std::string& spec) {

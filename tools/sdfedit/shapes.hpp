@@ -31,6 +31,8 @@
 #include <string>
 #include <vector>
 
+#include "libcommon/numbers.hpp"
+
 namespace lm {
 
 using Vec3 = std::array<double, 3>;
@@ -87,9 +89,7 @@ struct ShapeSpec {
 // Parses one tool spec (syntax above) into a validated ShapeSpec. Throws UsageError.
 ShapeSpec parse_shape(const std::string& spec);
 
-// Splits "x,y,z" into its numbers (strtod, whole item, finite; at least one item).
-// WHAT names the field in messages, e.g. "cylinder: at". Throws UsageError.
-std::vector<double> parse_number_list(const std::string& text, const std::string& what);
+// (parse_number_list, for "x,y,z" fields, is in libcommon/numbers.hpp.)
 
 // A copy of SPEC moved by OUTER after its own placement:
 // x_world = outer.to_world(spec.placement.to_world(x_local)). Throws InternalError

@@ -476,7 +476,7 @@ TEST(SdfeditPattern, MalformedSpecsThrowOneLineUsageErrors) {
       {"count=3 polyline=0,0,0;1,0,nan", "finite"},
       {"count=3 polyline=0,0,0;1,0,inf", "finite"},
       {"count=3 polyline=0,0,0;1e400,0,0", "finite"},
-      {"count=3 polyline=0,0,0;1x,0,0", "finite"},
+      {"count=3 polyline=0,0,0;1x,0,0", "not a number"},
       {"count=3 polyline=0,0,0;1,,0", "number"},
       {"count=3 polyline=0,0,0;1,0,0;", "three"},
       {"count=3 arc=0,0,0;0,0,1;1,0,0", "arc"},

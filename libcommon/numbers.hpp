@@ -1,0 +1,22 @@
+// numbers.hpp — numbers from command-line and script text, checked the same way in
+// every tool: the whole text must be the number, and it must be finite.
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace lm {
+
+// One finite number filling all of TEXT (strtod syntax, no locale surprises).
+// WHAT names the field in the message, e.g. "cylinder: r". Throws UsageError.
+double parse_number(const std::string& text, const std::string& what);
+
+// Comma-separated finite numbers, at least one, no empty items ("1,2,3").
+// Throws UsageError naming WHAT and the offending item.
+std::vector<double> parse_number_list(const std::string& text, const std::string& what);
+
+// TEXT made safe for a one-line message: control characters become '?', text
+// longer than 80 characters is cut.
+std::string shown(const std::string& text);
+
+}  // namespace lm
