@@ -12,6 +12,7 @@
 
 #include "formats/vdb_file.hpp"
 #include "libcommon/errors.hpp"
+#include "libcommon/numbers.hpp"
 #include "libcommon/io.hpp"
 #include "libcommon/log.hpp"
 
@@ -33,6 +34,9 @@ void declare_sdfslice_options(Tool& tool, SdfSliceOptions& o) {
   tool.option("--at", o.at, "Position of the plane along the axis (nan: the middle of the field)",
               "world units");
   tool.option("--width", o.width, "Image width; the height follows the field's aspect ratio", "pixels");
+  tool.option("--window", o.window,
+              "Part of the plane to show, U0,V0,U1,V1 along the image's axes (z cut: x,y; x cut: y,z; "
+              "y cut: x,z); empty: the whole band", "world units");
 }
 
 namespace {
@@ -63,15 +67,22 @@ int run_sdfslice(const SdfSliceOptions& o, RunContext& ctx) {
   if (o.width < 16 || o.width > 16384) throw UsageError("--width must be within 16..16384 pixels");
   AtomicOutput out(o.output, true);
   const SdfFile file = read_sdf(o.input);
-  const int axis = o.axis[0] - 'x', u = (axis + 1) % 3, v = (axis + 2) % 3;
+  // The image's axes are the other two in order (y cut: x across, z up).
+  const int axis = o.axis[0] - 'x', u = axis == 0 ? 1 : 0, v = axis == 2 ? 1 : 2;
   const double dx = file.voxel_size();
   const float band = file.surface->background();
 
   const openvdb::CoordBBox box = file.surface->evalActiveVoxelBoundingBox();
   if (box.empty()) throw BadInputError(display_name(o.input) + ": the field has no band voxels");
   // Frame: the band's box in the two in-plane axes, one voxel of margin.
-  const double u0 = (box.min()[u] - 1) * dx, u1 = (box.max()[u] + 1) * dx;
-  const double v0 = (box.min()[v] - 1) * dx, v1 = (box.max()[v] + 1) * dx;
+  double u0 = (box.min()[u] - 1) * dx, u1 = (box.max()[u] + 1) * dx;
+  double v0 = (box.min()[v] - 1) * dx, v1 = (box.max()[v] + 1) * dx;
+  if (!o.window.empty()) {
+    const std::vector<double> w = parse_number_list(o.window, "--window");
+    if (w.size() != 4 || !(w[0] < w[2]) || !(w[1] < w[3]))
+      throw UsageError("--window needs U0,V0,U1,V1 with U0 < U1 and V0 < V1 (world units)");
+    u0 = w[0], v0 = w[1], u1 = w[2], v1 = w[3];
+  }
   const double at = !std::isnan(o.at) ? o.at : 0.5 * (box.min()[axis] + box.max()[axis]) * dx;
   const int width = o.width;
   const int height = std::max(16, static_cast<int>(std::lround(width * (v1 - v0) / (u1 - u0))));

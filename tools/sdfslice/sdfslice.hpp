@@ -19,6 +19,9 @@ struct SdfSliceOptions {
   // of the field's band.
   double at = std::numeric_limits<double>::quiet_NaN();
   int width = 1024;           // image width in pixels (height follows the aspect ratio)
+  // "U0,V0,U1,V1": the part of the plane to show, world units along the image's
+  // horizontal and vertical axes; empty: the band's extent.
+  std::string window;
 };
 
 void declare_sdfslice_options(Tool& tool, SdfSliceOptions& options);
