@@ -543,24 +543,37 @@ EditStats apply_edit(SdfFile& file, const EditOperation& op, std::int32_t tool_z
 
 double mean_eikonal_error(const openvdb::FloatGrid& surface) {
   const double dx = surface.voxelSize()[0];
-  double sum = 0;
-  std::uint64_t count = 0;
-  auto acc = surface.getConstAccessor();
-  for (auto it = surface.cbeginValueOn(); it; ++it) {
-    const Coord c = it.getCoord();
-    float v[6];
-    bool ok = true;
-    for (int n = 0; n < 6 && ok; ++n) {
-      Coord q = c;
-      q[n / 2] += (n % 2) ? 1 : -1;
-      ok = acc.probeValue(q, v[n]);
-    }
-    if (!ok) continue;
-    const double gx = (v[1] - v[0]) / (2 * dx), gy = (v[3] - v[2]) / (2 * dx), gz = (v[5] - v[4]) / (2 * dx);
-    sum += std::abs(std::sqrt(gx * gx + gy * gy + gz * gz) - 1.0);
-    ++count;
-  }
-  return count ? sum / count : 0.0;
+  std::vector<const FloatLeaf*> leaves;
+  for (auto leaf = surface.tree().cbeginLeaf(); leaf; ++leaf) leaves.push_back(&*leaf);
+  struct Sum {
+    double error = 0;
+    std::uint64_t count = 0;
+  };
+  tbb::combinable<Sum> sums;
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves.size(), 64), [&](const auto& r) {
+    auto acc = surface.getConstAccessor();
+    Sum& sum = sums.local();
+    for (std::size_t l = r.begin(); l != r.end(); ++l)
+      for (auto it = leaves[l]->cbeginValueOn(); it; ++it) {
+        const Coord c = it.getCoord();
+        float v[6];
+        bool ok = true;
+        for (int n = 0; n < 6 && ok; ++n) {
+          Coord q = c;
+          q[n / 2] += (n % 2) ? 1 : -1;
+          ok = acc.probeValue(q, v[n]);
+        }
+        if (!ok) continue;
+        const double gx = (v[1] - v[0]) / (2 * dx), gy = (v[3] - v[2]) / (2 * dx), gz = (v[5] - v[4]) / (2 * dx);
+        sum.error += std::abs(std::sqrt(gx * gx + gy * gy + gz * gz) - 1.0);
+        ++sum.count;
+      }
+  });
+  // Partial sums in a fixed order would need fixed chunks; the mean is a report
+  // figure, compared with a tolerance, so the order of addition does not matter.
+  Sum total;
+  sums.combine_each([&](const Sum& s) { total.error += s.error, total.count += s.count; });
+  return total.count ? total.error / total.count : 0.0;
 }
 
 }  // namespace lm
