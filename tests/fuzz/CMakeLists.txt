@@ -27,5 +27,11 @@ function(lm_fuzz_test name libs)
   set_tests_properties(fuzz.${name} PROPERTIES LABELS fuzz TIMEOUT 900)
 endfunction()
 
+set(edit_text_sources ${common} ${PROJECT_SOURCE_DIR}/libcommon/numbers.cpp
+  ${PROJECT_SOURCE_DIR}/formats/zones.cpp ${PROJECT_SOURCE_DIR}/tools/sdfedit/operations.cpp
+  ${PROJECT_SOURCE_DIR}/tools/sdfedit/shapes.cpp ${PROJECT_SOURCE_DIR}/tools/sdfedit/pattern.cpp
+  ${PROJECT_SOURCE_DIR}/tools/ffd/lattice.cpp)
+
 lm_fuzz_test(surface "-lz" ${surface_sources})
+lm_fuzz_test(edit_text "-I/usr/include/eigen3" ${edit_text_sources})
 lm_fuzz_test(vdb "-lopenvdb -ltbb -lblosc -lz -lImath-3_1" ${vdb_sources})

@@ -135,30 +135,35 @@ BandDistance band_distance(const std::vector<std::array<double, 3>>& points,
   // 1. Bin triangles into the tiles their reach overlaps (skipping tiles that are
   // farther from the triangle's plane than the band), sorted so each tile's
   // triangles are contiguous and in index order.
-  tbb::combinable<std::vector<std::pair<std::uint64_t, std::uint32_t>>> bins_parts;
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, triangles.size(), 1024),
-                    [&](const tbb::blocked_range<std::size_t>& r) {
-    auto& bins = bins_parts.local();
-    const double tile_half_diagonal = 0.5 * (kTile - 1) * std::sqrt(3.0);
-    for (std::size_t t = r.begin(); t != r.end(); ++t) {
-      const PreparedTriangle tri = prepare(t);
-      int lo[3], hi[3];
-      for (int a = 0; a < 3; ++a) voxel_range(tri, a, lo[a], hi[a]);
-      for (int tx = tile_of(lo[0]); tx <= tile_of(hi[0]); ++tx)
-        for (int ty = tile_of(lo[1]); ty <= tile_of(hi[1]); ++ty)
-          for (int tz = tile_of(lo[2]); tz <= tile_of(hi[2]); ++tz) {
-            if (tri.has_plane) {
-              const double half = 0.5 * (kTile - 1);
-              const Vec centre = {tx * kTile + half, ty * kTile + half, tz * kTile + half};
-              if (std::abs(dot(sub(centre, tri.vertex[0]), tri.unit_normal)) > band + tile_half_diagonal)
-                continue;
-            }
-            bins.emplace_back(tile_key(tx, ty, tz), static_cast<std::uint32_t>(t));
-          }
-    }
-  });
   std::vector<std::pair<std::uint64_t, std::uint32_t>> bins;
-  bins_parts.combine_each([&](const auto& part) { bins.insert(bins.end(), part.begin(), part.end()); });
+  {  // (scoped: the per-thread parts are freed before the band is built)
+    tbb::combinable<std::vector<std::pair<std::uint64_t, std::uint32_t>>> bins_parts;
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, triangles.size(), 1024),
+                      [&](const tbb::blocked_range<std::size_t>& r) {
+      auto& mine = bins_parts.local();
+      const double tile_half_diagonal = 0.5 * (kTile - 1) * std::sqrt(3.0);
+      for (std::size_t t = r.begin(); t != r.end(); ++t) {
+        const PreparedTriangle tri = prepare(t);
+        int lo[3], hi[3];
+        for (int a = 0; a < 3; ++a) voxel_range(tri, a, lo[a], hi[a]);
+        for (int tx = tile_of(lo[0]); tx <= tile_of(hi[0]); ++tx)
+          for (int ty = tile_of(lo[1]); ty <= tile_of(hi[1]); ++ty)
+            for (int tz = tile_of(lo[2]); tz <= tile_of(hi[2]); ++tz) {
+              if (tri.has_plane) {
+                const double half = 0.5 * (kTile - 1);
+                const Vec centre = {tx * kTile + half, ty * kTile + half, tz * kTile + half};
+                if (std::abs(dot(sub(centre, tri.vertex[0]), tri.unit_normal)) > band + tile_half_diagonal)
+                  continue;
+              }
+              mine.emplace_back(tile_key(tx, ty, tz), static_cast<std::uint32_t>(t));
+            }
+      }
+    });
+    std::size_t total = 0;
+    bins_parts.combine_each([&](const auto& part) { total += part.size(); });
+    bins.reserve(total);
+    bins_parts.combine_each([&](const auto& part) { bins.insert(bins.end(), part.begin(), part.end()); });
+  }
   tbb::parallel_sort(bins.begin(), bins.end());
   std::vector<std::size_t> tile_begin;  // start of each tile's run in BINS, then bins.size()
   for (std::size_t i = 0; i < bins.size(); ++i)

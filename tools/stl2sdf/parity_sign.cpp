@@ -169,18 +169,33 @@ ParitySign::ParitySign(const std::vector<std::array<double, 3>>& points,
         uses.push_back({std::min(a, b), std::max(a, b), t, a < b});
       }
     std::sort(uses.begin(), uses.end());
-    // Neighbours through manifold edges: (other triangle, same_direction).
-    std::vector<std::vector<std::pair<std::uint32_t, bool>>> next(triangles.size());
+    // Neighbours through manifold edges: the other triangle and whether it runs
+    // the shared edge in the same direction. A triangle has three edges, so at
+    // most three such neighbours: a fixed record each keeps this small.
+    struct Neighbours {
+      std::uint32_t tri[3];
+      std::uint8_t count = 0;
+      std::uint8_t same = 0;  // bit k: neighbour k runs the edge the same way
+    };
+    std::vector<Neighbours> next(triangles.size());
+    auto link = [&](std::uint32_t from, std::uint32_t to, bool same) {
+      Neighbours& n = next[from];
+      if (n.count == 3) return;  // cannot happen for three edges; stay in bounds anyway
+      n.tri[n.count] = to;
+      if (same) n.same = static_cast<std::uint8_t>(n.same | (1u << n.count));
+      ++n.count;
+    };
     for (std::size_t i = 0; i < uses.size();) {
       std::size_t j = i;
       while (j < uses.size() && uses[j].lo == uses[i].lo && uses[j].hi == uses[i].hi) ++j;
       if (j - i == 2 && uses[i].tri != uses[i + 1].tri) {
         const bool same = uses[i].forward == uses[i + 1].forward;
-        next[uses[i].tri].push_back({uses[i + 1].tri, same});
-        next[uses[i + 1].tri].push_back({uses[i].tri, same});
+        link(uses[i].tri, uses[i + 1].tri, same);
+        link(uses[i + 1].tri, uses[i].tri, same);
       }
       i = j;
     }
+    std::vector<EdgeUse>().swap(uses);  // freed before the walk
     std::vector<std::uint32_t> patch;
     std::vector<std::uint32_t> stack;
     for (std::uint32_t seed = 0; seed < triangles.size(); ++seed) {
@@ -193,7 +208,9 @@ ParitySign::ParitySign(const std::vector<std::array<double, 3>>& points,
         const std::uint32_t t = stack.back();
         stack.pop_back();
         patch.push_back(t);
-        for (const auto& [n, same] : next[t]) {
+        for (int k = 0; k < next[t].count; ++k) {
+          const std::uint32_t n = next[t].tri[k];
+          const bool same = (next[t].same >> k) & 1u;
           const std::int32_t want = same ? -flip[t] : flip[t];
           if (flip[n] == 0) {
             flip[n] = want;

@@ -73,6 +73,9 @@ int run_stl2sdf(const Stl2SdfOptions& o, RunContext& ctx) {
       zone_of_local[z] = zones.add(spec.zone.empty() ? sanitized_zone_name(s.zone_names[z]) : spec.zone,
                                    spec.bc_type);
     const auto base = static_cast<std::uint32_t>(all.vertices.size());
+    all.vertices.reserve(all.vertices.size() + s.vertices.size());
+    all.triangles.reserve(all.triangles.size() + s.triangles.size());
+    triangle_zone_id.reserve(triangle_zone_id.size() + s.triangles.size());
     all.vertices.insert(all.vertices.end(), s.vertices.begin(), s.vertices.end());
     for (std::size_t t = 0; t < s.triangles.size(); ++t) {
       const auto& tri = s.triangles[t];
