@@ -1,4 +1,11 @@
 #include "formats/vdb_file.hpp"
+
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <atomic>
+#include <limits>
+
 #include "formats/vdb_validate.hpp"
 #include "formats/vdb_version.hpp"
 
@@ -26,6 +33,34 @@ SdfFile read_sdf(const std::string& path) {
   return read_sdf_bytes(read_input_bytes(path), display_name(path));
 }
 
+namespace {
+
+// A read-only stream over bytes already in memory: OpenVDB reads a 70 MB field
+// without the copy an istringstream would make.
+class ByteStreamBuf : public std::streambuf {
+ public:
+  explicit ByteStreamBuf(const std::string& bytes) {
+    char* begin = const_cast<char*>(bytes.data());  // never written through: get area only
+    setg(begin, begin, begin + bytes.size());
+  }
+
+ protected:
+  pos_type seekoff(off_type off, std::ios_base::seekdir dir, std::ios_base::openmode which) override {
+    if (!(which & std::ios_base::in)) return pos_type(off_type(-1));
+    const off_type base = dir == std::ios_base::beg ? 0 : dir == std::ios_base::cur ? gptr() - eback()
+                                                                                     : egptr() - eback();
+    const off_type target = base + off;
+    if (target < 0 || target > egptr() - eback()) return pos_type(off_type(-1));
+    setg(eback(), eback() + target, egptr());
+    return pos_type(target);
+  }
+  pos_type seekpos(pos_type pos, std::ios_base::openmode which) override {
+    return seekoff(off_type(pos), std::ios_base::beg, which);
+  }
+};
+
+}  // namespace
+
 SdfFile read_sdf_bytes(const std::string& bytes, const std::string& name) {
   initialize_openvdb();
   if (bytes.empty()) throw BadInputError(name + ": empty file; expected a .vdb distance field");
@@ -41,7 +76,8 @@ SdfFile read_sdf_bytes(const std::string& bytes, const std::string& name) {
   openvdb::GridPtrVecPtr grids;
   openvdb::MetaMap::Ptr meta;
   try {
-    std::istringstream in(bytes, std::ios::binary);
+    ByteStreamBuf buffer(bytes);
+    std::istream in(&buffer);
     // delayLoad=false: read the stream in order, as validated. The delayed path copies the
     // bytes to a temporary file, seeks by the stored offsets and loads leaves lazily, each
     // a place where a damaged file would fail later, or not at all.
@@ -85,11 +121,32 @@ SdfFile read_sdf_bytes(const std::string& bytes, const std::string& name) {
     for (auto it = file.zone->tree().beginValueOn(); it; ++it) it.setValue(0);
     if (file.zones.empty()) file.zones.add("wall", "wall");
   } else {
-    for (auto it = file.zone->tree().cbeginValueOn(); it; ++it) {
-      if (!file.zones.find(*it))
-        throw BadInputError(name + ": zone grid uses id " + std::to_string(*it) +
-                            " that the zone table lacks; rewrite the file with levelmesh");
-    }
+    // Every id in the zone grid must be in the table (leaves in parallel: a 1024³
+    // field holds millions of band voxels).
+    std::int32_t max_id = -1;
+    for (const auto& z : file.zones.zones()) max_id = std::max(max_id, z.id);
+    std::vector<char> known(static_cast<std::size_t>(max_id + 1), 0);
+    for (const auto& z : file.zones.zones())
+      if (z.id >= 0) known[static_cast<std::size_t>(z.id)] = 1;
+    std::vector<const openvdb::Int32Tree::LeafNodeType*> leaves;
+    for (auto leaf = file.zone->tree().cbeginLeaf(); leaf; ++leaf) leaves.push_back(&*leaf);
+    std::atomic<std::int64_t> unknown{std::numeric_limits<std::int64_t>::max()};
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves.size(), 64), [&](const auto& r) {
+      for (std::size_t l = r.begin(); l != r.end(); ++l)
+        for (auto it = leaves[l]->cbeginValueOn(); it; ++it)
+          if (*it < 0 || *it > max_id || !known[static_cast<std::size_t>(*it)]) {
+            std::int64_t seen = unknown.load();
+            while (*it < seen && !unknown.compare_exchange_weak(seen, *it)) {}
+          }
+    });
+    // Tiles carry ids too (a field from elsewhere may hold active tiles).
+    auto tiles = file.zone->tree().cbeginValueOn();
+    tiles.setMaxDepth(file.zone->tree().treeDepth() - 2);  // above the leaves, checked already
+    for (; tiles; ++tiles)
+      if (!file.zones.find(*tiles)) unknown = std::min<std::int64_t>(unknown.load(), *tiles);
+    if (unknown.load() != std::numeric_limits<std::int64_t>::max())
+      throw BadInputError(name + ": zone grid uses id " + std::to_string(unknown.load()) +
+                          " that the zone table lacks; rewrite the file with levelmesh");
   }
   return file;
 }

@@ -73,8 +73,16 @@ std::string read_input_bytes(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw BadInputError(path + ": cannot open: " + errno_text() + "; check permissions");
   std::string bytes;
-  if (S_ISREG(st.st_mode)) bytes.reserve(static_cast<std::size_t>(st.st_size));
-  bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  // Block reads: a 70 MB field through istreambuf_iterator costs a second.
+  constexpr std::size_t kChunk = std::size_t{1} << 20;
+  if (S_ISREG(st.st_mode)) bytes.reserve(static_cast<std::size_t>(st.st_size) + kChunk);
+  std::size_t used = 0;
+  while (in) {
+    bytes.resize(used + kChunk);
+    in.read(&bytes[used], static_cast<std::streamsize>(kChunk));
+    used += static_cast<std::size_t>(in.gcount());
+  }
+  bytes.resize(used);
   if (in.bad()) throw BadInputError(path + ": read failed: " + errno_text());
   return bytes;
 }
