@@ -2,6 +2,8 @@
 
 #include <openvdb/tools/LevelSetMeasure.h>
 
+#include <future>
+
 #include "formats/vdb_file.hpp"
 #include "libcommon/errors.hpp"
 #include "libcommon/io.hpp"
@@ -21,7 +23,8 @@ void declare_sdfedit_options(Tool& tool, SdfeditOptions& o) {
   tool.ordered("--smooth", o.events, "steps", "N steps of mean-curvature flow, then rebuild");
   tool.ordered("--rebuild", o.events, "", "Restore |grad phi| = 1 through the band");
   tool.ordered("--script", o.events, "path", "Run the operations in FILE, one per line ('#' comments)");
-  tool.flag("--measure", o.measure, "Add the enclosed volume and surface area to the report");
+  tool.flag("--measure", o.measure,
+            "Add the enclosed volume, surface area and mean ||grad phi| - 1| over the band to the report");
 }
 
 std::vector<EditOperation> sdfedit_operations(const SdfeditOptions& o) {
@@ -49,12 +52,18 @@ int run_sdfedit(const SdfeditOptions& o, RunContext& ctx) {
 
   log::Stopwatch clock;
   const std::string bytes = read_input_bytes(input);
+  // The input's SHA-256 (for provenance) is computed while OpenVDB parses the field.
+  auto digest = std::async(std::launch::async, [&] {
+    Provenance p;
+    p.add_input(input, bytes);
+    return p.inputs.front();
+  });
   SdfFile file = read_sdf_bytes(bytes, display_name(input));
   Provenance provenance;
   provenance.tool = ctx.tool;
   provenance.version = levelmesh_version();
   provenance.command_line = ctx.command_line;
-  provenance.add_input(input, bytes);
+  provenance.inputs.push_back(digest.get());
   provenance.history = file.provenance.history;
   provenance.history.push_back(file.provenance.to_json());
   const double seconds_read = clock.seconds();
@@ -95,12 +104,12 @@ int run_sdfedit(const SdfeditOptions& o, RunContext& ctx) {
   file.provenance = provenance;
   r["zones"] = Report::parse(file.zones.to_json());
   r["active_voxels"] = file.surface->activeVoxelCount();
-  if (o.measure) {
+  if (o.measure) {  // whole-grid passes: only on request
     openvdb::tools::LevelSetMeasure<openvdb::FloatGrid> measure(*file.surface);
     r["volume"] = measure.volume(true);
     r["area"] = measure.area(true);
+    r["mean_eikonal_error"] = mean_eikonal_error(*file.surface);
   }
-  r["mean_eikonal_error"] = mean_eikonal_error(*file.surface);
 
   log::Stopwatch write_clock;
   write_sdf(file, out.stream());
