@@ -152,10 +152,16 @@ int Tool::run(int argc, char** argv, const std::function<int(RunContext&)>& work
 
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--help-table") == 0) {
+      // A '|' inside a cell would end it: Markdown wants it escaped.
+      auto cell = [](const std::string& text) {
+        std::string out;
+        for (char c : text) out += c == '|' ? std::string("\\|") : std::string(1, c);
+        return out;
+      };
       std::cout << "| option | type | default | unit | meaning |\n|---|---|---|---|---|\n";
       for (const auto& r : impl.rows)
-        std::cout << "| `" << r.names << "` | " << r.type << " | " << r.default_value << " | "
-                  << r.unit << " | " << r.help << " |\n";
+        std::cout << "| `" << r.names << "` | " << cell(r.type) << " | " << cell(r.default_value) << " | "
+                  << cell(r.unit) << " | " << cell(r.help) << " |\n";
       return 0;
     }
   }

@@ -21,10 +21,10 @@ void declare_sdfedit_options(Tool& tool, SdfeditOptions& o) {
   tool.ordered("--intersect", o.events, "tool spec", "Keep only what is inside the tool: max(phi, tool)");
   tool.ordered("--offset", o.events, "world units", "Grow the solid by D (negative shrinks); --offset=-D for negative values");
   tool.ordered("--smooth", o.events, "steps", "N steps of mean-curvature flow, then rebuild");
-  tool.ordered("--rebuild", o.events, "", "Restore |grad phi| = 1 through the band");
+  tool.ordered("--rebuild", o.events, "", "Restore a unit gradient (an exact distance) through the band");
   tool.ordered("--script", o.events, "path", "Run the operations in FILE, one per line ('#' comments)");
   tool.flag("--measure", o.measure,
-            "Add the enclosed volume, surface area and mean ||grad phi| - 1| over the band to the report");
+            "Add the enclosed volume, surface area and eikonal error (mean of abs(norm(grad phi) - 1) over the band) to the report");
 }
 
 std::vector<EditOperation> sdfedit_operations(const SdfeditOptions& o) {
