@@ -5,10 +5,13 @@
 
 #include <openvdb/tools/LevelSetMeasure.h>
 #include <openvdb/tools/VolumeToMesh.h>
+#include <tbb/global_control.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <map>
+#include <random>
 #include <set>
 
 #include "formats/surface.hpp"
@@ -238,3 +241,115 @@ TEST(SdfeditGrid, ToolThatMissesChangesNothing) {
   EXPECT_EQ(f.surface->activeVoxelCount(), before);
   EXPECT_DOUBLE_EQ(volume(f), v);
 }
+
+// Exact distance to a box [-1,1]^3 with a corner bitten off by the sphere of radius
+// R about (1,1,1): the nearest of the box's faces outside the ball, the sphere's part
+// inside the box, and their boundary curves (sampled finely: 2e-4 steps).
+double distance_to_bitten_box(const openvdb::Vec3d& p, double r) {
+  const openvdb::Vec3d c(1, 1, 1);
+  double best = 1e300;
+  auto consider = [&](const openvdb::Vec3d& q) { best = std::min(best, (p - q).length()); };
+  for (int a = 0; a < 3; ++a)
+    for (int side = -1; side <= 1; side += 2) {
+      openvdb::Vec3d q;
+      for (int k = 0; k < 3; ++k) q[k] = std::clamp(p[k], -1.0, 1.0);
+      q[a] = side;
+      if ((q - c).length() >= r) consider(q);
+    }
+  openvdb::Vec3d radial = p - c;
+  if (radial.length() > 0) {
+    const openvdb::Vec3d q = c + radial * (r / radial.length());
+    if (q[0] <= 1 && q[1] <= 1 && q[2] <= 1) consider(q);
+  }
+  for (int a = 0; a < 3; ++a) {  // box edges along axis a, where not inside the ball
+    const int u = (a + 1) % 3, v = (a + 2) % 3;
+    for (int su = -1; su <= 1; su += 2)
+      for (int sv = -1; sv <= 1; sv += 2)
+        for (double t = -1; t <= 1; t += 2e-4) {
+          openvdb::Vec3d q;
+          q[a] = t, q[u] = su, q[v] = sv;
+          if ((q - c).length() >= r) consider(q);
+        }
+  }
+  for (int a = 0; a < 3; ++a) {  // the circle where the sphere meets face a = 1
+    const int u = (a + 1) % 3, v = (a + 2) % 3;
+    for (double th = 0; th < 2 * kPi; th += 2e-4) {
+      openvdb::Vec3d q;
+      q[a] = 1, q[u] = 1 + r * std::cos(th), q[v] = 1 + r * std::sin(th);
+      if (q[u] <= 1 && q[v] <= 1) consider(q);
+    }
+  }
+  return best;
+}
+
+// Near the creases min/max alone is wrong outside the new surface; after the edit's
+// re-distancing the band is the exact distance to the true surface (within the
+// error of marching cubes at a crease), and it holds exactly the voxels
+// within its width: none missing, none stale.
+TEST(SdfeditGrid, BandAroundNewCreasesIsTheExactDistance) {
+  const double voxel = 2.0 / 64, r = 0.8;
+  SdfFile f = empty_field(voxel);
+  edit(f, "union", "box size=2,2,2");
+  edit(f, "subtract", "sphere r=0.8 at=1,1,1");
+  const double band = f.surface->background() / voxel;
+  auto acc = f.surface->getConstAccessor();
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> pick(0.0, 1.0 + 7 * voxel);  // around the bitten corner
+  int checked = 0, near_crease = 0, wrong_band = 0, compared = 0;
+  double worst = 0, sum = 0;
+  while (checked < 800) {
+    const openvdb::Coord ijk = openvdb::Coord::round(openvdb::Vec3d(pick(rng), pick(rng), pick(rng)) / voxel);
+    const openvdb::Vec3d w = f.surface->indexToWorld(ijk);
+    const double exact = distance_to_bitten_box(w, r) / voxel;
+    if (std::abs(exact - band) < 1.0) continue;  // within marching cubes' error of the edge
+    ++checked;
+    float v;
+    const bool on = acc.probeValue(ijk, v);
+    wrong_band += on != (exact < band);
+    if (on) {
+      const double error = std::abs(std::abs(v) / voxel - exact);
+      worst = std::max(worst, error);
+      sum += error, ++compared;
+    }
+    double to_crease = 1e300;  // the circles where the sphere meets the three faces
+    for (int a = 0; a < 3; ++a)
+      to_crease = std::min(to_crease, std::abs(std::hypot(w[(a + 1) % 3] - 1, w[(a + 2) % 3] - 1) - r) +
+                                          std::abs(w[a] - 1));
+    near_crease += to_crease < 3 * voxel;
+  }
+  EXPECT_GT(near_crease, 30);
+  EXPECT_EQ(wrong_band, 0) << "of " << checked;
+  // Marching cubes rounds the thin wedge where the sphere nearly meets a box edge by
+  // up to a voxel; everywhere else the error is a small fraction of one.
+  EXPECT_LE(worst, 1.5) << "voxels";
+  EXPECT_LE(sum / compared, 0.1) << "voxels, mean";
+}
+
+// Same edits, same field and zones, whatever the thread count.
+TEST(SdfeditGrid, SameResultForOneAndManyThreads) {
+  auto sculpt = [] {
+    SdfFile f = empty_field(8.0 / 96);
+    edit(f, "union", "box size=8,4,2 round=0.2 zone=plate");
+    edit(f, "subtract", "cylinder r=0.3 h=3 zone=hole pattern count=6 arc=0,0,0;0,0,1;3,0,0;180 align=0,0,1");
+    edit(f, "union", "torus R=1 r=0.3 at=0,0,1 zone=ring");
+    edit(f, "offset", "0.05");
+    return f;
+  };
+  SdfFile one;
+  {
+    tbb::global_control only_one(tbb::global_control::max_allowed_parallelism, 1);
+    one = sculpt();
+  }
+  const SdfFile many = sculpt();
+  ASSERT_EQ(one.surface->activeVoxelCount(), many.surface->activeVoxelCount());
+  auto macc = many.surface->getConstAccessor();
+  auto zone_one = one.zone->getConstAccessor(), zone_many = many.zone->getConstAccessor();
+  std::uint64_t differ = 0, zones_differ = 0;
+  for (auto it = one.surface->cbeginValueOn(); it; ++it) {
+    differ += *it != macc.getValue(it.getCoord());
+    zones_differ += zone_one.getValue(it.getCoord()) != zone_many.getValue(it.getCoord());
+  }
+  EXPECT_EQ(differ, 0u);
+  EXPECT_EQ(zones_differ, 0u);
+}
+
