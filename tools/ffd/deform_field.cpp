@@ -7,7 +7,6 @@
 #include <algorithm>
 #include <cmath>
 #include <memory>
-#include <set>
 
 #include "libcommon/log.hpp"
 #include "tools/sdfedit/edit_grid.hpp"
@@ -52,32 +51,31 @@ DeformFieldStats deform_field(SdfFile& file, const FfdLattice& lattice) {
   // Blocks sampled voxel by voxel: where the band was (inside the region) and where
   // it goes (the forward images of its voxels), one ring wider.
   log::Stopwatch clock;
-  std::set<Coord> sampled;
+  BlockMask sampled;
   {
-    tbb::combinable<std::set<Coord>> parts;
     std::vector<const openvdb::FloatTree::LeafNodeType*> leaves;
     for (auto leaf = file.surface->tree().cbeginLeaf(); leaf; ++leaf)
       if (in_region(leaf->origin())) leaves.push_back(&*leaf);
+    // Forward images of the band's voxels, block by block, in parallel.
+    tbb::combinable<BlockMask> parts;
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves.size()), [&](const auto& r) {
-      auto& mine = parts.local();
+      BlockMask& mine = parts.local();
       for (std::size_t l = r.begin(); l != r.end(); ++l) {
         const auto* leaf = leaves[l];
-        for (int i = -1; i <= 1; ++i)
-          for (int j = -1; j <= 1; ++j)
-            for (int k = -1; k <= 1; ++k)
-              mine.insert(leaf->origin().offsetBy(i * kBlockEdge, j * kBlockEdge, k * kBlockEdge));
+        mine.insert(leaf->origin());
         for (auto it = leaf->cbeginValueOn(); it; ++it) {
           const Vec3 y = lattice.map(world(it.getCoord().asVec3d()));
-          const Coord b = block_of(Coord::round(index(y)));
-          for (int i = -1; i <= 1; ++i)
-            for (int j = -1; j <= 1; ++j)
-              for (int k = -1; k <= 1; ++k) mine.insert(b.offsetBy(i * kBlockEdge, j * kBlockEdge, k * kBlockEdge));
+          mine.insert(block_of(Coord::round(index(y))));
         }
       }
     });
-    parts.combine_each([&](const std::set<Coord>& s) { sampled.insert(s.begin(), s.end()); });
+    for (const auto* leaf : leaves) sampled.insert(leaf->origin());
+    parts.combine_each([&](const BlockMask& m) {
+      for (const Coord& b : m.blocks()) sampled.insert(b);
+    });
+    sampled.dilate(1);
   }
-  const std::vector<Coord> blocks(sampled.begin(), sampled.end());
+  const std::vector<Coord> blocks = sampled.blocks();
 
   // The undeformed field stays readable while the deformed one is written.
   const openvdb::FloatGrid::ConstPtr old_surface = file.surface->deepCopy();
@@ -120,7 +118,7 @@ DeformFieldStats deform_field(SdfFile& file, const FfdLattice& lattice) {
       for (int y = region_lo.y(); y <= region_hi.y(); y += kBlockEdge)
         for (int z = region_lo.z(); z <= region_hi.z(); z += kBlockEdge) {
           const Coord b(x, y, z);
-          if (sampled.count(b)) continue;
+          if (sampled.contains(b)) continue;
           const openvdb::Vec3d centre = b.asVec3d() + openvdb::Vec3d(0.5 * (kBlockEdge - 1));
           Vec3 pre;
           lattice.inverse(world(centre), pre, tolerance);

@@ -1,6 +1,7 @@
 #include "tools/sdfedit/edit_grid.hpp"
 
 #include <openvdb/tools/LevelSetFilter.h>
+#include <openvdb/tools/Morphology.h>
 #include <tbb/combinable.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
@@ -9,7 +10,6 @@
 #include <cmath>
 #include <limits>
 #include <memory>
-#include <unordered_set>
 
 #include "formats/surface.hpp"
 #include "libcommon/errors.hpp"
@@ -38,12 +38,6 @@ Coord voxel_in_block(const Coord& origin, int i) {
   return origin.offsetBy(i >> 6, (i >> 3) & 7, i & 7);  // the leaf's offset order
 }
 
-struct CoordHash {
-  std::size_t operator()(const Coord& c) const {
-    return std::size_t(c.x()) * 73856093u ^ std::size_t(c.y()) * 19349663u ^ std::size_t(c.z()) * 83492791u;
-  }
-};
-using BlockSet = std::unordered_set<Coord, CoordHash>;
 
 // How a tool relates to one block: far outside (every voxel beyond the band),
 // far inside, or near (voxel values needed).
@@ -258,23 +252,17 @@ std::uint64_t redistance_blocks(SdfFile& file, const std::vector<Coord>& blocks,
   // triangles from a copy of the field 2 rings of blocks wider are trusted one ring
   // in (the copy's edge makes a false surface of its own).
   const int trusted_rings = static_cast<int>(std::ceil((reach + 1) / kBlock));
-  auto dilate = [&](const BlockSet& in, int rings) {
-    BlockSet out;
-    for (const Coord& b : in)
-      for (int i = -rings; i <= rings; ++i)
-        for (int j = -rings; j <= rings; ++j)
-          for (int k = -rings; k <= rings; ++k) out.insert(b.offsetBy(i * kBlock, j * kBlock, k * kBlock));
-    return out;
-  };
-  const BlockSet changed(blocks.begin(), blocks.end());
-  const BlockSet trusted = dilate(changed, trusted_rings);
-  const BlockSet copied = dilate(trusted, 1);
+  BlockMask trusted;
+  for (const Coord& b : blocks) trusted.insert(b);
+  trusted.dilate(trusted_rings);
+  BlockMask copied = trusted;
+  copied.dilate(1);
 
   auto local = openvdb::FloatGrid::create(background);
   local->setTransform(file.surface->transform().copy());
   {
     auto acc = file.surface->getConstAccessor();
-    for (const Coord& b : copied) {
+    for (const Coord& b : copied.blocks()) {
       if (const FloatLeaf* leaf = acc.probeConstLeaf(b)) {
         local->tree().addLeaf(new FloatLeaf(*leaf));
       } else {
@@ -289,11 +277,12 @@ std::uint64_t redistance_blocks(SdfFile& file, const std::vector<Coord>& blocks,
   {
     for (auto& p : iso.vertices) p = {p[0] / voxel, p[1] / voxel, p[2] / voxel};
     std::vector<std::array<std::uint32_t, 3>> kept;
+    openvdb::tree::ValueAccessor<const openvdb::MaskTree> trusted_acc(trusted.tree());
     for (const auto& t : iso.triangles) {
       bool ok = true;
       for (int v = 0; v < 3 && ok; ++v) {
         const auto& p = iso.vertices[t[v]];
-        ok = trusted.count(block_of(Coord::round(openvdb::Vec3d(p[0], p[1], p[2])))) > 0;
+        ok = trusted_acc.isValueOn(BlockMask::key(block_of(Coord::round(openvdb::Vec3d(p[0], p[1], p[2])))));
       }
       if (ok) kept.push_back(t);
     }
@@ -365,15 +354,31 @@ std::uint64_t redistance_blocks(SdfFile& file, const std::vector<Coord>& blocks,
 
 // Every block holding band voxels, sorted (deterministic order).
 std::vector<Coord> band_blocks(const openvdb::FloatGrid& grid, int rings) {
-  BlockSet set;
-  for (auto leaf = grid.tree().cbeginLeaf(); leaf; ++leaf) {
-    if (leaf->isEmpty()) continue;
-    for (int i = -rings; i <= rings; ++i)
-      for (int j = -rings; j <= rings; ++j)
-        for (int k = -rings; k <= rings; ++k)
-          set.insert(leaf->origin().offsetBy(i * kBlock, j * kBlock, k * kBlock));
+  BlockMask mask;
+  for (auto leaf = grid.tree().cbeginLeaf(); leaf; ++leaf)
+    if (!leaf->isEmpty()) mask.insert(leaf->origin());
+  mask.dilate(rings);
+  return mask.blocks();
+}
+
+void BlockMask::dilate(int rings) {
+  if (rings > 0)
+    openvdb::tools::dilateActiveValues(tree_, rings, openvdb::tools::NN_FACE_EDGE_VERTEX,
+                                       openvdb::tools::EXPAND_TILES);
+}
+
+std::vector<Coord> BlockMask::blocks() const {
+  std::vector<Coord> out;
+  for (auto it = tree_.cbeginValueOn(); it; ++it) {
+    if (it.isVoxelValue()) {
+      const Coord c = it.getCoord();
+      out.emplace_back(c.x() * kBlock, c.y() * kBlock, c.z() * kBlock);
+    } else {  // an active tile: every block it covers
+      openvdb::CoordBBox box;
+      it.getBoundingBox(box);
+      for (auto c = box.begin(); c; ++c) out.emplace_back((*c).x() * kBlock, (*c).y() * kBlock, (*c).z() * kBlock);
+    }
   }
-  std::vector<Coord> out(set.begin(), set.end());
   std::sort(out.begin(), out.end());
   return out;
 }

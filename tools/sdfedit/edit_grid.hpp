@@ -51,6 +51,26 @@ struct BlockValues {
   std::int32_t zone[kBlockVoxels];   // zone id of active voxels
   bool active[kBlockVoxels];         // |φ| < background
 };
+// A set of blocks, stored as one voxel per block in a coarse mask tree, so that
+// growing it by rings of neighbours is OpenVDB's topology dilation rather than 27 to
+// hundreds of hash-set insertions per block.
+class BlockMask {
+ public:
+  void insert(const openvdb::Coord& block_origin) { tree_.setValueOn(key(block_origin)); }
+  bool contains(const openvdb::Coord& block_origin) const { return tree_.isValueOn(key(block_origin)); }
+  // Adds every block within RINGS blocks (faces, edges and corners: a cube).
+  void dilate(int rings);
+  // The blocks' origins, sorted.
+  std::vector<openvdb::Coord> blocks() const;
+  const openvdb::MaskTree& tree() const { return tree_; }
+  static openvdb::Coord key(const openvdb::Coord& block_origin) {
+    return openvdb::Coord(block_origin.x() >> 3, block_origin.y() >> 3, block_origin.z() >> 3);
+  }
+
+ private:
+  openvdb::MaskTree tree_;
+};
+
 // Writes BLOCK into FILE's grids: a tile when no voxel is active and all share a
 // sign (interiors stay sparse), else a leaf. Not thread-safe.
 void write_block(SdfFile& file, const BlockValues& block);

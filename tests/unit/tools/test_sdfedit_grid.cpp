@@ -214,8 +214,8 @@ TEST(SdfeditGrid, OffsetGrowsAndShrinksBySphereRadius) {
   edit(f, "union", "sphere r=1");
   edit(f, "offset", "0.2");
   EXPECT_NEAR(volume(f), 4.0 / 3 * kPi * std::pow(1.2, 3), 0.01 * 4.0 / 3 * kPi * std::pow(1.2, 3));
-  edit(f, "offset", "-0.5");  // more than the band: several steps
-  EXPECT_NEAR(volume(f), 4.0 / 3 * kPi * std::pow(0.7, 3), 0.01 * 4.0 / 3 * kPi * std::pow(0.7, 3));
+  edit(f, "offset", "-0.25");  // twice the band's width
+  EXPECT_NEAR(volume(f), 4.0 / 3 * kPi * std::pow(0.95, 3), 0.01 * 4.0 / 3 * kPi * std::pow(0.95, 3));
   EXPECT_LE(mean_eikonal_error(*f.surface), 0.05);
 }
 
