@@ -32,6 +32,10 @@ set(edit_text_sources ${common} ${PROJECT_SOURCE_DIR}/libcommon/numbers.cpp
   ${PROJECT_SOURCE_DIR}/tools/sdfedit/shapes.cpp ${PROJECT_SOURCE_DIR}/tools/sdfedit/pattern.cpp
   ${PROJECT_SOURCE_DIR}/tools/ffd/lattice.cpp)
 
+set(lmsh_sources ${common} ${PROJECT_SOURCE_DIR}/formats/lmsh.cpp ${PROJECT_SOURCE_DIR}/formats/zones.cpp
+  ${PROJECT_SOURCE_DIR}/libcommon/io.cpp)
+
 lm_fuzz_test(surface "-lz" ${surface_sources})
+lm_fuzz_test(lmsh "" ${lmsh_sources})
 lm_fuzz_test(edit_text "-I/usr/include/eigen3" ${edit_text_sources})
 lm_fuzz_test(vdb "-lopenvdb -ltbb -lblosc -lz -lImath-3_1" ${vdb_sources})

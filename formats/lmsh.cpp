@@ -1,0 +1,524 @@
+#include "formats/lmsh.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstring>
+#include <ostream>
+#include <set>
+#include <unordered_map>
+#include <unordered_set>
+
+#include "formats/zones.hpp"
+#include "libcommon/errors.hpp"
+#include "libcommon/io.hpp"
+
+namespace lm {
+
+std::size_t Mesh::face_count() const { return face_offsets.empty() ? 0 : face_offsets.size() - 1; }
+
+std::size_t Mesh::cell_count() const { return cell_type.size(); }
+
+void Mesh::add_face(std::initializer_list<std::uint32_t> face, std::int64_t owner,
+                    std::int64_t neighbour, std::int32_t zone) {
+  if (face_offsets.empty()) face_offsets.push_back(0);
+  face_nodes.insert(face_nodes.end(), face.begin(), face.end());
+  face_offsets.push_back(face_nodes.size());
+  face_owner.push_back(owner);
+  face_neighbour.push_back(neighbour);
+  face_zone.push_back(zone);
+}
+
+namespace {
+
+// CRC-32 (IEEE 802.3, reflected polynomial 0xEDB88320, init and final xor ~0).
+std::uint32_t crc32(const char* data, std::size_t size) {
+  static const std::array<std::uint32_t, 256> table = [] {
+    std::array<std::uint32_t, 256> t{};
+    for (std::uint32_t i = 0; i < 256; ++i) {
+      std::uint32_t c = i;
+      for (int k = 0; k < 8; ++k) c = (c & 1U) ? (0xEDB88320U ^ (c >> 1)) : (c >> 1);
+      t[i] = c;
+    }
+    return t;
+  }();
+  std::uint32_t crc = 0xFFFFFFFFU;
+  for (std::size_t i = 0; i < size; ++i)
+    crc = table[(crc ^ static_cast<unsigned char>(data[i])) & 0xFFU] ^ (crc >> 8);
+  return crc ^ 0xFFFFFFFFU;
+}
+
+// Little-endian byte-by-byte writer.
+struct Out {
+  std::string bytes;
+  void u8(std::uint8_t v) { bytes.push_back(static_cast<char>(v)); }
+  void le(std::uint64_t v, int n) {
+    for (int i = 0; i < n; ++i) bytes.push_back(static_cast<char>((v >> (8 * i)) & 0xFFU));
+  }
+  void u16(std::uint16_t v) { le(v, 2); }
+  void u32(std::uint32_t v) { le(v, 4); }
+  void u64(std::uint64_t v) { le(v, 8); }
+  void i32(std::int32_t v) { le(static_cast<std::uint32_t>(v), 4); }
+  void i64(std::int64_t v) { le(static_cast<std::uint64_t>(v), 8); }
+  void f64(double v) {
+    std::uint64_t u = 0;
+    static_assert(sizeof u == sizeof v, "double must be 64 bits");
+    std::memcpy(&u, &v, sizeof u);
+    le(u, 8);
+  }
+  void str16(const std::string& s) {
+    u16(static_cast<std::uint16_t>(s.size()));
+    bytes += s;
+  }
+};
+
+// A printable form of a FourCC for messages.
+std::string fourcc_text(const std::string& id) {
+  std::string s;
+  for (unsigned char c : id) {
+    if (c >= 0x20 && c < 0x7F && c != '\\') {
+      s.push_back(static_cast<char>(c));
+    } else {
+      static const char* hex = "0123456789abcdef";
+      s += "\\x";
+      s.push_back(hex[c >> 4]);
+      s.push_back(hex[c & 15]);
+    }
+  }
+  return s;
+}
+
+// Little-endian reader over one range of the file, with bounds checks that
+// name the file, the chunk and the offset.
+class In {
+ public:
+  In(const std::string& bytes, std::size_t begin, std::size_t end, const std::string& name,
+     const std::string& chunk)
+      : bytes_(bytes), pos_(begin), end_(end), name_(name), chunk_(chunk) {}
+
+  std::size_t pos() const { return pos_; }
+  std::size_t left() const { return end_ - pos_; }
+
+  // Throws unless N more bytes are present.
+  void need(std::uint64_t n, const char* what) const {
+    if (n > left()) fail_short(n, what);
+  }
+  // Throws unless COUNT elements of SIZE bytes are present (no overflow).
+  void need_array(std::uint64_t count, std::size_t size, const char* what) const {
+    if (count > left() / size) fail_short_array(count, size, what);
+  }
+
+  std::uint64_t le(int n, const char* what) {
+    need(static_cast<std::uint64_t>(n), what);
+    std::uint64_t v = 0;
+    for (int i = 0; i < n; ++i)
+      v |= static_cast<std::uint64_t>(static_cast<unsigned char>(bytes_[pos_ + i])) << (8 * i);
+    pos_ += static_cast<std::size_t>(n);
+    return v;
+  }
+  std::uint8_t u8(const char* w) { return static_cast<std::uint8_t>(le(1, w)); }
+  std::uint16_t u16(const char* w) { return static_cast<std::uint16_t>(le(2, w)); }
+  std::uint32_t u32(const char* w) { return static_cast<std::uint32_t>(le(4, w)); }
+  std::uint64_t u64(const char* w) { return le(8, w); }
+  std::int32_t i32(const char* w) { return static_cast<std::int32_t>(u32(w)); }
+  std::int64_t i64(const char* w) { return static_cast<std::int64_t>(u64(w)); }
+  double f64(const char* w) {
+    const std::uint64_t u = u64(w);
+    double v = 0;
+    std::memcpy(&v, &u, sizeof v);
+    return v;
+  }
+  std::string raw(std::uint64_t n, const char* what) {
+    need(n, what);
+    std::string s = bytes_.substr(pos_, static_cast<std::size_t>(n));
+    pos_ += static_cast<std::size_t>(n);
+    return s;
+  }
+  std::string str16(const char* what) { return raw(u16(what), what); }
+
+  [[noreturn]] void fail(const std::string& message) const {
+    throw BadInputError(name_ + ": " + message);
+  }
+
+ private:
+  [[noreturn]] void fail_short(std::uint64_t n, const char* what) const {
+    fail(where() + " ends early reading " + what + " (needs " + std::to_string(n) +
+         " bytes, " + std::to_string(left()) + " left); the file is truncated or corrupt, "
+         "write it again");
+  }
+  [[noreturn]] void fail_short_array(std::uint64_t count, std::size_t size,
+                                     const char* what) const {
+    fail(where() + " says " + std::to_string(count) + " " + what + " of " +
+         std::to_string(size) + " bytes but only " + std::to_string(left()) +
+         " bytes are left; the file is truncated or corrupt, write it again");
+  }
+  std::string where() const {
+    return (chunk_.empty() ? std::string("header") : "chunk " + fourcc_text(chunk_)) +
+           " at offset " + std::to_string(pos_);
+  }
+
+  const std::string& bytes_;
+  std::size_t pos_;
+  std::size_t end_;
+  const std::string& name_;
+  std::string chunk_;
+};
+
+// Reads COUNT elements with READ after checking they fit (never over-allocates).
+template <typename T, typename F>
+std::vector<T> read_array(In& in, std::uint64_t count, std::size_t size, const char* what, F read) {
+  in.need_array(count, size, what);
+  std::vector<T> v;
+  v.reserve(static_cast<std::size_t>(count));
+  for (std::uint64_t i = 0; i < count; ++i) v.push_back(read());
+  return v;
+}
+
+void read_node(In& in, Mesh& m) {
+  const std::uint64_t n = in.u64("the node count");
+  m.nodes = read_array<std::array<double, 3>>(in, n, 24, "nodes", [&] {
+    std::array<double, 3> p{};
+    for (double& c : p) c = in.f64("a node");
+    return p;
+  });
+}
+
+void read_face(In& in, Mesh& m) {
+  const std::uint64_t nf = in.u64("the face count");
+  const std::uint64_t ni = in.u64("the face index count");
+  // All per-face arrays together take 28 bytes per face, plus 8 for the last offset.
+  in.need_array(nf, 28, "faces");
+  m.face_offsets = read_array<std::uint64_t>(in, nf + 1, 8, "face offsets",
+                                             [&] { return in.u64("a face offset"); });
+  if (m.face_offsets.back() != ni)
+    in.fail("chunk FACE: the last face offset is " + std::to_string(m.face_offsets.back()) +
+            " but the chunk says " + std::to_string(ni) +
+            " node indices; the file is corrupt, write it again");
+  m.face_nodes = read_array<std::uint32_t>(in, ni, 4, "face node indices",
+                                           [&] { return in.u32("a face node"); });
+  m.face_owner = read_array<std::int64_t>(in, nf, 8, "face owners", [&] { return in.i64("an owner"); });
+  m.face_neighbour =
+      read_array<std::int64_t>(in, nf, 8, "face neighbours", [&] { return in.i64("a neighbour"); });
+  m.face_zone = read_array<std::int32_t>(in, nf, 4, "face zones", [&] { return in.i32("a face zone"); });
+}
+
+void read_cell(In& in, Mesh& m) {
+  const std::uint64_t n = in.u64("the cell count");
+  in.need_array(n, 18, "cells");  // 1 + 4 + 8 + 1 + 4 bytes per cell
+  m.cell_type = read_array<CellType>(in, n, 1, "cell types",
+                                     [&] { return static_cast<CellType>(in.u8("a cell type")); });
+  m.cell_key.assign(static_cast<std::size_t>(n), OctKey{});
+  for (OctKey& k : m.cell_key) k.tree = in.u32("a cell tree");
+  for (OctKey& k : m.cell_key) k.morton = in.u64("a cell Morton code");
+  for (OctKey& k : m.cell_key) k.level = in.u8("a cell level");
+  m.cell_zone = read_array<std::int32_t>(in, n, 4, "cell zones", [&] { return in.i32("a cell zone"); });
+}
+
+void read_zone(In& in, Mesh& m) {
+  const std::uint32_t n = in.u32("the zone count");
+  m.zones = read_array<MeshZone>(in, n, 9, "zones", [&] {  // >= 4 + 1 + 2 + 2 bytes each
+    MeshZone z;
+    z.id = in.i32("a zone id");
+    z.kind = static_cast<ZoneKind>(in.u8("a zone kind"));
+    z.name = in.str16("a zone name");
+    z.bc_type = in.str16("a zone bc type");
+    return z;
+  });
+}
+
+void read_fild(In& in, Mesh& m) {
+  const std::uint32_t n = in.u32("the field count");
+  m.fields = read_array<MeshField>(in, n, 12, "fields", [&] {  // >= 2 + 1 + 1 + 8 bytes each
+    MeshField f;
+    f.name = in.str16("a field name");
+    const std::uint8_t location = in.u8("a field location");
+    if (location != 1 && location != 2)
+      in.fail("field '" + f.name + "' has location " + std::to_string(location) +
+              " (1 cell, 2 node); the file is corrupt, write it again");
+    f.location = static_cast<FieldLocation>(location);
+    f.components = in.u8("a field component count");
+    const std::uint64_t count = in.u64("a field value count");
+    f.values = read_array<double>(in, count, 8, "field values", [&] { return in.f64("a field value"); });
+    return f;
+  });
+}
+
+void read_prov(In& in, Mesh& m) {
+  const std::uint64_t n = in.u64("the provenance length");
+  m.provenance = in.raw(n, "the provenance text");
+}
+
+bool is_one_of(const std::string& s, const std::vector<std::string>& list) {
+  return std::find(list.begin(), list.end(), s) != list.end();
+}
+
+std::string str(std::uint64_t v) { return std::to_string(v); }
+std::string sstr(std::int64_t v) { return std::to_string(v); }
+
+// Problem with KEY, or "".
+std::string key_problem(const OctKey& k) {
+  if (k.level == kNoLevel) {
+    if (k.tree != 0 || k.morton != 0) return "has no octree key (level 255) but a nonzero tree or Morton code";
+    return "";
+  }
+  if (k.level > kMaxLevel) return "has octree level " + str(k.level) + " (0.." + str(kMaxLevel) + " or 255)";
+  if (k.morton >> (3 * kMaxLevel)) return "has a Morton code above 2^57";
+  const int low = 3 * (kMaxLevel - k.level);
+  if (low > 0 && (k.morton & ((std::uint64_t{1} << low) - 1)) != 0)
+    return "has a Morton code not aligned to its level " + str(k.level);
+  return "";
+}
+
+}  // namespace
+
+std::string mesh_problem(const Mesh& m) {
+  if (m.zones.size() > 0xFFFFFFFFU || m.fields.size() > 0xFFFFFFFFU)
+    return "more than 2^32-1 zones or fields";
+  // Zones.
+  std::unordered_map<std::int32_t, ZoneKind> kinds;
+  std::unordered_set<std::string> zone_names;
+  for (const MeshZone& z : m.zones) {
+    const std::string zn = "zone " + sstr(z.id);
+    if (z.kind != ZoneKind::Boundary && z.kind != ZoneKind::Interior && z.kind != ZoneKind::Cell)
+      return zn + " has kind " + str(static_cast<std::uint8_t>(z.kind)) + " (1 boundary, 2 interior, 3 cell)";
+    if (!kinds.emplace(z.id, z.kind).second) return "zone id " + sstr(z.id) + " appears twice";
+    if (z.name.size() > 0xFFFF || !is_safe_zone_name(z.name))
+      return zn + " has name '" + z.name.substr(0, 64) + "', which is not [A-Za-z0-9_.:-]+ (at most 65535 bytes)";
+    if (!zone_names.insert(z.name).second) return "zone name '" + z.name + "' appears twice";
+    bool bc_ok = false;
+    if (z.kind == ZoneKind::Cell) bc_ok = z.bc_type == "fluid" || z.bc_type == "solid";
+    else if (z.kind == ZoneKind::Boundary) bc_ok = z.bc_type != "interior" && is_one_of(z.bc_type, fluent_bc_types());
+    else bc_ok = is_one_of(z.bc_type, fluent_bc_types());
+    if (!bc_ok)
+      return zn + " ('" + z.name + "') has bc type '" + z.bc_type.substr(0, 64) +
+             "', not valid for its kind (cell zones: fluid or solid; others: a FLUENT type)";
+  }
+  // Nodes.
+  for (std::size_t i = 0; i < m.nodes.size(); ++i)
+    for (double c : m.nodes[i])
+      if (!std::isfinite(c)) return "node " + str(i) + " has a coordinate that is not finite";
+  // Faces.
+  if (m.face_offsets.empty()) return "face offsets are empty (they start with 0)";
+  if (m.face_offsets[0] != 0) return "the first face offset is " + str(m.face_offsets[0]) + ", not 0";
+  const std::size_t nf = m.face_count();
+  const std::size_t nc = m.cell_count();
+  if (m.face_offsets.back() != m.face_nodes.size())
+    return "the last face offset is " + str(m.face_offsets.back()) + " but there are " +
+           str(m.face_nodes.size()) + " face node indices";
+  if (m.face_owner.size() != nf || m.face_neighbour.size() != nf || m.face_zone.size() != nf)
+    return "there are " + str(nf) + " faces but " + str(m.face_owner.size()) + " owners, " +
+           str(m.face_neighbour.size()) + " neighbours and " + str(m.face_zone.size()) + " face zones";
+  const auto fn = [](std::size_t f) { return "face " + str(f); };
+  for (std::size_t f = 0; f < nf; ++f) {
+    if (m.face_offsets[f + 1] < m.face_offsets[f]) return "face offsets decrease at " + fn(f);
+    if (m.face_offsets[f + 1] - m.face_offsets[f] < 3)
+      return fn(f) + " has " + str(m.face_offsets[f + 1] - m.face_offsets[f]) + " nodes (at least 3)";
+  }
+  for (std::size_t i = 0; i < m.face_nodes.size(); ++i)
+    if (m.face_nodes[i] >= m.nodes.size())
+      return "face node index " + str(i) + " is node " + str(m.face_nodes[i]) + " but there are " +
+             str(m.nodes.size()) + " nodes";
+  const auto ncs = static_cast<std::int64_t>(nc);
+  for (std::size_t f = 0; f < nf; ++f) {
+    const std::int64_t o = m.face_owner[f], n = m.face_neighbour[f];
+    if (o < 0 || o >= ncs) return fn(f) + " has owner " + sstr(o) + " but there are " + str(nc) + " cells";
+    if (n < -1 || n >= ncs) return fn(f) + " has neighbour " + sstr(n) + " but there are " + str(nc) + " cells (-1: boundary)";
+    if (n == o) return fn(f) + " has the same cell " + sstr(o) + " as owner and neighbour";
+    const auto z = kinds.find(m.face_zone[f]);
+    if (z == kinds.end()) return fn(f) + " is in zone " + sstr(m.face_zone[f]) + ", which the zone table lacks";
+    if (z->second == ZoneKind::Cell) return fn(f) + " is in zone " + sstr(m.face_zone[f]) + ", a cell zone";
+    if (n == -1 && z->second != ZoneKind::Boundary)
+      return fn(f) + " is a boundary face in zone " + sstr(m.face_zone[f]) + ", which is not a boundary zone";
+  }
+  // Cells.
+  if (m.cell_key.size() != nc || m.cell_zone.size() != nc)
+    return "there are " + str(nc) + " cell types but " + str(m.cell_key.size()) + " keys and " +
+           str(m.cell_zone.size()) + " cell zones";
+  const auto cn = [](std::size_t c) { return "cell " + str(c); };
+  for (std::size_t c = 0; c < nc; ++c) {
+    const auto t = static_cast<std::uint8_t>(m.cell_type[c]);
+    if (t < 1 || t > 5) return cn(c) + " has type " + str(t) + " (1 hex, 2 prism, 3 pyramid, 4 tet, 5 polyhedron)";
+    const std::string kp = key_problem(m.cell_key[c]);
+    if (!kp.empty()) return cn(c) + " " + kp;
+    const std::int32_t zid = m.cell_zone[c];
+    if (zid != -1) {
+      const auto z = kinds.find(zid);
+      if (z == kinds.end()) return cn(c) + " is in zone " + sstr(zid) + ", which the zone table lacks";
+      if (z->second != ZoneKind::Cell) return cn(c) + " is in zone " + sstr(zid) + ", which is not a cell zone";
+    }
+  }
+  // Fields.
+  std::unordered_set<std::string> field_names;
+  for (const MeshField& fd : m.fields) {
+    if (fd.name.size() > 0xFFFF || !is_safe_zone_name(fd.name))
+      return "field '" + fd.name.substr(0, 64) + "' has a name that is not [A-Za-z0-9_.:-]+ (at most 65535 bytes)";
+    if (!field_names.insert(fd.name).second) return "field '" + fd.name + "' appears twice";
+    if (fd.location != FieldLocation::Cell && fd.location != FieldLocation::Node)
+      return "field '" + fd.name + "' has location " + str(static_cast<std::uint8_t>(fd.location)) + " (1 cell, 2 node)";
+    if (fd.components < 1 || fd.components > 9)
+      return "field '" + fd.name + "' has " + sstr(fd.components) + " components (1..9)";
+    const std::size_t entities = fd.location == FieldLocation::Cell ? nc : m.nodes.size();
+    const bool cell = fd.location == FieldLocation::Cell;
+    if (fd.values.size() / static_cast<std::size_t>(fd.components) != entities ||
+        fd.values.size() % static_cast<std::size_t>(fd.components) != 0)
+      return "field '" + fd.name + "' has " + str(fd.values.size()) + " values but " + str(entities) +
+             (cell ? " cells" : " nodes") + " x " + sstr(fd.components) + " components need " +
+             str(static_cast<std::uint64_t>(entities) * static_cast<std::uint64_t>(fd.components));
+  }
+  return "";
+}
+
+Mesh read_lmsh_bytes(const std::string& bytes, const std::string& name) {
+  In head(bytes, 0, bytes.size(), name, "");
+  const std::size_t magic_len = std::min<std::size_t>(4, bytes.size());
+  if (bytes.compare(0, magic_len, std::string("LMSH", magic_len)) != 0 || bytes.empty())
+    head.fail("not an LMSH mesh (it does not start with \"LMSH\"); give a .lmsh file written by levelmesh");
+  head.raw(4, "the magic");
+  const std::uint16_t major = head.u16("the major version");
+  const std::uint16_t minor = head.u16("the minor version");
+  if (major > kLmshMajor)
+    head.fail("written by a newer levelmesh (LMSH " + str(major) + ".x); upgrade levelmesh");
+  if (major == 0) head.fail("LMSH version 0." + str(minor) + " is not a released version; write the file again");
+  const std::uint32_t flags = head.u32("the flags");
+  if (flags != 0 && minor <= kLmshMinor)
+    head.fail("header flags are " + str(flags) + " (LMSH 1.0 has none); the file is corrupt, write it again");
+  const std::uint32_t chunk_count = head.u32("the chunk count");
+
+  Mesh m;
+  std::set<std::string> seen;
+  std::size_t pos = head.pos();
+  for (std::uint32_t c = 0; c < chunk_count; ++c) {
+    In ch(bytes, pos, bytes.size(), name, "");
+    if (ch.left() < 12)
+      ch.fail("chunk " + str(c + 1) + " of " + str(chunk_count) + " at offset " + str(pos) +
+              " is cut off (" + str(ch.left()) + " bytes of its 12-byte chunk header); the file is truncated, write it again");
+    const std::string id = ch.raw(4, "a chunk id");
+    const std::uint64_t size = ch.u64("a chunk size");
+    const std::size_t payload = ch.pos();
+    if (ch.left() < 4 || size > ch.left() - 4)
+      ch.fail("chunk " + fourcc_text(id) + " at offset " + str(pos) + " says " + str(size) +
+              " payload bytes but only " + str(ch.left() < 4 ? 0 : ch.left() - 4) +
+              " remain before its checksum; the file is truncated or corrupt, write it again");
+    const auto psize = static_cast<std::size_t>(size);
+    In crc_in(bytes, payload + psize, bytes.size(), name, id);
+    const std::uint32_t stored = crc_in.u32("the checksum");
+    if (crc32(bytes.data() + payload, psize) != stored)
+      ch.fail("chunk " + fourcc_text(id) + " at offset " + str(pos) +
+              " fails its checksum; the file is corrupt, write it again");
+    pos = payload + psize + 4;
+
+    using Reader = void (*)(In&, Mesh&);
+    static const std::pair<const char*, Reader> known[] = {
+        {"NODE", read_node}, {"FACE", read_face}, {"CELL", read_cell},
+        {"ZONE", read_zone}, {"FILD", read_fild}, {"PROV", read_prov}};
+    for (const auto& k : known) {
+      if (id != k.first) continue;
+      if (!seen.insert(id).second)
+        ch.fail("chunk " + id + " appears twice (second at offset " + str(payload - 12) +
+                "); the file is corrupt, write it again");
+      In in(bytes, payload, payload + psize, name, id);
+      k.second(in, m);
+      if (in.left() != 0 && minor <= kLmshMinor)
+        in.fail("chunk " + id + " has " + str(in.left()) + " bytes after its content at offset " +
+                str(in.pos()) + "; the file is corrupt, write it again");
+    }
+  }
+  if (pos != bytes.size())
+    head.fail(str(bytes.size() - pos) + " bytes follow the last of the " + str(chunk_count) +
+              " chunks at offset " + str(pos) + "; the file is corrupt, write it again");
+  for (const char* required : {"NODE", "FACE", "CELL", "ZONE"})
+    if (!seen.count(required))
+      head.fail("required chunk " + std::string(required) +
+                " is missing; the file is incomplete, write it again");
+  const std::string problem = mesh_problem(m);
+  if (!problem.empty()) head.fail(problem + "; the file is corrupt, write it again");
+  return m;
+}
+
+Mesh read_lmsh(const std::string& path) {
+  return read_lmsh_bytes(read_input_bytes(path), display_name(path));
+}
+
+std::string write_lmsh_bytes(const Mesh& m) {
+  const std::string problem = mesh_problem(m);
+  if (!problem.empty())
+    throw InternalError("write_lmsh: " + problem + " (a levelmesh bug; please report it)");
+  Out out;
+  out.bytes = "LMSH";
+  out.u16(kLmshMajor);
+  out.u16(kLmshMinor);
+  out.u32(0);
+  out.u32(6);
+  const auto chunk = [&out](const char* id, const Out& payload) {
+    out.bytes.append(id, 4);
+    out.u64(payload.bytes.size());
+    out.bytes += payload.bytes;
+    out.u32(crc32(payload.bytes.data(), payload.bytes.size()));
+  };
+  Out p;
+  p.u64(m.nodes.size());
+  for (const auto& n : m.nodes)
+    for (double c : n) p.f64(c);
+  chunk("NODE", p);
+
+  p = Out{};
+  p.u64(m.face_count());
+  p.u64(m.face_nodes.size());
+  for (std::uint64_t o : m.face_offsets) p.u64(o);
+  for (std::uint32_t n : m.face_nodes) p.u32(n);
+  for (std::int64_t o : m.face_owner) p.i64(o);
+  for (std::int64_t n : m.face_neighbour) p.i64(n);
+  for (std::int32_t z : m.face_zone) p.i32(z);
+  chunk("FACE", p);
+
+  p = Out{};
+  p.u64(m.cell_count());
+  for (CellType t : m.cell_type) p.u8(static_cast<std::uint8_t>(t));
+  for (const OctKey& k : m.cell_key) p.u32(k.tree);
+  for (const OctKey& k : m.cell_key) p.u64(k.morton);
+  for (const OctKey& k : m.cell_key) p.u8(k.level);
+  for (std::int32_t z : m.cell_zone) p.i32(z);
+  chunk("CELL", p);
+
+  p = Out{};
+  p.u32(static_cast<std::uint32_t>(m.zones.size()));
+  for (const MeshZone& z : m.zones) {
+    p.i32(z.id);
+    p.u8(static_cast<std::uint8_t>(z.kind));
+    p.str16(z.name);
+    p.str16(z.bc_type);
+  }
+  chunk("ZONE", p);
+
+  p = Out{};
+  p.u32(static_cast<std::uint32_t>(m.fields.size()));
+  for (const MeshField& f : m.fields) {
+    p.str16(f.name);
+    p.u8(static_cast<std::uint8_t>(f.location));
+    p.u8(static_cast<std::uint8_t>(f.components));
+    p.u64(f.values.size());
+    for (double v : f.values) p.f64(v);
+  }
+  chunk("FILD", p);
+
+  p = Out{};
+  p.u64(m.provenance.size());
+  p.bytes += m.provenance;
+  chunk("PROV", p);
+  return out.bytes;
+}
+
+void write_lmsh(const Mesh& mesh, std::ostream& out) {
+  const std::string bytes = write_lmsh_bytes(mesh);
+  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  if (!out) throw ResourceError("write_lmsh: the output stream refused the mesh (disk full?)");
+}
+
+void write_lmsh(const Mesh& mesh, const std::string& path) {
+  const std::string bytes = write_lmsh_bytes(mesh);
+  AtomicOutput output(path, true);
+  output.stream().write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  output.commit();
+}
+
+}  // namespace lm

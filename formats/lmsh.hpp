@@ -1,0 +1,121 @@
+// lmsh.hpp — levelmesh's own binary mesh format, LMSH (spec: formats/LMSH.md).
+//
+// An LMSH file holds one unstructured polyhedral mesh in face-based form (the
+// form FLUENT and OpenFOAM use): nodes, faces (CSR node lists with owner and
+// neighbour cells), cells (type, octree key, cell zone), a zone table, cell and
+// node fields, and the provenance JSON of the tool that wrote it.
+//
+// Every problem with a file is one lm::BadInputError line "NAME: ..." saying
+// what is wrong and how to fix it; a writer given an invalid Mesh throws
+// lm::InternalError (a bug in levelmesh). Reader and writer check the same
+// invariants, those of mesh_problem().
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <initializer_list>
+#include <iosfwd>
+#include <string>
+#include <vector>
+
+#include "libcommon/morton.hpp"
+
+namespace lm {
+
+// What a cell is; stored as one byte. Only these values are valid.
+enum class CellType : std::uint8_t { Hex = 1, Prism = 2, Pyramid = 3, Tet = 4, Polyhedron = 5 };
+
+// What a zone groups: boundary faces, interior faces, or cells.
+enum class ZoneKind : std::uint8_t { Boundary = 1, Interior = 2, Cell = 3 };
+
+// Where a field's values live: one tuple per cell, or one per node.
+enum class FieldLocation : std::uint8_t { Cell = 1, Node = 2 };
+
+// One zone of the zone table. Invariants (mesh_problem()): ids unique, names
+// unique and is_safe_zone_name(); a Boundary or Interior zone's bc_type is one
+// of fluent_bc_types() (a Boundary zone's is not "interior"); a Cell zone's is
+// "fluid" or "solid". Name and bc_type are at most 65535 bytes.
+struct MeshZone {
+  std::int32_t id = 0;                   // what face_zone / cell_zone refer to
+  ZoneKind kind = ZoneKind::Boundary;    // which entities may use the zone
+  std::string name;                      // [A-Za-z0-9_.:-]+
+  std::string bc_type;                   // FLUENT type ("wall", "interior", "fluid", ...)
+};
+
+// One field. Invariants: name unique among fields and is_safe_zone_name();
+// 1 <= components <= 9; values.size() == entities * components, entities being
+// cell_count() or nodes.size(). Values are stored entity-major (tuple after
+// tuple) and may be any double, NaN and infinities included.
+struct MeshField {
+  std::string name;                               // e.g. "level", "phi"
+  FieldLocation location = FieldLocation::Cell;   // cells or nodes
+  int components = 1;                             // 1 scalar, 3 vector, 9 tensor
+  std::vector<double> values;                     // entity-major tuples
+};
+
+// Octree level of a cell that has no octree key (tree and morton are then 0).
+constexpr std::uint8_t kNoLevel = 255;
+
+// The format version this code writes; it reads every 1.x.
+constexpr std::uint16_t kLmshMajor = 1, kLmshMinor = 0;
+
+// A face-based mesh. Invariants (mesh_problem() states them, reader and writer
+// enforce them): node coordinates finite; face_offsets starts at 0, never
+// decreases, ends at face_nodes.size(), and gives every face >= 3 nodes; node
+// ids < nodes.size(); face_owner, face_neighbour, face_zone have face_count()
+// entries; owner in [0, cell_count()), neighbour -1 or in [0, cell_count()) and
+// != owner; a face's zone is a Boundary or Interior zone, a boundary face's
+// (neighbour -1) a Boundary zone; cell_key and cell_zone have cell_count()
+// entries; cell types are CellType values; a key is valid for libcommon/morton.hpp
+// or has level kNoLevel with tree = morton = 0; a cell zone is -1 or a Cell zone.
+struct Mesh {
+  std::vector<std::array<double, 3>> nodes;   // xyz per node
+  std::vector<std::uint64_t> face_offsets{0};  // CSR: face f's nodes are face_nodes[face_offsets[f] .. face_offsets[f+1])
+  std::vector<std::uint32_t> face_nodes;       // right-hand normal of each face points from owner to neighbour (out of the domain for boundary faces)
+  std::vector<std::int64_t> face_owner, face_neighbour;  // neighbour -1: boundary face
+  std::vector<std::int32_t> face_zone;         // zone id per face
+  std::vector<CellType> cell_type;             // one per cell; defines cell_count()
+  std::vector<OctKey> cell_key;                // level 255 (kNoLevel) when the cell has no octree key
+  std::vector<std::int32_t> cell_zone;         // cell zone id, -1 none
+  std::vector<MeshZone> zones;                 // the zone table
+  std::vector<MeshField> fields;               // cell and node fields
+  std::string provenance;                      // JSON text (libcommon/provenance.hpp), stored as is
+
+  // Number of faces: face_offsets.size() - 1 (0 when face_offsets is empty).
+  std::size_t face_count() const;
+  // Number of cells: cell_type.size().
+  std::size_t cell_count() const;
+  // Appends one face (convenience; checks nothing, mesh_problem() does).
+  void add_face(std::initializer_list<std::uint32_t> nodes, std::int64_t owner,
+                std::int64_t neighbour, std::int32_t zone);
+};
+
+// Reads an LMSH file from its BYTES; NAME names it in messages. Throws
+// BadInputError "NAME: ..." (one line, says what to fix) for anything wrong:
+// bad magic, newer major, nonzero flags, truncation (with the chunk name and
+// offset), checksum mismatch (naming the chunk), sizes that do not fit the file
+// (checked before allocating: never allocates more than the bytes present
+// justify), a missing required or duplicated chunk, bytes after the last chunk,
+// and every violation of mesh_problem(). Chunks it does not know are skipped;
+// a newer minor version is read.
+Mesh read_lmsh_bytes(const std::string& bytes, const std::string& name);
+
+// Reads the LMSH file PATH ("-": stdin) via read_input_bytes; as read_lmsh_bytes.
+Mesh read_lmsh(const std::string& path);
+
+// Serialises MESH as LMSH 1.0. Throws InternalError (a levelmesh bug) when
+// mesh_problem(MESH) is not empty. Equal meshes give identical bytes.
+std::string write_lmsh_bytes(const Mesh& mesh);
+
+// Writes write_lmsh_bytes(MESH) to OUT; ResourceError when the stream fails.
+void write_lmsh(const Mesh& mesh, std::ostream& out);
+
+// Writes MESH to PATH atomically via AtomicOutput ("-": stdout).
+void write_lmsh(const Mesh& mesh, const std::string& path);
+
+// Shared validation (used by reader and writer): an empty string when MESH
+// keeps every invariant above, else the one-line reason for the first broken one.
+std::string mesh_problem(const Mesh& mesh);
+
+}  // namespace lm
