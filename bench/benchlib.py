@@ -1,5 +1,7 @@
 """Helpers shared by the benchmarks: timing a command, the blade's extent."""
+import gzip
 import os
+import shutil
 import re
 import struct
 import subprocess
@@ -35,3 +37,13 @@ def largest_extent(stl_path):
                 lo[a] = min(lo[a], v[3 * k + a])
                 hi[a] = max(hi[a], v[3 * k + a])
     return max(hi[a] - lo[a] for a in range(3)), n
+
+
+def unpack_blade(work):
+    """The shipped blade, uncompressed into WORK (both tools read the same STL);
+    returns (path, largest extent, triangle count)."""
+    stl = os.path.join(work, "blade.stl")
+    with gzip.open(BLADE, "rb") as src, open(stl, "wb") as dst:
+        shutil.copyfileobj(src, dst)
+    extent, triangles = largest_extent(stl)
+    return stl, extent, triangles

@@ -14,14 +14,13 @@ Median of REPEATS alternating runs. Prints a Markdown table (and writes it with 
 Usage: bench/sdfedit_ffd.py [--bin BUILD/bin] [--resolutions 256,512,1024] [--repeats 3]
 """
 import argparse
-import gzip
 import json
 import os
 import shutil
 import statistics
 import tempfile
 
-from benchlib import BLADE, HERE, largest_extent, timed
+from benchlib import HERE, timed, unpack_blade
 
 SPHERE = "sphere r=0.5 at=0,2.75,148.4 zone=pocket"
 CYLINDER = "cylinder r=0.3 h=2 at=-1.5,3.06,148.3 zone=dust_hole"
@@ -44,10 +43,7 @@ def main():
     tool = lambda name: os.path.join(args.bin, name)
 
     work = tempfile.mkdtemp(prefix="lm_bench_")
-    stl = os.path.join(work, "blade.stl")
-    with gzip.open(BLADE, "rb") as src, open(stl, "wb") as dst:
-        shutil.copyfileobj(src, dst)
-    extent, _ = largest_extent(stl)
+    stl, extent, _ = unpack_blade(work)
     out = os.path.join(work, "out.vdb")
     report = os.path.join(work, "r.json")
     med = statistics.median

@@ -11,18 +11,14 @@ Usage: bench/stl2sdf_vs_vdb_tool.py [--bin BUILD/bin] [--resolutions 512,1024]
                                     [--repeats 3] [--markdown OUT.md]
 """
 import argparse
-import gzip
 import json
 import os
-import re
 import shutil
 import statistics
-import struct
-import subprocess
 import sys
 import tempfile
 
-from benchlib import BLADE, HERE, largest_extent, timed
+from benchlib import HERE, timed, unpack_blade
 
 
 def main():
@@ -39,10 +35,7 @@ def main():
     stl2sdf = os.path.join(args.bin, "stl2sdf")
 
     work = tempfile.mkdtemp(prefix="lm_bench_")
-    stl = os.path.join(work, "blade.stl")  # both tools read the same uncompressed file
-    with gzip.open(BLADE, "rb") as src, open(stl, "wb") as dst:
-        shutil.copyfileobj(src, dst)
-    extent, triangles = largest_extent(stl)
+    stl, extent, triangles = unpack_blade(work)  # both tools read the same uncompressed file
     rows = []
     for res in [int(r) for r in args.resolutions.split(",")]:
         voxel = extent / res

@@ -61,12 +61,14 @@ class ByteStreamBuf : public std::streambuf {
 
 }  // namespace
 
+bool looks_like_vdb(const std::string& bytes) {
+  return bytes.size() >= 4 && bytes.compare(0, 4, std::string("\x20\x42\x44\x56", 4)) == 0;
+}
+
 SdfFile read_sdf_bytes(const std::string& bytes, const std::string& name) {
   initialize_openvdb();
   if (bytes.empty()) throw BadInputError(name + ": empty file; expected a .vdb distance field");
-  // A VDB stream starts with the magic number 0x56444220 ("VDB "), little-endian.
-  if (bytes.size() < 8 || static_cast<unsigned char>(bytes[0]) != 0x20 || bytes[1] != 'B' ||
-      bytes[2] != 'D' || bytes[3] != 'V')
+  if (bytes.size() < 8 || !looks_like_vdb(bytes))
     throw BadInputError(name + ": not an OpenVDB file; give a .vdb written by stl2sdf or sdfedit");
 
   // OpenVDB trusts every length in the stream; walk the layout first so a damaged file

@@ -38,6 +38,9 @@ struct SdfFile {
 // Once per process (idempotent, thread-safe).
 void initialize_openvdb();
 
+// True when BYTES start with OpenVDB's magic number (0x56444220, little-endian).
+bool looks_like_vdb(const std::string& bytes);
+
 // Reads PATH ("-": stdin). Throws BadInputError for anything that is not a
 // levelmesh distance field: not a VDB, no "surface" level set, non-uniform
 // voxels, a zone grid of the wrong type, zone ids missing from the table.

@@ -15,14 +15,6 @@ namespace lm {
 
 using openvdb::Coord;
 
-namespace {
-
-Coord block_of(const Coord& c) {
-  return Coord(c.x() & ~(kBlockEdge - 1), c.y() & ~(kBlockEdge - 1), c.z() & ~(kBlockEdge - 1));
-}
-
-}  // namespace
-
 DeformFieldStats deform_field(SdfFile& file, const FfdLattice& lattice) {
   DeformFieldStats stats;
   if (lattice.identity()) return stats;
@@ -91,7 +83,7 @@ DeformFieldStats deform_field(SdfFile& file, const FfdLattice& lattice) {
       auto block = std::make_unique<BlockValues>();
       block->origin = blocks[b];
       for (int i = 0; i < kBlockVoxels; ++i) {
-        const Coord y = block->origin.offsetBy(i >> 6, (i >> 3) & 7, i & 7);
+        const Coord y = voxel_in_block(block->origin, i);
         Vec3 x;
         if (!lattice.inverse(world(y.asVec3d()), x, tolerance)) ++failures.local();
         const openvdb::Vec3d xi = index(x);
@@ -135,9 +127,7 @@ DeformFieldStats deform_field(SdfFile& file, const FfdLattice& lattice) {
   for (const auto& [b, inside] : tiles) write_block_tile(file, b, inside);
   values.clear();
   stats.voxels_redistanced = redistance_blocks(file, blocks, background / dx, 0.0f);
-  file.zone->tree().topologyIntersection(file.surface->tree());
-  file.surface->tree().prune();
-  file.zone->tree().prune();
+  finish_edit(file);
   stats.seconds_redistance = redistance_clock.seconds();
   return stats;
 }

@@ -13,11 +13,6 @@
 namespace lm {
 namespace {
 
-// OpenVDB files start with the int32 magic 0x56444220, little-endian.
-bool looks_like_vdb(const std::string& bytes) {
-  return bytes.size() >= 4 && bytes.compare(0, 4, std::string("\x20\x42\x44\x56", 4)) == 0;
-}
-
 bool ends_with(const std::string& s, const std::string& tail) {
   return s.size() >= tail.size() && s.compare(s.size() - tail.size(), tail.size(), tail) == 0;
 }
@@ -41,7 +36,8 @@ void declare_ffd_options(Tool& tool, FfdOptions& o) {
   tool.option("--moves", o.moves_file, "File of moves, one I,J,K=DX,DY,DZ per line ('#' comments)", "path");
 }
 
-FfdLattice ffd_lattice(const FfdOptions& o, const Vec3& box_min, const Vec3& box_max) {
+FfdLattice ffd_lattice(const FfdOptions& o, const std::string& moves_text, const Vec3& box_min,
+                       const Vec3& box_max) {
   FfdLattice lattice(parse_lattice_counts(o.lattice), box_min, box_max);
   for (const auto& m : o.moves) {
     try {
@@ -50,8 +46,7 @@ FfdLattice ffd_lattice(const FfdOptions& o, const Vec3& box_min, const Vec3& box
       throw UsageError(std::string("--move: ") + e.what());
     }
   }
-  if (!o.moves_file.empty())
-    apply_moves_file(lattice, read_input_bytes(o.moves_file), display_name(o.moves_file));
+  if (!o.moves_file.empty()) apply_moves_file(lattice, moves_text, display_name(o.moves_file));
   const FfdLattice::FoldReport fold = lattice.check_folding();
   if (fold.folds) {
     const auto& c = fold.control_point;
@@ -85,7 +80,8 @@ int run_ffd(const FfdOptions& o, RunContext& ctx) {
   provenance.version = levelmesh_version();
   provenance.command_line = ctx.command_line;
   provenance.add_input(input, bytes);
-  if (!o.moves_file.empty()) provenance.add_input(o.moves_file, read_input_bytes(o.moves_file));
+  const std::string moves_text = o.moves_file.empty() ? std::string() : read_input_bytes(o.moves_file);
+  if (!o.moves_file.empty()) provenance.add_input(o.moves_file, moves_text);
 
   auto& r = ctx.report;
   r["input"] = {{"path", input}, {"sha256", provenance.inputs.front().sha256}};
@@ -96,7 +92,7 @@ int run_ffd(const FfdOptions& o, RunContext& ctx) {
       const openvdb::Vec3d lo = file.surface->indexToWorld(b.min()), hi = file.surface->indexToWorld(b.max());
       box_min = {lo[0], lo[1], lo[2]}, box_max = {hi[0], hi[1], hi[2]};
     }
-    const FfdLattice lattice = ffd_lattice(o, box_min, box_max);
+    const FfdLattice lattice = ffd_lattice(o, moves_text, box_min, box_max);
     const DeformFieldStats s = deform_field(file, lattice);
     provenance.history = file.provenance.history;
     provenance.history.push_back(file.provenance.to_json());
@@ -114,7 +110,7 @@ int run_ffd(const FfdOptions& o, RunContext& ctx) {
   } else {
     Surface surface = read_surface_from_bytes(bytes, display_name(input));
     if (o.box.empty()) box_min = surface.bbox_min(), box_max = surface.bbox_max();
-    const FfdLattice lattice = ffd_lattice(o, box_min, box_max);
+    const FfdLattice lattice = ffd_lattice(o, moves_text, box_min, box_max);
     deform_surface(surface, lattice);
     r["kind"] = "surface";
     r["triangles"] = surface.triangles.size();

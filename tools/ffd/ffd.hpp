@@ -24,9 +24,10 @@ struct FfdOptions {
 void declare_ffd_options(Tool& tool, FfdOptions& options);
 
 // Builds the lattice of OPTIONS over BOX_MIN..BOX_MAX, applying every move (the
-// file's after the command line's). Throws UsageError, or BadInputError for a bad
+// command line's, then MOVES_TEXT: the moves file's content, read by the caller). Throws UsageError, or BadInputError for a bad
 // moves file, and BadInputError naming the control point when the map folds.
-FfdLattice ffd_lattice(const FfdOptions& options, const Vec3& box_min, const Vec3& box_max);
+FfdLattice ffd_lattice(const FfdOptions& options, const std::string& moves_text, const Vec3& box_min,
+                       const Vec3& box_max);
 
 // Moves every vertex of SURFACE by LATTICE (zones kept).
 void deform_surface(Surface& surface, const FfdLattice& lattice);

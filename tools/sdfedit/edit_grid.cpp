@@ -33,10 +33,6 @@ static_assert(kBlock == FloatLeaf::DIM, "blocks are the trees' leaves");
 // A block's voxel centres lie within this many voxels of its centre.
 const double kHalfDiagonal = 0.5 * (kBlock - 1) * std::sqrt(3.0);
 
-Coord block_of(const Coord& c) { return Coord(c.x() & ~(kBlock - 1), c.y() & ~(kBlock - 1), c.z() & ~(kBlock - 1)); }
-Coord voxel_in_block(const Coord& origin, int i) {
-  return origin.offsetBy(i >> 6, (i >> 3) & 7, i & 7);  // the leaf's offset order
-}
 
 
 // How a tool relates to one block: far outside (every voxel beyond the band),
@@ -353,6 +349,13 @@ std::uint64_t redistance_blocks(SdfFile& file, const std::vector<Coord>& blocks,
 }
 
 // Every block holding band voxels, sorted (deterministic order).
+void finish_edit(SdfFile& file) {
+  // The zone grid mirrors the band exactly.
+  file.zone->tree().topologyIntersection(file.surface->tree());
+  file.surface->tree().prune();
+  file.zone->tree().prune();
+}
+
 std::vector<Coord> band_blocks(const openvdb::FloatGrid& grid, int rings) {
   BlockMask mask;
   for (auto leaf = grid.tree().cbeginLeaf(); leaf; ++leaf)
@@ -538,10 +541,7 @@ EditStats apply_edit(SdfFile& file, const EditOperation& op, std::int32_t tool_z
       stats = rebuild(file, 0.0);
       break;
   }
-  // The zone grid mirrors the band exactly.
-  file.zone->tree().topologyIntersection(file.surface->tree());
-  file.surface->tree().prune();
-  file.zone->tree().prune();
+  finish_edit(file);
   stats.seconds = clock.seconds();
   return stats;
 }

@@ -45,6 +45,13 @@ EditStats apply_edit(SdfFile& file, const EditOperation& op, std::int32_t tool_z
 // of 8); voxel I of a block is at origin + (I >> 6, (I >> 3) & 7, I & 7).
 constexpr int kBlockEdge = 8;
 constexpr int kBlockVoxels = kBlockEdge * kBlockEdge * kBlockEdge;
+// The block holding voxel C, and voxel I of the block at ORIGIN.
+inline openvdb::Coord block_of(const openvdb::Coord& c) {
+  return openvdb::Coord(c.x() & ~(kBlockEdge - 1), c.y() & ~(kBlockEdge - 1), c.z() & ~(kBlockEdge - 1));
+}
+inline openvdb::Coord voxel_in_block(const openvdb::Coord& origin, int i) {
+  return origin.offsetBy(i >> 6, (i >> 3) & 7, i & 7);  // the leaf's offset order
+}
 struct BlockValues {
   openvdb::Coord origin;
   float value[kBlockVoxels];         // φ; inactive voxels are set to ±background by sign
@@ -83,6 +90,8 @@ void write_block_tile(SdfFile& file, const openvdb::Coord& origin, bool inside);
 // isosurface triangles used to *TRIANGLES when given.
 std::uint64_t redistance_blocks(SdfFile& file, const std::vector<openvdb::Coord>& blocks, double reach,
                                 float shift, std::uint64_t* triangles = nullptr);
+// Ends an edit: the zone grid trimmed to the band's topology, both trees pruned.
+void finish_edit(SdfFile& file);
 // Every block with band voxels, grown by RINGS blocks on each side, sorted.
 std::vector<openvdb::Coord> band_blocks(const openvdb::FloatGrid& grid, int rings);
 // Throws BadInputError unless FILE's voxel (i,j,k) is centred at (i,j,k) * voxel.

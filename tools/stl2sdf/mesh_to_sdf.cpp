@@ -181,13 +181,12 @@ SdfFile mesh_to_sdf(const Surface& surface, const std::vector<std::int32_t>& tri
 
   // 3. Zones: each band voxel takes the zone of its closest triangle. The
   // closest-triangle grid becomes the zone grid in place (one grid less at the
-  // peak), trimmed and completed to the band's exact topology.
+  // peak); band_distance built it with the band's exact topology, which the sign
+  // step does not change.
   log::Stopwatch zone_clock;
   openvdb::Int32Grid::Ptr zone = polygon_index;
   zone->setName("zone");
   zone->setTransform(field->transform().copy());
-  zone->tree().topologyIntersection(field->tree());
-  zone->tree().topologyUnion(field->tree());  // voxels without an index keep -1: fallback below
   {
     openvdb::tree::LeafManager<openvdb::Int32Tree> zone_leaves(zone->tree());
     const std::int32_t fallback = triangle_zone_id.empty() ? 0 : triangle_zone_id.front();

@@ -4,6 +4,7 @@
 // HEAVY HEADER (OpenVDB), for unit tests only.
 #pragma once
 
+#include <cstdint>
 #include <string>
 
 #include "formats/vdb_file.hpp"
@@ -39,6 +40,21 @@ inline EditStats edit(SdfFile& f, const std::string& name, const std::string& ar
 inline float phi(const SdfFile& f, double x, double y, double z) {
   const auto c = f.surface->transform().worldToIndexCellCentered(openvdb::Vec3d(x, y, z));
   return f.surface->getConstAccessor().getValue(c);
+}
+
+// Band voxels of A whose value, and whose zone, differ in B (for determinism tests).
+struct FieldDifferences {
+  std::uint64_t values = 0, zones = 0;
+};
+inline FieldDifferences field_differences(const SdfFile& a, const SdfFile& b) {
+  FieldDifferences d;
+  auto value_b = b.surface->getConstAccessor();
+  auto zone_a = a.zone->getConstAccessor(), zone_b = b.zone->getConstAccessor();
+  for (auto it = a.surface->cbeginValueOn(); it; ++it) {
+    d.values += *it != value_b.getValue(it.getCoord());
+    d.zones += zone_a.getValue(it.getCoord()) != zone_b.getValue(it.getCoord());
+  }
+  return d;
 }
 
 }  // namespace lm::test

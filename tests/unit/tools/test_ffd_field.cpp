@@ -141,7 +141,7 @@ TEST(FfdField, FoldingMoveIsRefusedNamingTheControlPoint) {
   o.lattice = "3,3,3";
   o.moves = {"1,1,1=2.5,0,0"};
   try {
-    ffd_lattice(o, {0, 0, 0}, {1, 1, 1});
+    ffd_lattice(o, "", {0, 0, 0}, {1, 1, 1});
     FAIL() << "a folding move was accepted";
   } catch (const BadInputError& e) {
     const std::string m = e.what();
@@ -149,5 +149,5 @@ TEST(FfdField, FoldingMoveIsRefusedNamingTheControlPoint) {
     EXPECT_EQ(m.find('\n'), std::string::npos);
   }
   o.moves = {"1,1,1=0.2,0,0"};
-  EXPECT_NO_THROW(ffd_lattice(o, {0, 0, 0}, {1, 1, 1}));
+  EXPECT_NO_THROW(ffd_lattice(o, "", {0, 0, 0}, {1, 1, 1}));
 }

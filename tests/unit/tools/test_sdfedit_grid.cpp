@@ -342,14 +342,8 @@ TEST(SdfeditGrid, SameResultForOneAndManyThreads) {
   }
   const SdfFile many = sculpt();
   ASSERT_EQ(one.surface->activeVoxelCount(), many.surface->activeVoxelCount());
-  auto macc = many.surface->getConstAccessor();
-  auto zone_one = one.zone->getConstAccessor(), zone_many = many.zone->getConstAccessor();
-  std::uint64_t differ = 0, zones_differ = 0;
-  for (auto it = one.surface->cbeginValueOn(); it; ++it) {
-    differ += *it != macc.getValue(it.getCoord());
-    zones_differ += zone_one.getValue(it.getCoord()) != zone_many.getValue(it.getCoord());
-  }
-  EXPECT_EQ(differ, 0u);
-  EXPECT_EQ(zones_differ, 0u);
+  const test::FieldDifferences differ = test::field_differences(one, many);
+  EXPECT_EQ(differ.values, 0u);
+  EXPECT_EQ(differ.zones, 0u);
 }
 
