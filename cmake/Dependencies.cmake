@@ -13,7 +13,7 @@ include(CGAL_TBB_support)                              # CGAL::TBB_support
 find_package(embree 3 REQUIRED)                        # target `embree`
 find_package(MPI REQUIRED COMPONENTS C)                # MPI::MPI_C
 add_compile_definitions(OMPI_SKIP_MPICXX=1 MPICH_SKIP_MPICXX=1)  # C API only: tetgen.h's REAL breaks mpicxx
-find_package(VTK 9.1 REQUIRED COMPONENTS CommonCore CommonDataModel IOXML IOImage ImagingCore
+find_package(VTK 9.1 REQUIRED COMPONENTS CommonCore CommonDataModel CommonExecutionModel CommonMisc IOXML IOImage ImagingCore
   FiltersCore FiltersSources RenderingCore RenderingOpenGL2)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(CLI11 2 CONFIG REQUIRED)

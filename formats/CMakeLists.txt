@@ -5,3 +5,8 @@ target_link_libraries(lm_formats PUBLIC lm_common ZLIB::ZLIB)
 
 add_library(lm_formats_vdb STATIC vdb_file.cpp vdb_validate.cpp)
 target_link_libraries(lm_formats_vdb PUBLIC lm_formats OpenVDB::openvdb TBB::tbb)
+
+# VTK's XML writer for meshes (.vtu), kept apart so only the tools that write pictures link VTK.
+add_library(lm_formats_vtk STATIC vtk_mesh.cpp)
+target_link_libraries(lm_formats_vtk PUBLIC lm_formats PRIVATE VTK::CommonCore VTK::CommonDataModel
+  VTK::CommonExecutionModel VTK::CommonMisc VTK::IOXML)

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <cstring>
 #include <ostream>
+#include <sstream>
+#include <type_traits>
 #include <set>
 #include <unordered_map>
 #include <unordered_set>
@@ -31,46 +33,43 @@ void Mesh::add_face(std::initializer_list<std::uint32_t> face, std::int64_t owne
 
 namespace {
 
-// CRC-32 (IEEE 802.3, reflected polynomial 0xEDB88320, init and final xor ~0).
-std::uint32_t crc32(const char* data, std::size_t size) {
-  static const std::array<std::uint32_t, 256> table = [] {
-    std::array<std::uint32_t, 256> t{};
+// CRC-32 (IEEE 802.3, reflected polynomial 0xEDB88320, init and final xor ~0),
+// eight bytes per step ("slicing by 8": table k maps a byte to its CRC after k
+// more zero bytes), because meshes run to gigabytes and one table lookup per
+// byte would cost seconds.
+struct Crc32Tables {
+  std::array<std::array<std::uint32_t, 256>, 8> t{};
+  Crc32Tables() {
     for (std::uint32_t i = 0; i < 256; ++i) {
       std::uint32_t c = i;
       for (int k = 0; k < 8; ++k) c = (c & 1U) ? (0xEDB88320U ^ (c >> 1)) : (c >> 1);
-      t[i] = c;
+      t[0][i] = c;
     }
-    return t;
-  }();
-  std::uint32_t crc = 0xFFFFFFFFU;
-  for (std::size_t i = 0; i < size; ++i)
-    crc = table[(crc ^ static_cast<unsigned char>(data[i])) & 0xFFU] ^ (crc >> 8);
-  return crc ^ 0xFFFFFFFFU;
-}
-
-// Little-endian byte-by-byte writer.
-struct Out {
-  std::string bytes;
-  void u8(std::uint8_t v) { bytes.push_back(static_cast<char>(v)); }
-  void le(std::uint64_t v, int n) {
-    for (int i = 0; i < n; ++i) bytes.push_back(static_cast<char>((v >> (8 * i)) & 0xFFU));
-  }
-  void u16(std::uint16_t v) { le(v, 2); }
-  void u32(std::uint32_t v) { le(v, 4); }
-  void u64(std::uint64_t v) { le(v, 8); }
-  void i32(std::int32_t v) { le(static_cast<std::uint32_t>(v), 4); }
-  void i64(std::int64_t v) { le(static_cast<std::uint64_t>(v), 8); }
-  void f64(double v) {
-    std::uint64_t u = 0;
-    static_assert(sizeof u == sizeof v, "double must be 64 bits");
-    std::memcpy(&u, &v, sizeof u);
-    le(u, 8);
-  }
-  void str16(const std::string& s) {
-    u16(static_cast<std::uint16_t>(s.size()));
-    bytes += s;
+    for (int k = 1; k < 8; ++k)
+      for (std::uint32_t i = 0; i < 256; ++i) t[k][i] = (t[k - 1][i] >> 8) ^ t[0][t[k - 1][i] & 0xFFU];
   }
 };
+
+// Continues a CRC over DATA; start with state 0xFFFFFFFF, finish with ~state.
+std::uint32_t crc32_update(std::uint32_t crc, const char* data, std::size_t size) {
+  static const Crc32Tables tables;
+  const auto& t = tables.t;
+  const auto* p = reinterpret_cast<const unsigned char*>(data);
+  while (size >= 8) {
+    const std::uint32_t lo = crc ^ (std::uint32_t(p[0]) | std::uint32_t(p[1]) << 8 | std::uint32_t(p[2]) << 16 |
+                                    std::uint32_t(p[3]) << 24);
+    crc = t[7][lo & 0xFFU] ^ t[6][(lo >> 8) & 0xFFU] ^ t[5][(lo >> 16) & 0xFFU] ^ t[4][lo >> 24] ^ t[3][p[4]] ^
+          t[2][p[5]] ^ t[1][p[6]] ^ t[0][p[7]];
+    p += 8;
+    size -= 8;
+  }
+  while (size-- > 0) crc = t[0][(crc ^ *p++) & 0xFFU] ^ (crc >> 8);
+  return crc;
+}
+
+std::uint32_t crc32(const char* data, std::size_t size) {
+  return crc32_update(0xFFFFFFFFU, data, size) ^ 0xFFFFFFFFU;
+}
 
 // A printable form of a FourCC for messages.
 std::string fourcc_text(const std::string& id) {
@@ -439,85 +438,177 @@ Mesh read_lmsh(const std::string& path) {
   return read_lmsh_bytes(read_input_bytes(path), display_name(path));
 }
 
-std::string write_lmsh_bytes(const Mesh& m) {
+namespace {
+
+// Streams one chunk: its header with the payload size (computed beforehand),
+// the payload through a buffer (little-endian, CRC on the way), the CRC.
+class ChunkWriter {
+ public:
+  ChunkWriter(std::ostream& out, const char* id, std::uint64_t size) : out_(out), expected_(size) {
+    out_.write(id, 4);
+    char header[8];
+    for (int i = 0; i < 8; ++i) header[i] = static_cast<char>((size >> (8 * i)) & 0xFFU);
+    out_.write(header, 8);
+    buffer_.reserve(kBuffer + 64);
+  }
+  void le(std::uint64_t v, int n) {
+    for (int i = 0; i < n; ++i) buffer_.push_back(static_cast<char>((v >> (8 * i)) & 0xFFU));
+    if (buffer_.size() >= kBuffer) flush();
+  }
+  void u8(std::uint8_t v) { le(v, 1); }
+  void u16(std::uint16_t v) { le(v, 2); }
+  void u32(std::uint32_t v) { le(v, 4); }
+  void u64(std::uint64_t v) { le(v, 8); }
+  void i32(std::int32_t v) { le(static_cast<std::uint32_t>(v), 4); }
+  void i64(std::int64_t v) { le(static_cast<std::uint64_t>(v), 8); }
+  void f64(double v) {
+    std::uint64_t u = 0;
+    std::memcpy(&u, &v, sizeof u);
+    le(u, 8);
+  }
+  void text(const std::string& s) {
+    buffer_ += s;
+    if (buffer_.size() >= kBuffer) flush();
+  }
+  void str16(const std::string& s) {
+    u16(static_cast<std::uint16_t>(s.size()));
+    text(s);
+  }
+  // An array of integers or doubles, element by element in little-endian
+  // order; on a little-endian machine that is the memory image, copied in
+  // blocks.
+  template <typename T>
+  void array(const T* data, std::size_t count) {
+#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
+    const char* bytes = reinterpret_cast<const char*>(data);
+    std::size_t left = count * sizeof(T);
+    while (left > 0) {
+      const std::size_t n = std::min(left, kBuffer - std::min(kBuffer, buffer_.size()) + 1);
+      buffer_.append(bytes, n);
+      bytes += n;
+      left -= n;
+      if (buffer_.size() >= kBuffer) flush();
+    }
+#else
+    for (std::size_t i = 0; i < count; ++i) {
+      if constexpr (std::is_floating_point_v<T>) f64(data[i]); else le(static_cast<std::uint64_t>(data[i]), sizeof(T));
+    }
+#endif
+  }
+  void finish() {
+    flush();
+    if (written_ != expected_)
+      throw InternalError("write_lmsh: chunk size " + std::to_string(written_) + " differs from its header " +
+                          std::to_string(expected_) + " (a levelmesh bug)");
+    const std::uint32_t crc = crc_ ^ 0xFFFFFFFFU;
+    char tail[4];
+    for (int i = 0; i < 4; ++i) tail[i] = static_cast<char>((crc >> (8 * i)) & 0xFFU);
+    out_.write(tail, 4);
+  }
+
+ private:
+  static constexpr std::size_t kBuffer = std::size_t{1} << 20;
+  void flush() {
+    crc_ = crc32_update(crc_, buffer_.data(), buffer_.size());
+    out_.write(buffer_.data(), static_cast<std::streamsize>(buffer_.size()));
+    written_ += buffer_.size();
+    buffer_.clear();
+  }
+  std::ostream& out_;
+  std::uint64_t expected_, written_ = 0;
+  std::uint32_t crc_ = 0xFFFFFFFFU;
+  std::string buffer_;
+};
+
+static_assert(sizeof(std::array<double, 3>) == 24, "node coordinates must be packed");
+
+}  // namespace
+
+void write_lmsh(const Mesh& m, std::ostream& out) {
   const std::string problem = mesh_problem(m);
   if (!problem.empty())
     throw InternalError("write_lmsh: " + problem + " (a levelmesh bug; please report it)");
-  Out out;
-  out.bytes = "LMSH";
-  out.u16(kLmshMajor);
-  out.u16(kLmshMinor);
-  out.u32(0);
-  out.u32(6);
-  const auto chunk = [&out](const char* id, const Out& payload) {
-    out.bytes.append(id, 4);
-    out.u64(payload.bytes.size());
-    out.bytes += payload.bytes;
-    out.u32(crc32(payload.bytes.data(), payload.bytes.size()));
-  };
-  Out p;
-  p.u64(m.nodes.size());
-  for (const auto& n : m.nodes)
-    for (double c : n) p.f64(c);
-  chunk("NODE", p);
-
-  p = Out{};
-  p.u64(m.face_count());
-  p.u64(m.face_nodes.size());
-  for (std::uint64_t o : m.face_offsets) p.u64(o);
-  for (std::uint32_t n : m.face_nodes) p.u32(n);
-  for (std::int64_t o : m.face_owner) p.i64(o);
-  for (std::int64_t n : m.face_neighbour) p.i64(n);
-  for (std::int32_t z : m.face_zone) p.i32(z);
-  chunk("FACE", p);
-
-  p = Out{};
-  p.u64(m.cell_count());
-  for (CellType t : m.cell_type) p.u8(static_cast<std::uint8_t>(t));
-  for (const OctKey& k : m.cell_key) p.u32(k.tree);
-  for (const OctKey& k : m.cell_key) p.u64(k.morton);
-  for (const OctKey& k : m.cell_key) p.u8(k.level);
-  for (std::int32_t z : m.cell_zone) p.i32(z);
-  chunk("CELL", p);
-
-  p = Out{};
-  p.u32(static_cast<std::uint32_t>(m.zones.size()));
-  for (const MeshZone& z : m.zones) {
-    p.i32(z.id);
-    p.u8(static_cast<std::uint8_t>(z.kind));
-    p.str16(z.name);
-    p.str16(z.bc_type);
+  {
+    char header[16] = {'L', 'M', 'S', 'H'};
+    const std::uint32_t words[3] = {std::uint32_t(kLmshMajor) | std::uint32_t(kLmshMinor) << 16, 0, 6};
+    for (int w = 0; w < 3; ++w)
+      for (int i = 0; i < 4; ++i) header[4 + 4 * w + i] = static_cast<char>((words[w] >> (8 * i)) & 0xFFU);
+    out.write(header, 16);
   }
-  chunk("ZONE", p);
-
-  p = Out{};
-  p.u32(static_cast<std::uint32_t>(m.fields.size()));
-  for (const MeshField& f : m.fields) {
-    p.str16(f.name);
-    p.u8(static_cast<std::uint8_t>(f.location));
-    p.u8(static_cast<std::uint8_t>(f.components));
-    p.u64(f.values.size());
-    for (double v : f.values) p.f64(v);
+  const std::uint64_t nodes = m.nodes.size(), faces = m.face_count(), indices = m.face_nodes.size(),
+                      cells = m.cell_count();
+  {
+    ChunkWriter c(out, "NODE", 8 + 24 * nodes);
+    c.u64(nodes);
+    c.array(m.nodes.empty() ? nullptr : m.nodes.front().data(), 3 * nodes);
+    c.finish();
   }
-  chunk("FILD", p);
-
-  p = Out{};
-  p.u64(m.provenance.size());
-  p.bytes += m.provenance;
-  chunk("PROV", p);
-  return out.bytes;
-}
-
-void write_lmsh(const Mesh& mesh, std::ostream& out) {
-  const std::string bytes = write_lmsh_bytes(mesh);
-  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  {
+    ChunkWriter c(out, "FACE", 16 + 8 * (faces + 1) + 4 * indices + 20 * faces);
+    c.u64(faces);
+    c.u64(indices);
+    c.array(m.face_offsets.data(), m.face_offsets.size());
+    c.array(m.face_nodes.data(), indices);
+    c.array(m.face_owner.data(), faces);
+    c.array(m.face_neighbour.data(), faces);
+    c.array(m.face_zone.data(), faces);
+    c.finish();
+  }
+  {
+    ChunkWriter c(out, "CELL", 8 + 18 * cells);
+    c.u64(cells);
+    for (CellType t : m.cell_type) c.u8(static_cast<std::uint8_t>(t));
+    for (const OctKey& k : m.cell_key) c.u32(k.tree);
+    for (const OctKey& k : m.cell_key) c.u64(k.morton);
+    for (const OctKey& k : m.cell_key) c.u8(k.level);
+    c.array(m.cell_zone.data(), cells);
+    c.finish();
+  }
+  {
+    std::uint64_t size = 4;
+    for (const MeshZone& z : m.zones) size += 4 + 1 + 2 + z.name.size() + 2 + z.bc_type.size();
+    ChunkWriter c(out, "ZONE", size);
+    c.u32(static_cast<std::uint32_t>(m.zones.size()));
+    for (const MeshZone& z : m.zones) {
+      c.i32(z.id);
+      c.u8(static_cast<std::uint8_t>(z.kind));
+      c.str16(z.name);
+      c.str16(z.bc_type);
+    }
+    c.finish();
+  }
+  {
+    std::uint64_t size = 4;
+    for (const MeshField& f : m.fields) size += 2 + f.name.size() + 1 + 1 + 8 + 8 * f.values.size();
+    ChunkWriter c(out, "FILD", size);
+    c.u32(static_cast<std::uint32_t>(m.fields.size()));
+    for (const MeshField& f : m.fields) {
+      c.str16(f.name);
+      c.u8(static_cast<std::uint8_t>(f.location));
+      c.u8(static_cast<std::uint8_t>(f.components));
+      c.u64(f.values.size());
+      c.array(f.values.data(), f.values.size());
+    }
+    c.finish();
+  }
+  {
+    ChunkWriter c(out, "PROV", 8 + m.provenance.size());
+    c.u64(m.provenance.size());
+    c.text(m.provenance);
+    c.finish();
+  }
   if (!out) throw ResourceError("write_lmsh: the output stream refused the mesh (disk full?)");
 }
 
+std::string write_lmsh_bytes(const Mesh& mesh) {
+  std::ostringstream out;
+  write_lmsh(mesh, out);
+  return std::move(out).str();
+}
+
 void write_lmsh(const Mesh& mesh, const std::string& path) {
-  const std::string bytes = write_lmsh_bytes(mesh);
   AtomicOutput output(path, true);
-  output.stream().write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  write_lmsh(mesh, output.stream());
   output.commit();
 }
 

@@ -1,0 +1,322 @@
+// conformal_mesh.cpp — node ownership, face loops and the assembly of the mesh.
+//
+// Coordinates are integers in half-units of the finest cell ("half-units"),
+// so the midpoints of the finest edges are integers too. A leaf of edge w
+// (finest units) has the 27 lattice points 2*anchor + (a, b, c) * w with
+// a, b, c in {0, 1, 2}; slot a + 3b + 9c. A leaf owns the slots with indices 0
+// and 1 (its half-open box), plus index 2 on the axes where it touches the
+// domain's maximum side; a bit mask per leaf records which owned slots are
+// nodes.
+#include "tools/octmesh/conformal_mesh.hpp"
+
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <string>
+
+#include "libcommon/errors.hpp"
+
+namespace lm {
+namespace {
+
+using U64 = std::uint64_t;
+using Point = std::array<U64, 3>;  // half-units
+
+inline int slot(int a, int b, int c) { return a + 3 * b + 9 * c; }
+
+struct NodeTable {
+  const LinearOctree& tree;
+  std::array<U64, 3> extent;   // domain in finest units
+  std::vector<std::uint32_t> mask;  // per leaf, owned node slots
+  std::vector<U64> base;            // per leaf, id of its first node
+
+  // Id of the node at P, or -1 when no node is there. HINT: a nearby leaf.
+  std::int64_t find(const Point& p, std::size_t hint, std::size_t* owner_out = nullptr) const {
+    U64 cell[3];
+    for (int a = 0; a < 3; ++a) {
+      cell[a] = p[a] >> 1;
+      if (cell[a] >= extent[a]) cell[a] = extent[a] - 1;  // on the domain's max side
+    }
+    const std::size_t j = tree.locate(cell[0], cell[1], cell[2], hint);
+    if (owner_out) *owner_out = j;
+    const auto anchor = tree.anchor(j);
+    const U64 w = tree.edge(j);
+    int idx[3];
+    for (int a = 0; a < 3; ++a) {
+      const U64 rel = p[a] - 2 * anchor[a];
+      if (rel % w != 0) return -1;
+      idx[a] = int(rel / w);
+    }
+    const int bit = slot(idx[0], idx[1], idx[2]);
+    const std::uint32_t m = mask[j];
+    if (!((m >> bit) & 1u)) return -1;
+    return std::int64_t(base[j] + __builtin_popcount(m & ((1u << bit) - 1u)));
+  }
+};
+
+// The owned-node mask of leaf I: its corners, and the edge midpoints and face
+// centres on its minimum sides where a same-level octant touching that point
+// is refined (the point is then a corner of a finer leaf).
+std::uint32_t node_mask(const LinearOctree& tree, const std::array<U64, 3>& extent, std::size_t i) {
+  const auto anchor = tree.anchor(i);
+  const U64 w = tree.edge(i);
+  const int l = tree.level[i];
+  // refined[d]: the same-level octant at offset (dx, dy, dz) in {-1, 0}^3 is
+  // refined; index (dx + 1) + 2 (dy + 1) + 4 (dz + 1).
+  bool refined[8] = {false, false, false, false, false, false, false, false};
+  for (int d = 0; d < 7; ++d) {
+    const int off[3] = {(d & 1) - 1, ((d >> 1) & 1) - 1, ((d >> 2) & 1) - 1};
+    U64 g[3];
+    bool inside = true;
+    for (int a = 0; a < 3; ++a) {
+      if (off[a] < 0 && anchor[a] < w) inside = false;
+      g[a] = off[a] < 0 ? anchor[a] - w : anchor[a];
+    }
+    if (!inside) continue;
+    const std::size_t j = tree.locate(g[0], g[1], g[2], i);
+    refined[d] = tree.level[j] > l;
+  }
+  bool at_max[3];
+  for (int a = 0; a < 3; ++a) at_max[a] = anchor[a] + w == extent[a];
+  std::uint32_t m = 0;
+  for (int c = 0; c < 3; ++c) {
+    if (c == 2 && !at_max[2]) continue;
+    for (int b = 0; b < 3; ++b) {
+      if (b == 2 && !at_max[1]) continue;
+      for (int a = 0; a < 3; ++a) {
+        if (a == 2 && !at_max[0]) continue;
+        const int idx[3] = {a, b, c};
+        bool corner = true, centre = true;
+        for (int k = 0; k < 3; ++k) {
+          corner = corner && idx[k] != 1;
+          centre = centre && idx[k] == 1;
+        }
+        bool node = corner;
+        if (!corner && !centre) {
+          // Octants touching the point: offsets -1 and 0 where the index is 0,
+          // only 0 where it is 1 or 2 (nothing lies beyond the domain's max).
+          for (int d = 0; d < 7 && !node; ++d) {
+            const int off[3] = {(d & 1) - 1, ((d >> 1) & 1) - 1, ((d >> 2) & 1) - 1};
+            bool touches = true;
+            for (int k = 0; k < 3; ++k)
+              if (off[k] < 0 && idx[k] != 0) touches = false;
+            node = touches && refined[d];
+          }
+        }
+        if (node) m |= 1u << slot(a, b, c);
+      }
+    }
+  }
+  return m;
+}
+
+// Faces made by one block of leaves, concatenated afterwards in block order.
+struct FaceBlock {
+  std::vector<std::uint64_t> sizes;
+  std::vector<std::uint32_t> nodes;  // provisional node ids
+  std::vector<std::int64_t> owner, neighbour;
+  std::vector<std::int32_t> zone;
+};
+
+}  // namespace
+
+void build_conformal_mesh(const LinearOctree& tree, const std::vector<std::uint8_t>& keep,
+                          const ConformalMeshSpec& spec, Mesh& mesh,
+                          std::vector<std::uint32_t>& cell_leaf) {
+  const std::size_t leaves = tree.size();
+  if (keep.size() != leaves) throw InternalError("build_conformal_mesh: keep has the wrong size");
+  const int finest = tree.finest_level;
+  NodeTable nodes{tree, cells_per_axis(tree.brick, finest), {}, {}};
+  nodes.mask.resize(leaves);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves, 4096), [&](const auto& r) {
+    for (std::size_t i = r.begin(); i != r.end(); ++i) nodes.mask[i] = node_mask(tree, nodes.extent, i);
+  });
+  nodes.base.resize(leaves + 1);
+  nodes.base[0] = 0;
+  for (std::size_t i = 0; i < leaves; ++i) nodes.base[i + 1] = nodes.base[i] + __builtin_popcount(nodes.mask[i]);
+  const U64 node_count = nodes.base[leaves];
+  if (node_count >= (U64{1} << 32)) throw ResourceError("octmesh: more than 2^32 nodes: mesh with fewer cells");
+
+  // Cell ids of the kept leaves.
+  std::vector<std::int64_t> cell_of(leaves, -1);
+  cell_leaf.clear();
+  for (std::size_t i = 0; i < leaves; ++i) {
+    if (keep[i]) {
+      cell_of[i] = std::int64_t(cell_leaf.size());
+      cell_leaf.push_back(std::uint32_t(i));
+    }
+  }
+
+  const std::size_t block = 4096;
+  const std::size_t blocks = (leaves + block - 1) / block;
+  std::vector<FaceBlock> parts(blocks);
+  tbb::parallel_for(std::size_t(0), blocks, [&](std::size_t b) {
+    FaceBlock& out = parts[b];
+    std::vector<std::uint32_t> loop;
+    const auto emit = [&](std::int64_t self, std::int64_t other, std::int32_t zone) {
+      // LOOP is oriented out of SELF; the owner is the lower cell index.
+      if (other >= 0 && other < self) {
+        std::reverse(loop.begin(), loop.end());
+        out.owner.push_back(other);
+        out.neighbour.push_back(self);
+      } else {
+        out.owner.push_back(self);
+        out.neighbour.push_back(other);
+      }
+      out.zone.push_back(zone);
+      out.sizes.push_back(loop.size());
+      out.nodes.insert(out.nodes.end(), loop.begin(), loop.end());
+    };
+    const auto need = [&](const Point& p, std::size_t hint) -> std::uint32_t {
+      const std::int64_t id = nodes.find(p, hint);
+      if (id < 0) throw InternalError("build_conformal_mesh: a cell corner is not a node (octree not balanced?)");
+      return std::uint32_t(id);
+    };
+    const std::size_t end = std::min(leaves, (b + 1) * block);
+    for (std::size_t i = b * block; i < end; ++i) {
+      if (!keep[i]) continue;
+      const std::int64_t self = cell_of[i];
+      const auto anchor = tree.anchor(i);
+      const U64 w = tree.edge(i);
+      const int l = tree.level[i];
+      for (int s = 0; s < 6; ++s) {
+        const int a = s / 2, u = (a + 1) % 3, v = (a + 2) % 3;
+        const bool positive = s % 2 == 1;
+        const int ia = positive ? 2 : 0;
+        // The full side of this cell: corners and the edge midpoints that are
+        // nodes, counter-clockwise in (u, v), so the normal is +a.
+        const auto full_side = [&]() {
+          static const int ring[8][2] = {{0, 0}, {1, 0}, {2, 0}, {2, 1}, {2, 2}, {1, 2}, {0, 2}, {0, 1}};
+          loop.clear();
+          for (const auto& q : ring) {
+            Point p;
+            p[a] = 2 * anchor[a] + U64(ia) * w;
+            p[u] = 2 * anchor[u] + U64(q[0]) * w;
+            p[v] = 2 * anchor[v] + U64(q[1]) * w;
+            if (q[0] != 1 && q[1] != 1) {
+              loop.push_back(need(p, i));
+            } else {
+              const std::int64_t id = nodes.find(p, i);
+              if (id >= 0) loop.push_back(std::uint32_t(id));
+            }
+          }
+          if (!positive) std::reverse(loop.begin(), loop.end());
+        };
+        const bool on_boundary = positive ? anchor[a] + w == nodes.extent[a] : anchor[a] == 0;
+        if (on_boundary) {
+          full_side();
+          emit(self, -1, spec.side_zone[s]);
+          continue;
+        }
+        U64 probe[3] = {anchor[0], anchor[1], anchor[2]};
+        probe[a] = positive ? anchor[a] + w : anchor[a] - 1;
+        const std::size_t j = tree.locate(probe[0], probe[1], probe[2], i);
+        const int lj = tree.level[j];
+        if (lj == l) {
+          if (keep[j] && !positive) continue;  // the neighbour makes it
+          full_side();
+          emit(self, keep[j] ? cell_of[j] : -1, keep[j] ? spec.interior_zone : spec.wall_zone);
+        } else if (lj < l) {
+          if (keep[j]) continue;  // the coarser neighbour makes the four faces
+          full_side();
+          emit(self, -1, spec.wall_zone);
+        } else {
+          // Four finer neighbours (balance: exactly one level finer).
+          const U64 half = w / 2;
+          for (int q = 0; q < 4; ++q) {
+            const int qu = q & 1, qv = q >> 1;
+            U64 g[3];
+            g[a] = probe[a];
+            g[u] = anchor[u] + U64(qu) * half;
+            g[v] = anchor[v] + U64(qv) * half;
+            const std::size_t c = tree.locate(g[0], g[1], g[2], j);
+            if (tree.level[c] != l + 1) throw InternalError("build_conformal_mesh: octree is not 2:1 balanced");
+            static const int square[4][2] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
+            loop.clear();
+            for (const auto& sq : square) {
+              Point p;
+              p[a] = 2 * anchor[a] + U64(ia) * w;
+              p[u] = 2 * anchor[u] + U64(qu + sq[0]) * w;
+              p[v] = 2 * anchor[v] + U64(qv + sq[1]) * w;
+              loop.push_back(need(p, i));
+            }
+            if (!positive) std::reverse(loop.begin(), loop.end());
+            emit(self, keep[c] ? cell_of[c] : -1, keep[c] ? spec.interior_zone : spec.wall_zone);
+          }
+        }
+      }
+    }
+  });
+
+  // Assemble, keeping only the nodes the faces use, in provisional-id order.
+  std::size_t face_total = 0, index_total = 0;
+  for (const auto& p : parts) {
+    face_total += p.sizes.size();
+    index_total += p.nodes.size();
+  }
+  std::vector<std::uint32_t> renumber(node_count, 0);
+  for (const auto& p : parts)
+    for (std::uint32_t n : p.nodes) renumber[n] = 1;
+  std::uint32_t used = 0;
+  for (auto& r : renumber) r = r ? used++ : std::uint32_t(-1);
+
+  mesh = Mesh();
+  mesh.face_offsets.clear();
+  mesh.face_offsets.reserve(face_total + 1);
+  mesh.face_offsets.push_back(0);
+  mesh.face_nodes.reserve(index_total);
+  mesh.face_owner.reserve(face_total);
+  mesh.face_neighbour.reserve(face_total);
+  mesh.face_zone.reserve(face_total);
+  for (auto& p : parts) {
+    for (std::uint64_t s : p.sizes) mesh.face_offsets.push_back(mesh.face_offsets.back() + s);
+    for (std::uint32_t n : p.nodes) mesh.face_nodes.push_back(renumber[n]);
+    mesh.face_owner.insert(mesh.face_owner.end(), p.owner.begin(), p.owner.end());
+    mesh.face_neighbour.insert(mesh.face_neighbour.end(), p.neighbour.begin(), p.neighbour.end());
+    mesh.face_zone.insert(mesh.face_zone.end(), p.zone.begin(), p.zone.end());
+    p = FaceBlock();
+  }
+
+  // Node coordinates from the owners' lattice points.
+  mesh.nodes.resize(used);
+  std::array<double, 3> step;
+  for (int a = 0; a < 3; ++a) step[a] = spec.root_extent[a] / double(U64{1} << (finest + 1));
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves, 4096), [&](const auto& r) {
+    for (std::size_t i = r.begin(); i != r.end(); ++i) {
+      std::uint32_t m = nodes.mask[i];
+      if (!m) continue;
+      const auto anchor = tree.anchor(i);
+      const U64 w = tree.edge(i);
+      U64 id = nodes.base[i];
+      for (int bit = 0; bit < 27; ++bit) {
+        if (!((m >> bit) & 1u)) continue;
+        const std::uint32_t target = renumber[id++];
+        if (target == std::uint32_t(-1)) continue;
+        const int idx[3] = {bit % 3, (bit / 3) % 3, bit / 9};
+        for (int a = 0; a < 3; ++a)
+          mesh.nodes[target][a] = spec.origin[a] + double(2 * anchor[a] + U64(idx[a]) * w) * step[a];
+      }
+    }
+  });
+
+  // Cells: a hexahedron when it has six quadrilateral faces, else a polyhedron.
+  const std::size_t cells = cell_leaf.size();
+  std::vector<std::uint8_t> face_count(cells, 0), odd(cells, 0);
+  for (std::size_t f = 0; f + 1 < mesh.face_offsets.size(); ++f) {
+    const bool quad = mesh.face_offsets[f + 1] - mesh.face_offsets[f] == 4;
+    for (std::int64_t c : {mesh.face_owner[f], mesh.face_neighbour[f]}) {
+      if (c < 0) continue;
+      if (face_count[c] < 255) ++face_count[c];
+      if (!quad) odd[c] = 1;
+    }
+  }
+  mesh.cell_type.resize(cells);
+  mesh.cell_key.resize(cells);
+  mesh.cell_zone.assign(cells, -1);
+  for (std::size_t c = 0; c < cells; ++c) {
+    mesh.cell_type[c] = face_count[c] == 6 && !odd[c] ? CellType::Hex : CellType::Polyhedron;
+    mesh.cell_key[c] = tree.key(cell_leaf[c]);
+  }
+}
+
+}  // namespace lm

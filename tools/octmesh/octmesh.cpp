@@ -1,0 +1,710 @@
+// octmesh.cpp — from the distance field to the LMSH mesh (the heavy part: OpenVDB).
+//
+// Surface cells. A point where phi = 0 lies in the cube of some voxel v with
+// |phi(v)| <= h*sqrt(3)/2 (phi is a distance). Seeding every level-L octant
+// that overlaps such a voxel's cube therefore refines every cell the surface
+// passes through to level L (the zone's level), whatever the ratio of cell to
+// voxel; a leaf coarser than every surface level never holds the surface.
+//
+// Cut cells. A leaf is cut when the surface may pass through it: it is split
+// into sub-boxes no larger than a voxel, and it is cut when their centres'
+// phi change sign or one of them lies closer to the surface than its sub-box's
+// half-diagonal (plus a quarter voxel for interpolation). Conservative: no
+// leaf called fluid or solid holds any of the surface, so the fluid volume is
+// bracketed by the fluid cells and the fluid plus cut cells.
+#include <openvdb/openvdb.h>
+#include <openvdb/tools/Interpolation.h>
+#include <openvdb/tree/LeafManager.h>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/global_control.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <deque>
+#include <memory>
+
+#include "formats/lmsh.hpp"
+#include "formats/vdb_file.hpp"
+#include "formats/vtk_mesh.hpp"
+#include "libcommon/errors.hpp"
+#include "libcommon/io.hpp"
+#include "libcommon/log.hpp"
+#include "libcommon/numbers.hpp"
+#include "libcommon/version.hpp"
+#include "tools/octmesh/conformal_mesh.hpp"
+#include "tools/octmesh/octmesh.hpp"
+#include "tools/octmesh/octree.hpp"
+
+namespace lm {
+namespace {
+
+using Vec = std::array<double, 3>;
+using Sampler = openvdb::tools::GridSampler<openvdb::FloatGrid::ConstAccessor, openvdb::tools::BoxSampler>;
+
+enum CellState : std::uint8_t { kSolid = 0, kFluid = 1, kCut = 2 };
+
+std::string number(double v) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.6g", v);
+  return text;
+}
+
+std::string describe(const Vec& p) {
+  char text[96];
+  std::snprintf(text, sizeof text, "(%.6g, %.6g, %.6g)", p[0], p[1], p[2]);
+  return text;
+}
+
+Vec parse_point(const std::string& text, const std::string& what) {
+  const auto v = parse_number_list(text, what);
+  if (v.size() != 3) throw UsageError(what + " '" + text + "': give three numbers X,Y,Z");
+  return {v[0], v[1], v[2]};
+}
+
+// The box of the surface: centres of the voxels within half a voxel of it,
+// grown by half a voxel.
+bool surface_box(const openvdb::FloatGrid& phi, Vec& lo, Vec& hi) {
+  const float h = float(phi.voxelSize()[0]);
+  using LeafManager = openvdb::tree::LeafManager<const openvdb::FloatTree>;
+  LeafManager leaves(phi.tree());
+  struct Box {
+    openvdb::Coord lo{std::numeric_limits<int>::max()}, hi{std::numeric_limits<int>::min()};
+    bool any = false;
+  };
+  tbb::enumerable_thread_specific<Box> boxes;
+  leaves.foreach([&](const openvdb::FloatTree::LeafNodeType& leaf, std::size_t) {
+    Box& box = boxes.local();
+    for (auto it = leaf.cbeginValueOn(); it; ++it) {
+      if (std::fabs(*it) > 0.5f * h) continue;
+      box.lo.minComponent(it.getCoord());
+      box.hi.maxComponent(it.getCoord());
+      box.any = true;
+    }
+  });
+  Box all;
+  for (const Box& b : boxes) {
+    if (!b.any) continue;
+    all.lo.minComponent(b.lo);
+    all.hi.maxComponent(b.hi);
+    all.any = true;
+  }
+  if (!all.any) return false;
+  const openvdb::Vec3d a = phi.indexToWorld(all.lo), b = phi.indexToWorld(all.hi);
+  for (int k = 0; k < 3; ++k) {
+    lo[k] = a[k] - 0.5 * h;
+    hi[k] = b[k] + 0.5 * h;
+  }
+  return true;
+}
+
+// Per-zone surface levels as a table indexed by zone id.
+struct ZoneLevels {
+  std::vector<int> level;  // by zone id; -1 for ids not in the table
+  int min_level = kMaxLevel, max_level = 0;
+  int of(std::int32_t zone) const {
+    if (zone < 0 || std::size_t(zone) >= level.size() || level[zone] < 0) return min_level;
+    return level[zone];
+  }
+};
+
+ZoneLevels zone_levels(const LevelSpec& spec, const ZoneTable& zones) {
+  ZoneLevels z;
+  std::string names;
+  for (const Zone& zone : zones.zones()) names += (names.empty() ? "" : ", ") + zone.name;
+  for (const auto& [name, level] : spec.by_zone)
+    if (!zones.find(name)) throw UsageError("--level: the field has no zone '" + name + "' (its zones: " + names + ")");
+  std::int32_t max_id = 0;
+  for (const Zone& zone : zones.zones()) max_id = std::max(max_id, zone.id);
+  z.level.assign(std::size_t(max_id) + 1, -1);
+  for (const Zone& zone : zones.zones()) {
+    const auto it = spec.by_zone.find(zone.name);
+    const int level = it != spec.by_zone.end() ? it->second : spec.default_level;
+    if (level < 0)
+      throw UsageError("--level: zone '" + zone.name + "' has no level; give a default, e.g. --level 6," +
+                       spec.by_zone.begin()->first + "=" + std::to_string(spec.by_zone.begin()->second));
+    if (zone.id >= 0) z.level[zone.id] = level;
+    z.min_level = std::min(z.min_level, level);
+    z.max_level = std::max(z.max_level, level);
+  }
+  if (zones.zones().empty()) {
+    if (spec.default_level < 0) throw UsageError("--level: the field has no zones; give one level, e.g. --level 6");
+    z.min_level = z.max_level = spec.default_level;
+  }
+  return z;
+}
+
+// Surface seeds: for every voxel within reach of the surface, the octants of
+// its zone's level that overlap its cube.
+void seed_surface(const SdfFile& file, const OctmeshDomain& d, const ZoneLevels& levels,
+                  std::vector<LevelCodes>& seeds) {
+  const openvdb::FloatGrid& phi = *file.surface;
+  const double h = file.voxel_size();
+  const float reach = float(0.9 * h);  // sqrt(3)/2 plus room for interpolation
+  using LeafManager = openvdb::tree::LeafManager<const openvdb::FloatTree>;
+  LeafManager leaves(phi.tree());
+  struct Scratch {
+    std::vector<LevelCodes> codes;  // this thread's seeds per level
+    LevelCodes leaf;                 // one VDB leaf's, deduplicated before they join
+  };
+  tbb::enumerable_thread_specific<Scratch> local([&] { return Scratch{std::vector<LevelCodes>(seeds.size()), {}}; });
+  tbb::enumerable_thread_specific<openvdb::Int32Grid::ConstAccessor> zone_access(
+      [&] { return file.zone->getConstAccessor(); });
+  leaves.foreach([&](const openvdb::FloatTree::LeafNodeType& leaf, std::size_t) {
+    Scratch& mine = local.local();
+    auto& zones = zone_access.local();
+    // Neighbouring voxels seed the same octants: each VDB leaf's octants are
+    // deduplicated before they join, one pass per level present (usually one).
+    int leaf_levels[kMaxLevel + 1] = {0};
+    for (auto it = leaf.cbeginValueOn(); it; ++it)
+      if (std::fabs(*it) <= reach) leaf_levels[levels.of(zones.getValue(it.getCoord()))] = 1;
+    for (int level = 0; level <= kMaxLevel; ++level) {
+      if (!leaf_levels[level]) continue;
+      mine.leaf.clear();
+      const auto n = cells_per_axis(d.brick, level);
+      for (auto it = leaf.cbeginValueOn(); it; ++it) {
+        if (std::fabs(*it) > reach) continue;
+        const openvdb::Coord ijk = it.getCoord();
+        if (levels.of(zones.getValue(ijk)) != level) continue;
+        const openvdb::Vec3d x = phi.indexToWorld(ijk);
+        std::uint64_t lo[3], hi[3];
+        bool inside = true;
+        for (int a = 0; a < 3; ++a) {
+          const double c = d.cell_edge(a, level);
+          const double first = std::floor((x[a] - 0.5 * h - d.lo[a]) / c);
+          const double last = std::floor((x[a] + 0.5 * h - d.lo[a]) / c);
+          if (last < 0 || first >= double(n[a])) inside = false;
+          lo[a] = std::uint64_t(std::max(0.0, first));
+          hi[a] = std::uint64_t(std::min(double(n[a] - 1), last));
+        }
+        if (!inside) continue;
+        for (std::uint64_t z = lo[2]; z <= hi[2]; ++z)
+          for (std::uint64_t y = lo[1]; y <= hi[1]; ++y)
+            for (std::uint64_t xx = lo[0]; xx <= hi[0]; ++xx) mine.leaf.push_back(encode_code(d.brick, level, xx, y, z));
+      }
+      std::sort(mine.leaf.begin(), mine.leaf.end());
+      mine.leaf.erase(std::unique(mine.leaf.begin(), mine.leaf.end()), mine.leaf.end());
+      mine.codes[level].insert(mine.codes[level].end(), mine.leaf.begin(), mine.leaf.end());
+    }
+  });
+  for (auto& mine : local)
+    for (std::size_t l = 0; l < mine.codes.size(); ++l) {
+      seeds[l].insert(seeds[l].end(), mine.codes[l].begin(), mine.codes[l].end());
+      LevelCodes().swap(mine.codes[l]);
+    }
+}
+
+void seed_region(const RefinementRegion& region, const OctmeshDomain& d, std::vector<LevelCodes>& seeds) {
+  Vec lo, hi;
+  region.bounds(lo, hi);
+  const int level = region.level;
+  const auto n = cells_per_axis(d.brick, level);
+  std::int64_t first[3], last[3];
+  for (int a = 0; a < 3; ++a) {
+    const double c = d.cell_edge(a, level);
+    first[a] = std::max<std::int64_t>(0, std::int64_t(std::floor((lo[a] - d.lo[a]) / c - 0.5)));
+    last[a] = std::min<std::int64_t>(std::int64_t(n[a]) - 1, std::int64_t(std::ceil((hi[a] - d.lo[a]) / c - 0.5)));
+    if (first[a] > last[a]) return;
+  }
+  for (std::int64_t z = first[2]; z <= last[2]; ++z)
+    for (std::int64_t y = first[1]; y <= last[1]; ++y)
+      for (std::int64_t x = first[0]; x <= last[0]; ++x) {
+        const std::int64_t g[3] = {x, y, z};
+        Vec centre;
+        for (int a = 0; a < 3; ++a) centre[a] = d.lo[a] + (double(g[a]) + 0.5) * d.cell_edge(a, level);
+        if (region.contains(centre)) seeds[level].push_back(encode_code(d.brick, level, x, y, z));
+      }
+}
+
+// World position of a point given in finest-level units.
+Vec world(const OctmeshDomain& d, int finest, double gx, double gy, double gz) {
+  return {d.lo[0] + gx * d.cell_edge(0, finest), d.lo[1] + gy * d.cell_edge(1, finest),
+          d.lo[2] + gz * d.cell_edge(2, finest)};
+}
+
+struct Classification {
+  std::vector<std::uint8_t> state;
+  std::vector<float> phi;  // at the centre
+};
+
+Classification classify(const LinearOctree& tree, const OctmeshDomain& d, const openvdb::FloatGrid& grid,
+                        int min_surface_level) {
+  const double h = grid.voxelSize()[0];
+  const double margin = 0.25 * h;
+  Classification c;
+  c.state.resize(tree.size());
+  c.phi.resize(tree.size());
+  tbb::enumerable_thread_specific<openvdb::FloatGrid::ConstAccessor> access([&] { return grid.getConstAccessor(); });
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, tree.size(), 2048), [&](const auto& r) {
+    Sampler sample(access.local(), grid.transform());
+    for (std::size_t i = r.begin(); i != r.end(); ++i) {
+      const auto g = tree.anchor(i);
+      const double w = double(tree.edge(i));
+      const Vec centre = world(d, tree.finest_level, g[0] + 0.5 * w, g[1] + 0.5 * w, g[2] + 0.5 * w);
+      const double phi_c = sample.wsSample(openvdb::Vec3d(centre[0], centre[1], centre[2]));
+      c.phi[i] = float(phi_c);
+      std::uint8_t state = phi_c > 0 ? kFluid : kSolid;
+      const int l = tree.level[i];
+      if (l >= min_surface_level) {
+        double edge[3], half_diagonal = 0, longest = 0;
+        for (int a = 0; a < 3; ++a) {
+          edge[a] = d.cell_edge(a, l);
+          half_diagonal += 0.25 * edge[a] * edge[a];
+          longest = std::max(longest, edge[a]);
+        }
+        half_diagonal = std::sqrt(half_diagonal);
+        if (std::fabs(phi_c) <= half_diagonal + margin) {
+          const int k = std::clamp(int(std::ceil(longest / h)), 2, 16);
+          const double sub_radius = half_diagonal / k + margin;
+          bool cut = false;
+          for (int z = 0; z < k && !cut; ++z)
+            for (int y = 0; y < k && !cut; ++y)
+              for (int x = 0; x < k && !cut; ++x) {
+                const Vec p = world(d, tree.finest_level, g[0] + (x + 0.5) * w / k, g[1] + (y + 0.5) * w / k,
+                                    g[2] + (z + 0.5) * w / k);
+                const double v = sample.wsSample(openvdb::Vec3d(p[0], p[1], p[2]));
+                cut = (v > 0) != (phi_c > 0) || std::fabs(v) <= sub_radius;
+              }
+          if (cut) state = kCut;
+        }
+      }
+      c.state[i] = state;
+    }
+  });
+  return c;
+}
+
+// The leaf that contains world point P (inside the domain).
+std::size_t leaf_at(const LinearOctree& tree, const OctmeshDomain& d, const Vec& p) {
+  const auto n = cells_per_axis(tree.brick, tree.finest_level);
+  std::uint64_t g[3];
+  for (int a = 0; a < 3; ++a) {
+    const double f = std::floor((p[a] - d.lo[a]) / d.cell_edge(a, tree.finest_level));
+    g[a] = std::uint64_t(std::clamp(f, 0.0, double(n[a] - 1)));
+  }
+  return tree.locate(g[0], g[1], g[2], 0);
+}
+
+struct Selection {
+  std::vector<std::uint8_t> keep;
+  std::uint64_t leak_cells = 0;  // kept cut cells touching the kept side's cells outside the region
+  Vec leak_at{0, 0, 0};
+};
+
+Selection select_region(const LinearOctree& tree, const OctmeshDomain& d, const Classification& c,
+                        std::uint8_t side, const std::string& seed_text) {
+  Selection s;
+  const std::size_t n = tree.size();
+  s.keep.assign(n, 0);
+  if (seed_text.empty()) {
+    for (std::size_t i = 0; i < n; ++i) s.keep[i] = c.state[i] == side || c.state[i] == kCut;
+    return s;
+  }
+  const Vec seed = parse_point(seed_text, "--seed-point");
+  for (int a = 0; a < 3; ++a)
+    if (!(seed[a] >= d.lo[a] && seed[a] <= d.hi[a]))
+      throw UsageError("--seed-point " + describe(seed) + " is outside the domain " + describe(d.lo) + " - " +
+                       describe(d.hi) + "; give a point inside it");
+  const std::size_t start = leaf_at(tree, d, seed);
+  const char* side_name = side == kFluid ? "fluid" : "solid";
+  if (c.state[start] == kCut)
+    throw UsageError("--seed-point " + describe(seed) + " is in a cell the surface passes through; move it at "
+                     "least one cell away from the surface");
+  if (c.state[start] != side)
+    throw UsageError("--seed-point " + describe(seed) + " is on the " + (side == kFluid ? "solid" : "fluid") +
+                     " side (phi = " + std::to_string(c.phi[start]) + "), but --keep is " + side_name +
+                     "; give a point in the " + side_name);
+  std::vector<std::uint8_t> in_region(n, 0);
+  std::vector<std::size_t> stack{start}, around;
+  in_region[start] = 1;
+  while (!stack.empty()) {
+    const std::size_t i = stack.back();
+    stack.pop_back();
+    around.clear();
+    tree.face_neighbours(i, around);
+    for (std::size_t j : around)
+      if (!in_region[j] && c.state[j] == side) {
+        in_region[j] = 1;
+        stack.push_back(j);
+      }
+  }
+  // The cut cells joined to the region through cut cells: the surface layer
+  // around it. One of them that also touches the kept side outside the region
+  // means the two regions are not separated at this resolution (a leak).
+  std::vector<std::uint8_t> in_layer(n, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!in_region[i]) continue;
+    s.keep[i] = 1;
+    around.clear();
+    tree.face_neighbours(i, around);
+    for (std::size_t j : around)
+      if (c.state[j] == kCut && !in_layer[j]) {
+        in_layer[j] = 1;
+        stack.push_back(j);
+      }
+  }
+  std::sort(stack.begin(), stack.end());  // visit order does not change the set; the leak site is the first cell
+  std::size_t first_leak = n;
+  while (!stack.empty()) {
+    const std::size_t i = stack.back();
+    stack.pop_back();
+    s.keep[i] = 1;
+    around.clear();
+    tree.face_neighbours(i, around);
+    bool touches_other = false;
+    for (std::size_t j : around) {
+      touches_other = touches_other || (c.state[j] == side && !in_region[j]);
+      if (c.state[j] == kCut && !in_layer[j]) {
+        in_layer[j] = 1;
+        stack.push_back(j);
+      }
+    }
+    if (touches_other) {
+      ++s.leak_cells;
+      first_leak = std::min(first_leak, i);
+    }
+  }
+  if (s.leak_cells > 0) {
+    const auto g = tree.anchor(first_leak);
+    const double w = double(tree.edge(first_leak));
+    s.leak_at = world(d, tree.finest_level, g[0] + 0.5 * w, g[1] + 0.5 * w, g[2] + 0.5 * w);
+  }
+  return s;
+}
+
+// Gives each wall face (zone == WALL) the zone of the nearest surface: the face
+// centre is moved onto phi = 0 along the gradient and reads the zone grid
+// there (or the nearest active voxel around). Returns the count of faces that
+// found no zone and took FALLBACK.
+// CELL_BOX(c, lo, hi) gives a cell's box, searched voxel by voxel when the
+// projection lands outside the band (cells much larger than voxels).
+template <typename CellBox>
+std::uint64_t assign_wall_zones(Mesh& mesh, const SdfFile& file, std::int32_t wall, std::int32_t fallback,
+                                const CellBox& cell_box) {
+  const openvdb::FloatGrid& grid = *file.surface;
+  const double h = file.voxel_size();
+  tbb::enumerable_thread_specific<openvdb::FloatGrid::ConstAccessor> access([&] { return grid.getConstAccessor(); });
+  tbb::enumerable_thread_specific<openvdb::Int32Grid::ConstAccessor> zone_access(
+      [&] { return file.zone->getConstAccessor(); });
+  tbb::enumerable_thread_specific<std::uint64_t> missed(0);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mesh.face_count(), 4096), [&](const auto& r) {
+    Sampler sample(access.local(), grid.transform());
+    auto& zones = zone_access.local();
+    for (std::size_t f = r.begin(); f != r.end(); ++f) {
+      if (mesh.face_zone[f] != wall) continue;
+      openvdb::Vec3d p(0.0);
+      const std::uint64_t b = mesh.face_offsets[f], e = mesh.face_offsets[f + 1];
+      for (std::uint64_t k = b; k < e; ++k) {
+        const auto& x = mesh.nodes[mesh.face_nodes[k]];
+        p += openvdb::Vec3d(x[0], x[1], x[2]);
+      }
+      p /= double(e - b);
+      for (int iteration = 0; iteration < 2; ++iteration) {
+        const double v = sample.wsSample(p);
+        openvdb::Vec3d gradient;
+        for (int a = 0; a < 3; ++a) {
+          openvdb::Vec3d dp(0.0);
+          dp[a] = 0.5 * h;
+          gradient[a] = (sample.wsSample(p + dp) - sample.wsSample(p - dp)) / h;
+        }
+        const double length = gradient.length();
+        if (length < 1e-6) break;
+        p -= gradient * (v / (length * length));
+      }
+      const openvdb::Coord centre = openvdb::Coord::round(grid.worldToIndex(p));
+      std::int32_t zone = zones.isValueOn(centre) ? zones.getValue(centre) : -1;
+      float best = std::numeric_limits<float>::max();
+      auto& phi_access = access.local();
+      for (int dz = -1; dz <= 1 && zone < 0; ++dz)
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dx = -1; dx <= 1; ++dx) {
+            const openvdb::Coord q = centre.offsetBy(dx, dy, dz);
+            if (!zones.isValueOn(q)) continue;
+            const float distance = std::fabs(phi_access.getValue(q));
+            if (distance < best) best = distance, zone = zones.getValue(q);
+          }
+      if (zone < 0) {
+        // The cell that keeps this face holds the surface (it is cut): take
+        // the zone of its voxel nearest to the surface.
+        Vec lo, hi;
+        cell_box(mesh.face_owner[f], lo, hi);
+        const openvdb::Coord a = openvdb::Coord::round(grid.worldToIndex(openvdb::Vec3d(lo[0], lo[1], lo[2])));
+        const openvdb::Coord b = openvdb::Coord::round(grid.worldToIndex(openvdb::Vec3d(hi[0], hi[1], hi[2])));
+        const int stride = std::max(1, (b - a).x() / 32);
+        for (int z = a.z(); z <= b.z(); z += stride)
+          for (int y = a.y(); y <= b.y(); y += stride)
+            for (int x = a.x(); x <= b.x(); x += stride) {
+              const openvdb::Coord q(x, y, z);
+              if (!zones.isValueOn(q)) continue;
+              const float distance = std::fabs(phi_access.getValue(q));
+              if (distance < best) best = distance, zone = zones.getValue(q);
+            }
+      }
+      if (zone < 0) {
+        zone = fallback;
+        ++missed.local();
+      }
+      mesh.face_zone[f] = zone;
+    }
+  });
+  std::uint64_t total = 0;
+  for (auto m : missed) total += m;
+  return total;
+}
+
+}  // namespace
+
+int run_octmesh(const OctmeshOptions& o, RunContext& ctx) {
+  log::Stopwatch total_clock;
+  if (o.inputs.size() > 1)
+    throw UsageError("octmesh meshes one field; give one .vdb (got " + std::to_string(o.inputs.size()) + ")");
+  const std::string input = o.inputs.empty() ? "-" : o.inputs.front();
+  const LevelSpec level_spec = parse_level_spec(o.level);
+  const std::array<Zone, 6> side_zones = parse_boundary_spec(o.boundary);
+  std::vector<RefinementRegion> regions;
+  for (const auto& text : o.regions) regions.push_back(parse_region(text));
+  if (!(o.grow >= 1)) throw UsageError("--grow must be at least 1 (got " + number(o.grow) + ")");
+  if (o.cells_between_levels < 1) throw UsageError("--cells-between-levels must be at least 1");
+  if (o.roots < 0) throw UsageError("--roots must be 0 (automatic) or positive");
+  if (!(o.max_cells >= 0)) throw UsageError("--max-cells must be 0 (no budget) or positive");
+  if (!o.seed_point.empty()) parse_point(o.seed_point, "--seed-point");
+  std::vector<double> domain_numbers;
+  if (!o.domain.empty()) {
+    domain_numbers = parse_number_list(o.domain, "--domain");
+    if (domain_numbers.size() != 6) throw UsageError("--domain takes 6 numbers X0,Y0,Z0,X1,Y1,Z1");
+    for (int a = 0; a < 3; ++a)
+      if (!(domain_numbers[a] < domain_numbers[a + 3]))
+        throw UsageError("--domain: the minimum must be below the maximum on every axis");
+  }
+  if (o.threads < 0) throw UsageError("--threads must be 0 (all cores) or positive");
+  std::unique_ptr<tbb::global_control> thread_limit;
+  if (o.threads > 0)
+    thread_limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, o.threads);
+  if (o.vtk == "-") throw UsageError("--vtk needs a file name (VTK writes files, not stdout)");
+  AtomicOutput out(o.output, true);
+
+  log::Stopwatch clock;
+  auto& r = ctx.report;
+  Report seconds;
+  const std::string bytes = read_input_bytes(input);
+  Provenance provenance;
+  provenance.tool = ctx.tool;
+  provenance.version = levelmesh_version();
+  provenance.command_line = ctx.command_line;
+  provenance.add_input(input, bytes);
+  r["input"] = {{"path", input}, {"sha256", provenance.inputs.front().sha256}};
+  const SdfFile file = read_sdf_bytes(bytes, display_name(input));
+  provenance.history = file.provenance.history;
+  provenance.history.push_back(file.provenance.to_json());
+  const double h = file.voxel_size();
+  seconds["read"] = clock.seconds();
+
+  clock = log::Stopwatch();
+  Vec box_lo, box_hi;
+  if (!surface_box(*file.surface, box_lo, box_hi))
+    throw BadInputError(display_name(input) + ": the field has no surface (no voxel near phi = 0); is it empty?");
+  Vec lo, hi;
+  if (domain_numbers.empty()) {
+    for (int a = 0; a < 3; ++a) {
+      const double centre = 0.5 * (box_lo[a] + box_hi[a]), half = 0.5 * (box_hi[a] - box_lo[a]) * o.grow;
+      lo[a] = centre - half;
+      hi[a] = centre + half;
+    }
+  } else {
+    lo = {domain_numbers[0], domain_numbers[1], domain_numbers[2]};
+    hi = {domain_numbers[3], domain_numbers[4], domain_numbers[5]};
+    for (int a = 0; a < 3; ++a)
+      if (box_lo[a] < lo[a] || box_hi[a] > hi[a])
+        throw UsageError("--domain " + describe(lo) + " - " + describe(hi) + " does not contain the surface's box " +
+                         describe(box_lo) + " - " + describe(box_hi) + "; enlarge it");
+  }
+  const OctmeshDomain d = make_domain(lo, hi, o.roots > 0 ? o.roots : automatic_roots(lo, hi));
+  const ZoneLevels levels = zone_levels(level_spec, file.zones);
+  int finest = levels.max_level;
+  for (const auto& region : regions) finest = std::max(finest, region.level);
+  const int key_limit = max_level_for(d.brick);
+  const std::string brick_text =
+      std::to_string(d.brick.nx) + "x" + std::to_string(d.brick.ny) + "x" + std::to_string(d.brick.nz);
+  if (finest > key_limit)
+    throw UsageError("level " + std::to_string(finest) + " is beyond what the 64-bit octree key holds on a " +
+                     brick_text + " brick of roots (at most level " + std::to_string(key_limit) +
+                     "); use a coarser level or fewer roots");
+  for (int l = levels.min_level; l <= levels.max_level; ++l) {
+    double edge = 0;
+    for (int a = 0; a < 3; ++a) edge = std::max(edge, d.cell_edge(a, l));
+    if (edge < h && l == levels.max_level)
+      log::warning("level " + std::to_string(l) + " cells (edge " + number(edge) + ") are smaller than the field's voxels (" +
+                   number(h) + "): the field cannot resolve them; make the field with stl2sdf --voxel " + number(edge));
+  }
+
+  // The cell budget, from the surface's area (voxels within half a voxel of it,
+  // each about h^2 of it) and the regions' volumes, before any big allocation.
+  {
+    std::vector<double> area(finest + 1, 0.0);
+    {
+      auto zones = file.zone->getConstAccessor();
+      for (auto it = file.surface->cbeginValueOn(); it; ++it)
+        if (std::fabs(*it) <= 0.5 * h) area[levels.of(zones.getValue(it.getCoord()))] += h * h;
+    }
+    double estimate = double(d.brick.nx) * d.brick.ny * d.brick.nz;
+    for (int l = 0; l <= finest; ++l) {
+      const double edge = d.cell_edge(0, l) * d.cell_edge(1, l) * d.cell_edge(2, l);
+      // A shell about two cells thick at the surface level, and the graded
+      // shells around it (each coarser level a quarter as many cells).
+      estimate += area[l] / std::pow(edge, 2.0 / 3.0) * (2.0 + 1.0 / 3.0 * 2.0 * o.cells_between_levels);
+    }
+    for (const auto& region : regions)
+      estimate += region.volume() / (d.cell_edge(0, region.level) * d.cell_edge(1, region.level) *
+                                     d.cell_edge(2, region.level));
+    r["estimated_cells"] = std::uint64_t(estimate);
+    if (o.max_cells > 0 && estimate > o.max_cells)
+      throw ResourceError("about " + std::to_string(std::uint64_t(estimate)) + " cells estimated, over --max-cells " +
+                          std::to_string(std::uint64_t(o.max_cells)) + "; use a coarser --level or raise the budget");
+  }
+
+  std::vector<LevelCodes> seeds(finest + 1);
+  seed_surface(file, d, levels, seeds);
+  for (const auto& region : regions) seed_region(region, d, seeds);
+  seconds["seed"] = clock.seconds();
+
+  clock = log::Stopwatch();
+  const LinearOctree tree = build_balanced_octree(d.brick, std::move(seeds), o.cells_between_levels);
+  seconds["balance"] = clock.seconds();
+  if (o.max_cells > 0 && double(tree.size()) > o.max_cells)
+    throw ResourceError("the octree has " + std::to_string(tree.size()) + " cells, over --max-cells " +
+                        std::to_string(std::uint64_t(o.max_cells)) + "; use a coarser --level or raise the budget");
+
+  clock = log::Stopwatch();
+  const Classification classes = classify(tree, d, *file.surface, levels.min_level);
+  const std::uint8_t side = o.keep == "solid" ? kSolid : kFluid;
+  const Selection selection = select_region(tree, d, classes, side, o.seed_point);
+  seconds["classify"] = clock.seconds();
+  if (selection.leak_cells > 0)
+    log::warning("the kept region touches " + std::to_string(selection.leak_cells) +
+                 " cut cells that also touch another " + (side == kFluid ? "fluid" : "solid") +
+                 " region, first at " + describe(selection.leak_at) +
+                 ": the wall there is thinner than the cells; refine it (--level) to keep the regions apart");
+
+  // Zones: the field's, the domain sides', one interior and one cell zone.
+  clock = log::Stopwatch();
+  ZoneTable table = file.zones;
+  std::array<std::int32_t, 6> side_id;
+  for (int s = 0; s < 6; ++s) side_id[s] = table.add(side_zones[s].name, side_zones[s].bc_type);
+  std::int32_t next_id = 0;
+  for (const Zone& z : table.zones()) next_id = std::max(next_id, z.id + 1);
+  const auto free_name = [&](std::string name) {
+    while (table.find(name)) name += "_mesh";
+    return name;
+  };
+  const MeshZone interior{next_id, ZoneKind::Interior, free_name("interior"), "interior"};
+  const MeshZone cells_zone{next_id + 1, ZoneKind::Cell, free_name(side == kFluid ? "fluid" : "solid"),
+                            side == kFluid ? "fluid" : "solid"};
+  const std::int32_t wall_placeholder = next_id + 2;
+  std::int32_t fallback_wall = -1;
+  for (const Zone& z : file.zones.zones())
+    if (fallback_wall < 0) fallback_wall = z.id;
+  if (fallback_wall < 0) fallback_wall = table.add("wall", "wall");
+
+  ConformalMeshSpec spec;
+  spec.origin = d.lo;
+  spec.root_extent = d.root_extent;
+  spec.side_zone = side_id;
+  spec.interior_zone = interior.id;
+  spec.wall_zone = wall_placeholder;
+  Mesh mesh;
+  std::vector<std::uint32_t> cell_leaf;
+  build_conformal_mesh(tree, selection.keep, spec, mesh, cell_leaf);
+  if (mesh.cell_count() == 0)
+    throw BadInputError(display_name(input) + ": no cell is on the kept (" + o.keep + ") side of the surface");
+  const std::uint64_t zone_misses =
+      assign_wall_zones(mesh, file, wall_placeholder, fallback_wall, [&](std::int64_t cell, Vec& box_lo, Vec& box_hi) {
+        const std::size_t leaf = cell_leaf[std::size_t(cell)];
+        const auto g = tree.anchor(leaf);
+        const double w = double(tree.edge(leaf));
+        box_lo = world(d, tree.finest_level, double(g[0]), double(g[1]), double(g[2]));
+        box_hi = world(d, tree.finest_level, g[0] + w, g[1] + w, g[2] + w);
+      });
+  std::vector<std::uint8_t> zone_used(std::size_t(next_id + 2), 0);
+  for (std::int32_t z : mesh.face_zone) zone_used[z] = 1;
+  for (const Zone& z : table.zones())
+    if (zone_used[z.id]) mesh.zones.push_back(MeshZone{z.id, ZoneKind::Boundary, z.name, z.bc_type});
+  mesh.zones.push_back(interior);
+  mesh.zones.push_back(cells_zone);
+  std::fill(mesh.cell_zone.begin(), mesh.cell_zone.end(), cells_zone.id);
+
+  // Fields, and the figures of the report.
+  const std::size_t cells = mesh.cell_count();
+  MeshField level_field{"level", FieldLocation::Cell, 1, std::vector<double>(cells)};
+  MeshField cut_field{"cut", FieldLocation::Cell, 1, std::vector<double>(cells)};
+  MeshField phi_field{"phi", FieldLocation::Cell, 1, std::vector<double>(cells)};
+  std::vector<std::uint64_t> by_level(finest + 1, 0);
+  std::uint64_t cut_cells = 0, hexes = 0;
+  double kept_volume = 0, cut_volume = 0;
+  for (std::size_t c = 0; c < cells; ++c) {
+    const std::size_t leaf = cell_leaf[c];
+    const int l = tree.level[leaf];
+    const bool cut = classes.state[leaf] == kCut;
+    level_field.values[c] = l;
+    cut_field.values[c] = cut ? 1 : 0;
+    phi_field.values[c] = classes.phi[leaf];
+    ++by_level[l];
+    const double volume = d.cell_edge(0, l) * d.cell_edge(1, l) * d.cell_edge(2, l);
+    (cut ? cut_volume : kept_volume) += volume;
+    cut_cells += cut;
+    hexes += mesh.cell_type[c] == CellType::Hex;
+  }
+  mesh.fields = {std::move(level_field), std::move(cut_field), std::move(phi_field)};
+  mesh.provenance = provenance.to_json();
+  seconds["mesh"] = clock.seconds();
+
+  clock = log::Stopwatch();
+  write_lmsh(mesh, out.stream());
+  out.commit();
+  if (!o.vtk.empty()) write_vtu(mesh, o.vtk);
+  seconds["write"] = clock.seconds();
+
+  std::uint64_t boundary_faces = 0;
+  Report faces_by_zone = Report::object();
+  {
+    std::vector<std::uint64_t> count(std::size_t(next_id + 2), 0);
+    for (std::size_t f = 0; f < mesh.face_count(); ++f) ++count[mesh.face_zone[f]];
+    for (const MeshZone& z : mesh.zones)
+      if (z.kind != ZoneKind::Cell) faces_by_zone[z.name] = count[z.id];
+    for (std::int64_t nb : mesh.face_neighbour) boundary_faces += nb < 0;
+  }
+  r["brick"] = {d.brick.nx, d.brick.ny, d.brick.nz};
+  r["domain_min"] = {d.lo[0], d.lo[1], d.lo[2]};
+  r["domain_max"] = {d.hi[0], d.hi[1], d.hi[2]};
+  r["root_extent"] = {d.root_extent[0], d.root_extent[1], d.root_extent[2]};
+  r["voxel_size"] = h;
+  r["levels"] = {{"min_surface", levels.min_level}, {"max_surface", levels.max_level}, {"finest", tree.finest_level}};
+  r["octree_cells"] = tree.size();
+  r["cells"] = cells;
+  r["cells_by_type"] = {{"hex", hexes}, {"polyhedron", cells - hexes}};
+  Report per_level = Report::object();
+  for (int l = 0; l <= finest; ++l)
+    if (by_level[l]) per_level[std::to_string(l)] = by_level[l];
+  r["cells_by_level"] = per_level;
+  r["cut_cells"] = cut_cells;
+  r["faces"] = mesh.face_count();
+  r["boundary_faces"] = boundary_faces;
+  r["faces_by_zone"] = faces_by_zone;
+  r["nodes"] = mesh.nodes.size();
+  r["volume"] = {{"uncut", kept_volume}, {"cut", cut_volume},
+                 {"domain", (d.hi[0] - d.lo[0]) * (d.hi[1] - d.lo[1]) * (d.hi[2] - d.lo[2])}};
+  r["leak_cells"] = selection.leak_cells;
+  r["wall_faces_without_zone"] = zone_misses;
+  seconds["total"] = total_clock.seconds();
+  r["phase_seconds"] = seconds;
+  r["seconds"] = total_clock.seconds();
+  if (zone_misses > 0)
+    log::warning(std::to_string(zone_misses) + " wall faces found no zone in the field near them and were given '" +
+                 table.find(fallback_wall)->name + "'");
+  log::info(std::to_string(cells) + " cells (" + std::to_string(cut_cells) + " cut), " +
+            std::to_string(mesh.face_count()) + " faces, " + std::to_string(mesh.nodes.size()) + " nodes in " +
+            number(total_clock.seconds()) + " s");
+  return 0;
+}
+
+}  // namespace lm

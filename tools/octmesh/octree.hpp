@@ -1,0 +1,88 @@
+// octree.hpp — the bottom-up, Morton-ordered, 2:1-balanced linear octree on a
+// brick of root cubes (light header: no OpenVDB).
+//
+// Codes. Within one run every octant of level l is named by one 64-bit code:
+//   code = tree << 3l | morton_l,
+// morton_l being the interleaved anchor in level-l units inside its tree (as
+// libcommon/morton.hpp, x at bit 0). So parent = code >> 3, the children are
+// code << 3 | i, and sorting the codes of one level gives the tree-major Morton
+// order of libcommon's OctKey. A leaf is stored by its anchor's code at the
+// finest level of the run, which sorts leaves into the linear octree's order.
+// This needs tree_count << 3 * finest_level to fit in 64 bits (max_level_for()).
+//
+// Construction (build_balanced_octree): seeds are octants that must exist, at
+// any level. Going from the finest level up, the internal (refined) octants of
+// level l-1 are the parents of the seeds of level l and of the octants that
+// must exist around each internal octant of level l: all same-level octants
+// within `grading` cells of it (faces, edges and corners). That rule makes
+// every leaf touching a child of an internal octant at most one level coarser
+// than the child, i.e. 2:1 balance across faces, edges and corners for
+// grading 1, and `grading` cells of each level between two level changes for
+// more (snappyHexMesh's nCellsBetweenLevels). No recursion from a root, no
+// top-down splitting: work and memory follow the number of cells.
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "libcommon/morton.hpp"
+
+namespace lm {
+
+// Octant codes of one level (see above), in any order until sorted.
+using LevelCodes = std::vector<std::uint64_t>;
+
+// Finest level whose codes fit 64 bits on BRICK: 3 * level + bits(tree count) <= 64,
+// and at most kMaxLevel.
+int max_level_for(const Brick& brick);
+
+// Number of octants of level LEVEL along each axis of the brick: n_axis << level.
+std::array<std::uint64_t, 3> cells_per_axis(const Brick& brick, int level);
+
+// The level-LEVEL code of the octant whose anchor is G (global coordinates in
+// level-LEVEL units, each < cells_per_axis(brick, level)). Not checked.
+std::uint64_t encode_code(const Brick& brick, int level, std::uint64_t gx, std::uint64_t gy,
+                          std::uint64_t gz);
+
+// Inverse of encode_code: the anchor of CODE in global level-LEVEL units.
+std::array<std::uint64_t, 3> decode_code(const Brick& brick, int level, std::uint64_t code);
+
+// A complete linear octree over the brick: the leaves partition the domain.
+struct LinearOctree {
+  Brick brick;
+  int finest_level = 0;               // codes are anchors at this level
+  std::vector<std::uint64_t> code;    // per leaf, strictly increasing
+  std::vector<std::uint8_t> level;    // per leaf
+
+  std::size_t size() const { return code.size(); }
+  // Anchor of leaf I in global finest-level units.
+  std::array<std::uint64_t, 3> anchor(std::size_t i) const {
+    return decode_code(brick, finest_level, code[i]);
+  }
+  // Edge of leaf I in finest-level units.
+  std::uint64_t edge(std::size_t i) const { return std::uint64_t{1} << (finest_level - level[i]); }
+  // libcommon's key of leaf I (Morton code at kMaxLevel).
+  OctKey key(std::size_t i) const;
+  // Index of the leaf that contains the finest cell G (global finest units,
+  // inside the domain). HINT is any index; the search gallops from it, so a
+  // hint near the answer (a neighbour's index) makes it cheap.
+  std::size_t locate(std::uint64_t gx, std::uint64_t gy, std::uint64_t gz, std::size_t hint) const;
+  // Appends to OUT the leaves that share a face (or part of one) with leaf I:
+  // per side one leaf of the same or the next coarser level, or the four of
+  // the next finer level (needs 2:1 balance). Sides on the domain boundary
+  // contribute nothing.
+  void face_neighbours(std::size_t i, std::vector<std::size_t>& out) const;
+};
+
+// Builds the balanced octree that contains every seed as a leaf or a refined
+// octant. SEEDS[l] holds level-l codes (duplicates and any order allowed) for
+// l = 0 .. seeds.size()-1; it is consumed. GRADING >= 1 is the number of cells
+// of each level kept between level changes (1: plain 2:1 balance). The finest
+// level is the highest level with a seed (0 when there is none: the roots).
+// Deterministic: the result depends only on the set of seeds, never on the
+// number of threads. Throws InternalError if seeds.size() - 1 > max_level_for().
+LinearOctree build_balanced_octree(const Brick& brick, std::vector<LevelCodes> seeds, int grading);
+
+}  // namespace lm
