@@ -10,3 +10,7 @@ target_link_libraries(lm_formats_vdb PUBLIC lm_formats OpenVDB::openvdb TBB::tbb
 add_library(lm_formats_vtk STATIC vtk_mesh.cpp)
 target_link_libraries(lm_formats_vtk PUBLIC lm_formats PRIVATE VTK::CommonCore VTK::CommonDataModel
   VTK::CommonExecutionModel VTK::CommonMisc VTK::IOXML)
+
+# PNG pictures (RgbImage -> PNG bytes) through VTK's image path, kept apart so only picture tools link VTK.
+add_library(lm_formats_png STATIC png_image.cpp)
+target_link_libraries(lm_formats_png PUBLIC lm_common PRIVATE VTK::CommonCore VTK::CommonDataModel VTK::IOImage)

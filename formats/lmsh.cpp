@@ -600,6 +600,11 @@ void write_lmsh(const Mesh& m, std::ostream& out) {
   if (!out) throw ResourceError("write_lmsh: the output stream refused the mesh (disk full?)");
 }
 
+std::string lmsh_version_text() {
+  return "LMSH " + std::to_string(kLmshMajor) + "." + std::to_string(kLmshMinor) + " (reads every " +
+         std::to_string(kLmshMajor) + ".x)";
+}
+
 std::string write_lmsh_bytes(const Mesh& mesh) {
   std::ostringstream out;
   write_lmsh(mesh, out);

@@ -60,6 +60,9 @@ constexpr std::uint8_t kNoLevel = 255;
 // The format version this code writes; it reads every 1.x.
 constexpr std::uint16_t kLmshMajor = 1, kLmshMinor = 0;
 
+// "LMSH 1.0 (reads every 1.x)": for the tools' --version.
+std::string lmsh_version_text();
+
 // A face-based mesh. Invariants (mesh_problem() states them, reader and writer
 // enforce them): node coordinates finite; face_offsets starts at 0, never
 // decreases, ends at face_nodes.size(), and gives every face >= 3 nodes; node

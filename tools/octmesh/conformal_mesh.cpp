@@ -12,6 +12,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <atomic>
 #include <string>
 
 #include "libcommon/errors.hpp"
@@ -24,91 +25,104 @@ using Point = std::array<U64, 3>;  // half-units
 
 inline int slot(int a, int b, int c) { return a + 3 * b + 9 * c; }
 
+// Bits set in a 27-bit mask, by table (portable builds have no popcnt instruction).
+inline int popcount27(std::uint32_t m) {
+  static const auto table = [] {
+    std::array<std::uint8_t, 512> t{};
+    for (int i = 0; i < 512; ++i) t[i] = std::uint8_t((i & 1) + ((i >> 1) & 1) + ((i >> 2) & 1) + ((i >> 3) & 1) +
+                                                      ((i >> 4) & 1) + ((i >> 5) & 1) + ((i >> 6) & 1) +
+                                                      ((i >> 7) & 1) + ((i >> 8) & 1));
+    return t;
+  }();
+  return table[m & 511] + table[(m >> 9) & 511] + table[(m >> 18) & 511];
+}
+
+// The leaves around leaf I on its maximum sides: leaf[d] contains the anchor
+// of the same-level octant at offset d in {0,1}^3 (index d0 + 2 d1 + 4 d2),
+// leaf[0] = I. On an axis where I touches the domain's maximum side, the
+// octant's place is taken by I's last finest cell there (points on that side
+// belong to the leaves inside the domain). Every
+// lattice point of I is owned by one of these leaves, or, where that octant is
+// refined, by one of its children.
+struct Neighbourhood {
+  std::array<U64, 3> anchor;
+  U64 w = 0;
+  int level = 0;
+  bool at_max[3] = {false, false, false};
+  std::size_t leaf[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+  std::array<U64, 3> leaf_anchor[8];  // anchors of leaf[d] (decoded once)
+};
+
+Neighbourhood neighbourhood(const LinearOctree& tree, const std::array<U64, 3>& extent, std::size_t i) {
+  Neighbourhood n;
+  n.anchor = tree.anchor(i);
+  n.w = tree.edge(i);
+  n.level = tree.level[i];
+  for (int a = 0; a < 3; ++a) n.at_max[a] = n.anchor[a] + n.w == extent[a];
+  n.leaf[0] = i;
+  for (int d = 1; d < 8; ++d) {
+    U64 g[3];
+    bool moved = false;
+    for (int a = 0; a < 3; ++a) {
+      // At the maximum side the points there belong to the last finest cell.
+      const U64 offset = ((d >> a) & 1) ? (n.at_max[a] ? n.w - 1 : n.w) : 0;
+      g[a] = n.anchor[a] + offset;
+      moved = moved || offset != 0;
+    }
+    n.leaf[d] = moved ? tree.locate(g[0], g[1], g[2], i) : i;
+    n.leaf_anchor[d] = moved ? tree.anchor(n.leaf[d]) : n.anchor;
+  }
+  n.leaf_anchor[0] = n.anchor;
+  return n;
+}
+
 struct NodeTable {
   const LinearOctree& tree;
-  std::array<U64, 3> extent;   // domain in finest units
-  std::vector<std::uint32_t> mask;  // per leaf, owned node slots
-  std::vector<U64> base;            // per leaf, id of its first node
+  std::array<U64, 3> extent;         // domain in finest units
+  std::vector<std::uint32_t> mask;   // per leaf, owned node slots
+  std::vector<U64> base;             // per leaf, id of its first node
 
-  // Id of the node at P, or -1 when no node is there. HINT: a nearby leaf.
-  std::int64_t find(const Point& p, std::size_t hint, std::size_t* owner_out = nullptr) const {
-    U64 cell[3];
-    for (int a = 0; a < 3; ++a) {
-      cell[a] = p[a] >> 1;
-      if (cell[a] >= extent[a]) cell[a] = extent[a] - 1;  // on the domain's max side
-    }
-    const std::size_t j = tree.locate(cell[0], cell[1], cell[2], hint);
-    if (owner_out) *owner_out = j;
-    const auto anchor = tree.anchor(j);
+  // Slot of P in the lattice of leaf J (anchored at ANCHOR), or -1 when P is
+  // not on it.
+  int slot_in(const Point& p, std::size_t j, const std::array<U64, 3>& anchor) const {
     const U64 w = tree.edge(j);
     int idx[3];
     for (int a = 0; a < 3; ++a) {
       const U64 rel = p[a] - 2 * anchor[a];
-      if (rel % w != 0) return -1;
+      if (rel % w != 0 || rel / w > 2) return -1;
       idx[a] = int(rel / w);
     }
-    const int bit = slot(idx[0], idx[1], idx[2]);
+    return slot(idx[0], idx[1], idx[2]);
+  }
+
+  // The leaf that owns lattice point P of the leaf described by N, and its anchor.
+  std::size_t owner(const Neighbourhood& n, const Point& p, std::array<U64, 3>& anchor) const {
+    int d = 0;
+    for (int a = 0; a < 3; ++a)
+      if (p[a] == 2 * n.anchor[a] + 2 * n.w) d |= 1 << a;
+    const std::size_t j = n.leaf[d];
+    if (tree.level[j] <= n.level) {
+      anchor = n.leaf_anchor[d];
+      return j;
+    }
+    U64 cell[3];
+    for (int a = 0; a < 3; ++a) cell[a] = std::min(p[a] >> 1, extent[a] - 1);
+    const std::size_t k = tree.locate(cell[0], cell[1], cell[2], j);
+    anchor = tree.anchor(k);
+    return k;
+  }
+
+  // Id of the node at lattice point P of N's leaf, or -1 when there is none.
+  std::int64_t find(const Neighbourhood& n, const Point& p) const {
+    std::array<U64, 3> anchor;
+    const std::size_t j = owner(n, p, anchor);
+    const int bit = slot_in(p, j, anchor);
+    if (bit < 0) return -1;
     const std::uint32_t m = mask[j];
     if (!((m >> bit) & 1u)) return -1;
-    return std::int64_t(base[j] + __builtin_popcount(m & ((1u << bit) - 1u)));
+    return std::int64_t(base[j] + popcount27(m & ((1u << bit) - 1u)));
   }
 };
-
-// The owned-node mask of leaf I: its corners, and the edge midpoints and face
-// centres on its minimum sides where a same-level octant touching that point
-// is refined (the point is then a corner of a finer leaf).
-std::uint32_t node_mask(const LinearOctree& tree, const std::array<U64, 3>& extent, std::size_t i) {
-  const auto anchor = tree.anchor(i);
-  const U64 w = tree.edge(i);
-  const int l = tree.level[i];
-  // refined[d]: the same-level octant at offset (dx, dy, dz) in {-1, 0}^3 is
-  // refined; index (dx + 1) + 2 (dy + 1) + 4 (dz + 1).
-  bool refined[8] = {false, false, false, false, false, false, false, false};
-  for (int d = 0; d < 7; ++d) {
-    const int off[3] = {(d & 1) - 1, ((d >> 1) & 1) - 1, ((d >> 2) & 1) - 1};
-    U64 g[3];
-    bool inside = true;
-    for (int a = 0; a < 3; ++a) {
-      if (off[a] < 0 && anchor[a] < w) inside = false;
-      g[a] = off[a] < 0 ? anchor[a] - w : anchor[a];
-    }
-    if (!inside) continue;
-    const std::size_t j = tree.locate(g[0], g[1], g[2], i);
-    refined[d] = tree.level[j] > l;
-  }
-  bool at_max[3];
-  for (int a = 0; a < 3; ++a) at_max[a] = anchor[a] + w == extent[a];
-  std::uint32_t m = 0;
-  for (int c = 0; c < 3; ++c) {
-    if (c == 2 && !at_max[2]) continue;
-    for (int b = 0; b < 3; ++b) {
-      if (b == 2 && !at_max[1]) continue;
-      for (int a = 0; a < 3; ++a) {
-        if (a == 2 && !at_max[0]) continue;
-        const int idx[3] = {a, b, c};
-        bool corner = true, centre = true;
-        for (int k = 0; k < 3; ++k) {
-          corner = corner && idx[k] != 1;
-          centre = centre && idx[k] == 1;
-        }
-        bool node = corner;
-        if (!corner && !centre) {
-          // Octants touching the point: offsets -1 and 0 where the index is 0,
-          // only 0 where it is 1 or 2 (nothing lies beyond the domain's max).
-          for (int d = 0; d < 7 && !node; ++d) {
-            const int off[3] = {(d & 1) - 1, ((d >> 1) & 1) - 1, ((d >> 2) & 1) - 1};
-            bool touches = true;
-            for (int k = 0; k < 3; ++k)
-              if (off[k] < 0 && idx[k] != 0) touches = false;
-            node = touches && refined[d];
-          }
-        }
-        if (node) m |= 1u << slot(a, b, c);
-      }
-    }
-  }
-  return m;
-}
 
 // Faces made by one block of leaves, concatenated afterwards in block order.
 struct FaceBlock {
@@ -127,13 +141,29 @@ void build_conformal_mesh(const LinearOctree& tree, const std::vector<std::uint8
   if (keep.size() != leaves) throw InternalError("build_conformal_mesh: keep has the wrong size");
   const int finest = tree.finest_level;
   NodeTable nodes{tree, cells_per_axis(tree.brick, finest), {}, {}};
-  nodes.mask.resize(leaves);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves, 4096), [&](const auto& r) {
-    for (std::size_t i = r.begin(); i != r.end(); ++i) nodes.mask[i] = node_mask(tree, nodes.extent, i);
-  });
+  // Every leaf marks its eight corners as nodes in their owners' masks (an OR:
+  // the result does not depend on the order).
+  {
+    std::vector<std::atomic<std::uint32_t>> marks(leaves);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves, 4096), [&](const auto& r) {
+      for (std::size_t i = r.begin(); i != r.end(); ++i) {
+        const Neighbourhood n = neighbourhood(tree, nodes.extent, i);
+        for (int c = 0; c < 8; ++c) {
+          Point p;
+          for (int a = 0; a < 3; ++a) p[a] = 2 * n.anchor[a] + (((c >> a) & 1) ? 2 * n.w : 0);
+          const std::size_t j = n.leaf[c];  // the corner is the anchor of octant c (or on the max side)
+          const int bit = nodes.slot_in(p, j, n.leaf_anchor[c]);
+          if (bit < 0) throw InternalError("build_conformal_mesh: a corner is off its owner's lattice (octree not balanced?)");
+          marks[j].fetch_or(1u << bit, std::memory_order_relaxed);
+        }
+      }
+    });
+    nodes.mask.resize(leaves);
+    for (std::size_t i = 0; i < leaves; ++i) nodes.mask[i] = marks[i].load(std::memory_order_relaxed);
+  }
   nodes.base.resize(leaves + 1);
   nodes.base[0] = 0;
-  for (std::size_t i = 0; i < leaves; ++i) nodes.base[i + 1] = nodes.base[i] + __builtin_popcount(nodes.mask[i]);
+  for (std::size_t i = 0; i < leaves; ++i) nodes.base[i + 1] = nodes.base[i] + popcount27(nodes.mask[i]);
   const U64 node_count = nodes.base[leaves];
   if (node_count >= (U64{1} << 32)) throw ResourceError("octmesh: more than 2^32 nodes: mesh with fewer cells");
 
@@ -152,6 +182,15 @@ void build_conformal_mesh(const LinearOctree& tree, const std::vector<std::uint8
   std::vector<FaceBlock> parts(blocks);
   tbb::parallel_for(std::size_t(0), blocks, [&](std::size_t b) {
     FaceBlock& out = parts[b];
+    {
+      // About three faces of four or five nodes per cell: reserve once.
+      const std::size_t cells = std::min(leaves, (b + 1) * block) - b * block;
+      out.sizes.reserve(cells * 7 / 2);
+      out.owner.reserve(cells * 7 / 2);
+      out.neighbour.reserve(cells * 7 / 2);
+      out.zone.reserve(cells * 7 / 2);
+      out.nodes.reserve(cells * 15);
+    }
     std::vector<std::uint32_t> loop;
     const auto emit = [&](std::int64_t self, std::int64_t other, std::int32_t zone) {
       // LOOP is oriented out of SELF; the owner is the lower cell index.
@@ -167,8 +206,8 @@ void build_conformal_mesh(const LinearOctree& tree, const std::vector<std::uint8
       out.sizes.push_back(loop.size());
       out.nodes.insert(out.nodes.end(), loop.begin(), loop.end());
     };
-    const auto need = [&](const Point& p, std::size_t hint) -> std::uint32_t {
-      const std::int64_t id = nodes.find(p, hint);
+    const auto need = [&](const Neighbourhood& n, const Point& p) -> std::uint32_t {
+      const std::int64_t id = nodes.find(n, p);
       if (id < 0) throw InternalError("build_conformal_mesh: a cell corner is not a node (octree not balanced?)");
       return std::uint32_t(id);
     };
@@ -176,9 +215,10 @@ void build_conformal_mesh(const LinearOctree& tree, const std::vector<std::uint8
     for (std::size_t i = b * block; i < end; ++i) {
       if (!keep[i]) continue;
       const std::int64_t self = cell_of[i];
-      const auto anchor = tree.anchor(i);
-      const U64 w = tree.edge(i);
-      const int l = tree.level[i];
+      const Neighbourhood n = neighbourhood(tree, nodes.extent, i);
+      const auto& anchor = n.anchor;
+      const U64 w = n.w;
+      const int l = n.level;
       for (int s = 0; s < 6; ++s) {
         const int a = s / 2, u = (a + 1) % 3, v = (a + 2) % 3;
         const bool positive = s % 2 == 1;
@@ -194,15 +234,15 @@ void build_conformal_mesh(const LinearOctree& tree, const std::vector<std::uint8
             p[u] = 2 * anchor[u] + U64(q[0]) * w;
             p[v] = 2 * anchor[v] + U64(q[1]) * w;
             if (q[0] != 1 && q[1] != 1) {
-              loop.push_back(need(p, i));
+              loop.push_back(need(n, p));
             } else {
-              const std::int64_t id = nodes.find(p, i);
+              const std::int64_t id = nodes.find(n, p);
               if (id >= 0) loop.push_back(std::uint32_t(id));
             }
           }
           if (!positive) std::reverse(loop.begin(), loop.end());
         };
-        const bool on_boundary = positive ? anchor[a] + w == nodes.extent[a] : anchor[a] == 0;
+        const bool on_boundary = positive ? n.at_max[a] : anchor[a] == 0;
         if (on_boundary) {
           full_side();
           emit(self, -1, spec.side_zone[s]);
@@ -210,7 +250,7 @@ void build_conformal_mesh(const LinearOctree& tree, const std::vector<std::uint8
         }
         U64 probe[3] = {anchor[0], anchor[1], anchor[2]};
         probe[a] = positive ? anchor[a] + w : anchor[a] - 1;
-        const std::size_t j = tree.locate(probe[0], probe[1], probe[2], i);
+        const std::size_t j = positive ? n.leaf[1 << a] : tree.locate(probe[0], probe[1], probe[2], i);
         const int lj = tree.level[j];
         if (lj == l) {
           if (keep[j] && !positive) continue;  // the neighbour makes it
@@ -238,7 +278,7 @@ void build_conformal_mesh(const LinearOctree& tree, const std::vector<std::uint8
               p[a] = 2 * anchor[a] + U64(ia) * w;
               p[u] = 2 * anchor[u] + U64(qu + sq[0]) * w;
               p[v] = 2 * anchor[v] + U64(qv + sq[1]) * w;
-              loop.push_back(need(p, i));
+              loop.push_back(need(n, p));
             }
             if (!positive) std::reverse(loop.begin(), loop.end());
             emit(self, keep[c] ? cell_of[c] : -1, keep[c] ? spec.interior_zone : spec.wall_zone);

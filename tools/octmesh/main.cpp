@@ -3,6 +3,7 @@
 // Usage:  octmesh [IN.vdb|-] [--level L,zone=L,...] [--domain ...|--grow F] [--boundary ...]
 //                 [--seed-point X,Y,Z] [--region ...] [-o OUT.lmsh|-] [--vtk OUT.vtu]
 // Exit status: 0 success, 2 usage, 3 bad input, 4 resource limit (cell budget), 5 internal error.
+#include "formats/lmsh.hpp"
 #include "formats/vdb_version.hpp"
 #include "tools/octmesh/octmesh.hpp"
 
@@ -20,6 +21,7 @@ int main(int argc, char** argv) {
                 "faces toward the dropped side take the zone of the surface nearest to them.");
   lm::declare_octmesh_options(tool, options);
   tool.add_version_text(lm::vdb_version_text());
+  tool.add_version_text(lm::lmsh_version_text());
   tool.add_epilogue(
       "Examples:\n"
       "  octmesh blade.vdb --level 7,tip=8 --boundary zmin=inlet:velocity-inlet,zmax=outlet:pressure-outlet -o blade.lmsh\n"

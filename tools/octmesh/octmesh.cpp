@@ -135,10 +135,84 @@ ZoneLevels zone_levels(const LevelSpec& spec, const ZoneTable& zones) {
   return z;
 }
 
+// Refinement from the field's shape at the surface (the paper's feature
+// recognition), per voxel near the surface.
+struct FeatureRefinement {
+  double curvature = 0;     // threshold on |laplacian(phi)| * cell edge; 0: off
+  int curvature_level = 0;  // at most this level
+  int gap_cells = 0;        // cells across a gap; 0: off
+  int gap_level = 0;        // at most this level
+  float gap_side = 1;       // +1: gaps in the fluid (phi > 0), -1: in the solid
+  double root_edge = 1;     // longest root edge
+};
+
+// The level a voxel near the surface asks for: its zone's, raised where the
+// surface is curved (|laplacian(phi)| = the sum of the principal curvatures
+// for a distance field: one level more while it times the cell edge exceeds
+// the threshold) and where the kept side is a thin gap (marching from the
+// surface along the gradient, phi stops growing at the gap's middle, with the
+// opposite wall beyond: the gap is twice that far across, and it should hold
+// gap_cells cells).
+int voxel_level(const openvdb::Coord& ijk, float phi0, int zone_level, const FeatureRefinement& f,
+                const openvdb::FloatGrid::ConstAccessor& access, Sampler& sample, const openvdb::FloatGrid& grid) {
+  int level = zone_level;
+  const double h = grid.voxelSize()[0];
+  if (f.curvature > 0 && level < f.curvature_level) {
+    // Second differences two voxels wide: a field re-distanced from a
+    // triangulated surface is flat on each triangle and bends at its edges,
+    // so the one-voxel stencil sees spikes where the wider one sees the shape.
+    double laplacian = 0;
+    for (int a = 0; a < 3; ++a) {
+      openvdb::Coord e(0, 0, 0);
+      e[a] = 2;
+      laplacian += access.getValue(ijk + e) + access.getValue(ijk - e) - 2.0 * phi0;
+    }
+    laplacian = std::fabs(laplacian) / (4 * h * h);
+    while (level < f.curvature_level && laplacian * std::ldexp(f.root_edge, -level) > f.curvature) ++level;
+  }
+  if (f.gap_cells > 0 && level < f.gap_level) {
+    openvdb::Vec3d gradient;
+    for (int a = 0; a < 3; ++a) {
+      openvdb::Coord e(0, 0, 0);
+      e[a] = 1;
+      gradient[a] = (access.getValue(ijk + e) - access.getValue(ijk - e)) / (2 * h);
+    }
+    const double length = gradient.length();
+    const double band = double(grid.background());
+    if (length > 0.5) {
+      const openvdb::Vec3d x = grid.indexToWorld(ijk), n = gradient * (f.gap_side / length);
+      double previous = f.gap_side * phi0;
+      for (double t = 0.5 * h; t < 2 * band; t += 0.5 * h) {
+        const double v = f.gap_side * sample.wsSample(x + n * t);
+        if (v >= band - h) break;  // left the band: no gap this narrow
+        if (v <= previous) {  // past the middle
+          // A gap only where the wall beyond faces this one (phi's gradient
+          // there turned by more than 120 degrees); a concave corner's
+          // bisector turns less.
+          const openvdb::Vec3d p = x + n * (t + 0.5 * h);
+          openvdb::Vec3d beyond;
+          for (int a = 0; a < 3; ++a) {
+            openvdb::Vec3d e(0.0);
+            e[a] = 0.5 * h;
+            beyond[a] = f.gap_side * (sample.wsSample(p + e) - sample.wsSample(p - e));
+          }
+          if (beyond.length() < 1e-12 || beyond.dot(n) / beyond.length() > -0.5) break;
+          const double width = 2 * previous;
+          const double cell = width / f.gap_cells;
+          while (level < f.gap_level && std::ldexp(f.root_edge, -level) > cell) ++level;
+          break;
+        }
+        previous = v;
+      }
+    }
+  }
+  return level;
+}
+
 // Surface seeds: for every voxel within reach of the surface, the octants of
 // its zone's level that overlap its cube.
 void seed_surface(const SdfFile& file, const OctmeshDomain& d, const ZoneLevels& levels,
-                  std::vector<LevelCodes>& seeds) {
+                  const FeatureRefinement& features, std::vector<LevelCodes>& seeds) {
   const openvdb::FloatGrid& phi = *file.surface;
   const double h = file.voxel_size();
   const float reach = float(0.9 * h);  // sqrt(3)/2 plus room for interpolation
@@ -151,22 +225,31 @@ void seed_surface(const SdfFile& file, const OctmeshDomain& d, const ZoneLevels&
   tbb::enumerable_thread_specific<Scratch> local([&] { return Scratch{std::vector<LevelCodes>(seeds.size()), {}}; });
   tbb::enumerable_thread_specific<openvdb::Int32Grid::ConstAccessor> zone_access(
       [&] { return file.zone->getConstAccessor(); });
+  tbb::enumerable_thread_specific<openvdb::FloatGrid::ConstAccessor> phi_access(
+      [&] { return phi.getConstAccessor(); });
   leaves.foreach([&](const openvdb::FloatTree::LeafNodeType& leaf, std::size_t) {
     Scratch& mine = local.local();
     auto& zones = zone_access.local();
-    // Neighbouring voxels seed the same octants: each VDB leaf's octants are
-    // deduplicated before they join, one pass per level present (usually one).
-    int leaf_levels[kMaxLevel + 1] = {0};
-    for (auto it = leaf.cbeginValueOn(); it; ++it)
-      if (std::fabs(*it) <= reach) leaf_levels[levels.of(zones.getValue(it.getCoord()))] = 1;
+    auto& access = phi_access.local();
+    Sampler sample(access, phi.transform());
+    // The near voxels of this leaf with their levels; then, level by level,
+    // the octants they seed, deduplicated before they join (neighbouring
+    // voxels seed the same octants).
+    std::vector<std::pair<openvdb::Coord, int>> near;
+    bool leaf_levels[kMaxLevel + 1] = {false};
+    for (auto it = leaf.cbeginValueOn(); it; ++it) {
+      if (std::fabs(*it) > reach) continue;
+      const openvdb::Coord ijk = it.getCoord();
+      const int level = voxel_level(ijk, *it, levels.of(zones.getValue(ijk)), features, access, sample, phi);
+      near.emplace_back(ijk, level);
+      leaf_levels[level] = true;
+    }
     for (int level = 0; level <= kMaxLevel; ++level) {
       if (!leaf_levels[level]) continue;
       mine.leaf.clear();
       const auto n = cells_per_axis(d.brick, level);
-      for (auto it = leaf.cbeginValueOn(); it; ++it) {
-        if (std::fabs(*it) > reach) continue;
-        const openvdb::Coord ijk = it.getCoord();
-        if (levels.of(zones.getValue(ijk)) != level) continue;
+      for (const auto& [ijk, voxel_level_here] : near) {
+        if (voxel_level_here != level) continue;
         const openvdb::Vec3d x = phi.indexToWorld(ijk);
         std::uint64_t lo[3], hi[3];
         bool inside = true;
@@ -467,6 +550,12 @@ int run_octmesh(const OctmeshOptions& o, RunContext& ctx) {
   if (!(o.grow >= 1)) throw UsageError("--grow must be at least 1 (got " + number(o.grow) + ")");
   if (o.cells_between_levels < 1) throw UsageError("--cells-between-levels must be at least 1");
   if (o.roots < 0) throw UsageError("--roots must be 0 (automatic) or positive");
+  if (!(o.curvature >= 0)) throw UsageError("--curvature must be 0 (off) or positive");
+  if (o.gap_cells < 0) throw UsageError("--gap-cells must be 0 (off) or positive");
+  for (const auto& [name, value] : {std::pair<const char*, int>{"--curvature-level", o.curvature_level},
+                                    {"--gap-level", o.gap_level}})
+    if (value < -1 || value > kMaxLevel)
+      throw UsageError(std::string(name) + " must be -1 (automatic) or a level from 0 to " + std::to_string(kMaxLevel));
   if (!(o.max_cells >= 0)) throw UsageError("--max-cells must be 0 (no budget) or positive");
   if (!o.seed_point.empty()) parse_point(o.seed_point, "--seed-point");
   std::vector<double> domain_numbers;
@@ -521,7 +610,16 @@ int run_octmesh(const OctmeshOptions& o, RunContext& ctx) {
   }
   const OctmeshDomain d = make_domain(lo, hi, o.roots > 0 ? o.roots : automatic_roots(lo, hi));
   const ZoneLevels levels = zone_levels(level_spec, file.zones);
+  FeatureRefinement features;
+  features.curvature = o.curvature;
+  features.curvature_level = o.curvature_level >= 0 ? o.curvature_level : std::min(kMaxLevel, levels.max_level + 2);
+  features.gap_cells = o.gap_cells;
+  features.gap_level = o.gap_level >= 0 ? o.gap_level : std::min(kMaxLevel, levels.max_level + 2);
+  features.gap_side = o.keep == "solid" ? -1.0f : 1.0f;
+  features.root_edge = std::max({d.root_extent[0], d.root_extent[1], d.root_extent[2]});
   int finest = levels.max_level;
+  if (features.curvature > 0) finest = std::max(finest, features.curvature_level);
+  if (features.gap_cells > 0) finest = std::max(finest, features.gap_level);
   for (const auto& region : regions) finest = std::max(finest, region.level);
   const int key_limit = max_level_for(d.brick);
   const std::string brick_text =
@@ -564,7 +662,7 @@ int run_octmesh(const OctmeshOptions& o, RunContext& ctx) {
   }
 
   std::vector<LevelCodes> seeds(finest + 1);
-  seed_surface(file, d, levels, seeds);
+  seed_surface(file, d, levels, features, seeds);
   for (const auto& region : regions) seed_region(region, d, seeds);
   seconds["seed"] = clock.seconds();
 

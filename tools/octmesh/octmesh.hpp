@@ -34,6 +34,10 @@ struct OctmeshOptions {
   std::string keep = "fluid";        // fluid | solid
   int cells_between_levels = 1;      // grading, >= 1
   std::vector<std::string> regions;  // box:...:L, sphere:...:L, cylinder:...:L
+  double curvature = 0;              // |laplacian(phi)| * cell edge above it: one level more; 0 off
+  int curvature_level = -1;          // most the curvature may refine to; -1: surface level + 2
+  int gap_cells = 0;                 // cells across thin gaps of the kept side; 0 off
+  int gap_level = -1;                // most the gaps may refine to; -1: surface level + 2
   double max_cells = 0;              // 0: no budget
   std::string vtk;                   // optional .vtu for ParaView
   int threads = 0;                   // 0: all cores

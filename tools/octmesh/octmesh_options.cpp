@@ -55,6 +55,14 @@ void declare_octmesh_options(Tool& tool, OctmeshOptions& o) {
   tool.option("--region", o.regions,
               "Refinement region, repeatable: box:X0,Y0,Z0,X1,Y1,Z1:L, sphere:CX,CY,CZ,R:L or "
               "cylinder:X0,Y0,Z0,X1,Y1,Z1,R:L (cells with their centre inside get level L)");
+  tool.option("--curvature", o.curvature,
+              "Feature refinement: one more level where |laplacian(phi)| (the surface's curvature) times the "
+              "cell edge exceeds this, repeatedly (e.g. 0.5; 0: off)");
+  tool.option("--curvature-level", o.curvature_level, "Finest level the curvature may ask for (-1: the surface level + 2)");
+  tool.option("--gap-cells", o.gap_cells,
+              "Refine thin gaps and slots of the kept side until they are this many cells across "
+              "(gaps up to the field's band width are seen; 0: off)");
+  tool.option("--gap-level", o.gap_level, "Finest level the gaps may ask for (-1: the surface level + 2)");
   tool.option("--max-cells", o.max_cells, "Cell budget: over it, stop with exit 4 before building the mesh (0: none)");
   tool.option("--threads", o.threads, "Threads to use (0: all cores); the output is the same for any count");
   tool.option("--vtk", o.vtk, "Also write the mesh for ParaView (.vtu; cell fields level, zone, cut, phi)", "path");

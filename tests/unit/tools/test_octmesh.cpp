@@ -425,6 +425,55 @@ TEST_F(OctmeshSphere, ZoneLevelsBoundaryZonesAndBudget) {
   EXPECT_THROW(mesh_run(o, dir_), UsageError);  // beyond the 64-bit key on 200 roots
 }
 
+TEST_F(OctmeshSphere, CurvatureRefinesWhereTheSurfaceBends) {
+  // |laplacian(phi)| = 2 / r = 2 on the unit sphere; level-5 cells are 0.125
+  // across, so 2 * 0.125 = 0.25: a threshold of 0.2 asks for level 6.
+  OctmeshOptions o = options();
+  o.curvature = 0.2;
+  const MeshRun bent = mesh_run(o, dir_);
+  EXPECT_GT(int(bent.report["cells_by_level"]["6"]), 1000);
+  EXPECT_EQ(bent.report["cells_by_level"].count("7"), 0u);  // 2 * 0.0625 is under 0.2
+  // The field is re-distanced from sdfedit's triangulated isosurface, whose
+  // facets make the discrete laplacian vary by some 30% about 2: a threshold
+  // of 0.4 (1.6 times 0.25) asks for nothing.
+  o.curvature = 0.4;
+  const MeshRun flat = mesh_run(o, dir_);
+  EXPECT_EQ(flat.report["cells_by_level"].count("6"), 0u);
+}
+
+TEST(OctmeshGap, ThinSlotGetsTheRequestedCellsAcross) {
+  const auto dir = std::filesystem::temp_directory_path() / ("octmesh_gap_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  // Two slabs with a slot 0.2 wide between x = -0.1 and 0.1.
+  SdfFile f = test::empty_field(0.025);
+  test::edit(f, "union", "box size=1,2,2 at=-0.6,0,0 zone=left");
+  test::edit(f, "union", "box size=1,2,2 at=0.6,0,0 zone=right");
+  const std::string field = (dir / "slot.vdb").string();
+  write_sdf(f, field);
+  OctmeshOptions o;
+  o.inputs = {field};
+  o.domain = "-2,-2,-2,2,2,2";
+  o.level = "4";  // cells of 0.25: not even one across the slot
+  const MeshRun plain = mesh_run(o, dir);
+  EXPECT_EQ(plain.report["cells_by_level"].count("6"), 0u);
+  o.gap_cells = 3;  // 0.2 / 3 = 0.067: level 6 (0.0625)
+  const MeshRun slot = mesh_run(o, dir);
+  EXPECT_GT(int(slot.report["cells_by_level"]["6"]), 0);
+  EXPECT_EQ(slot.report["cells_by_level"].count("7"), 0u);
+  // Only the slot: the outer faces of the slabs are no gap.
+  std::size_t fine_outside = 0;
+  for (std::size_t c = 0; c < slot.mesh.cell_count(); ++c) {
+    if (slot.mesh.cell_key[c].level != 6) continue;
+    double x = 0;
+    const auto& key = slot.mesh.cell_key[c];
+    const auto a = anchor(key);
+    x = -2.0 + (double(a[0]) + 0.5 * cell_size(6)) * 4.0 / double(kRootLength);
+    fine_outside += std::fabs(x) > 0.6;
+  }
+  EXPECT_EQ(fine_outside, 0u);
+  std::filesystem::remove_all(dir);
+}
+
 TEST(OctmeshLeak, ThinWallBetweenTwoFluidRegionsIsReported) {
   const auto dir = std::filesystem::temp_directory_path() / ("octmesh_leak_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
