@@ -85,12 +85,14 @@ struct NodeTable {
   // Slot of P in the lattice of leaf J (anchored at ANCHOR), or -1 when P is
   // not on it.
   int slot_in(const Point& p, std::size_t j, const std::array<U64, 3>& anchor) const {
-    const U64 w = tree.edge(j);
+    // Edges are powers of two: shifts, not divisions (this is the hot path).
+    const int shift = tree.finest_level - tree.level[j];
+    const U64 low = (U64{1} << shift) - 1;
     int idx[3];
     for (int a = 0; a < 3; ++a) {
       const U64 rel = p[a] - 2 * anchor[a];
-      if (rel % w != 0 || rel / w > 2) return -1;
-      idx[a] = int(rel / w);
+      if ((rel & low) != 0 || (rel >> shift) > 2) return -1;
+      idx[a] = int(rel >> shift);
     }
     return slot(idx[0], idx[1], idx[2]);
   }

@@ -74,8 +74,10 @@ std::array<std::uint64_t, 3> decode_code(const Brick& brick, int level, std::uin
   const std::uint64_t local = code & ((std::uint64_t{1} << (3 * level)) - 1);
   std::uint32_t x, y, z;
   morton_decode(local, x, y, z);
-  const std::uint64_t tx = tree % brick.nx, ty = (tree / brick.nx) % brick.ny,
-                      tz = tree / (std::uint64_t{brick.nx} * brick.ny);
+  // Tree ids are below 2^32: 32-bit divisions, several times cheaper than 64-bit ones.
+  const std::uint32_t t = std::uint32_t(tree);
+  const std::uint32_t row = t / brick.nx;
+  const std::uint64_t tx = t - row * brick.nx, ty = row % brick.ny, tz = row / brick.ny;
   return {(tx << level) | x, (ty << level) | y, (tz << level) | z};
 }
 
