@@ -608,6 +608,8 @@ int run_octmesh(const OctmeshOptions& o, RunContext& ctx) {
         throw UsageError("--domain " + describe(lo) + " - " + describe(hi) + " does not contain the surface's box " +
                          describe(box_lo) + " - " + describe(box_hi) + "; enlarge it");
   }
+  for (auto& region : regions)
+    if (region.kind == RefinementRegion::Wake) region.a = box_lo, region.b = box_hi;
   const OctmeshDomain d = make_domain(lo, hi, o.roots > 0 ? o.roots : automatic_roots(lo, hi));
   const ZoneLevels levels = zone_levels(level_spec, file.zones);
   FeatureRefinement features;

@@ -59,18 +59,24 @@ LevelSpec parse_level_spec(const std::string& text);
 std::array<Zone, 6> parse_boundary_spec(const std::string& text);
 
 // A refinement region: every cell whose centre lies inside gets at least LEVEL.
+// A wake is the geometry's bounding box swept LENGTH along DIRECTION (a unit
+// vector): the cells behind the body in the flow; run_octmesh sets its box
+// (a, b) from the surface once the field is read.
 struct RefinementRegion {
-  enum Kind { Box, Sphere, Cylinder } kind = Box;
-  std::array<double, 3> a{0, 0, 0};  // box min / sphere centre / cylinder axis start
-  std::array<double, 3> b{0, 0, 0};  // box max / cylinder axis end
+  enum Kind { Box, Sphere, Cylinder, Wake } kind = Box;
+  std::array<double, 3> a{0, 0, 0};  // box min / sphere centre / cylinder axis start / wake: body box min
+  std::array<double, 3> b{0, 0, 0};  // box max / cylinder axis end / wake: body box max
   double radius = 0;                 // sphere, cylinder
+  std::array<double, 3> direction{1, 0, 0};  // wake: unit flow direction
+  double length = 0;                         // wake: how far downstream
   int level = 0;
   bool contains(const std::array<double, 3>& p) const;
   // Axis-aligned bounds of the region.
   void bounds(std::array<double, 3>& lo, std::array<double, 3>& hi) const;
   double volume() const;
 };
-// "box:X0,Y0,Z0,X1,Y1,Z1:L", "sphere:CX,CY,CZ,R:L", "cylinder:X0,Y0,Z0,X1,Y1,Z1,R:L".
+// "box:X0,Y0,Z0,X1,Y1,Z1:L", "sphere:CX,CY,CZ,R:L", "cylinder:X0,Y0,Z0,X1,Y1,Z1,R:L",
+// "wake:DX,DY,DZ,LENGTH:L" (the body's box swept LENGTH along DX,DY,DZ).
 RefinementRegion parse_region(const std::string& text);
 
 // The domain and its brick of roots.

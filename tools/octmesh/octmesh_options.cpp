@@ -53,8 +53,9 @@ void declare_octmesh_options(Tool& tool, OctmeshOptions& o) {
   tool.option("--cells-between-levels", o.cells_between_levels,
               "Cells of each level between two level changes (1: plain 2:1 balance), as snappy's nCellsBetweenLevels");
   tool.option("--region", o.regions,
-              "Refinement region, repeatable: box:X0,Y0,Z0,X1,Y1,Z1:L, sphere:CX,CY,CZ,R:L or "
-              "cylinder:X0,Y0,Z0,X1,Y1,Z1,R:L (cells with their centre inside get level L)");
+              "Refinement region, repeatable: box:X0,Y0,Z0,X1,Y1,Z1:L, sphere:CX,CY,CZ,R:L, "
+              "cylinder:X0,Y0,Z0,X1,Y1,Z1,R:L or wake:DX,DY,DZ,LENGTH:L (the surface's box swept LENGTH "
+              "downstream along DX,DY,DZ); cells with their centre inside get level L");
   tool.option("--curvature", o.curvature,
               "Feature refinement: one more level where |laplacian(phi)| (the surface's curvature) times the "
               "cell edge exceeds this, repeatedly (e.g. 0.5; 0: off)");
@@ -144,6 +145,21 @@ bool RefinementRegion::contains(const std::array<double, 3>& p) const {
       const double dx = p[0] - a[0], dy = p[1] - a[1], dz = p[2] - a[2];
       return dx * dx + dy * dy + dz * dz <= radius * radius;
     }
+    case Wake: {
+      // Some t in [0, length] with p - t * direction inside the box.
+      double t0 = 0, t1 = length;
+      for (int k = 0; k < 3; ++k) {
+        if (direction[k] == 0) {
+          if (p[k] < a[k] || p[k] > b[k]) return false;
+          continue;
+        }
+        double lo = (p[k] - b[k]) / direction[k], hi = (p[k] - a[k]) / direction[k];
+        if (lo > hi) std::swap(lo, hi);
+        t0 = std::max(t0, lo);
+        t1 = std::min(t1, hi);
+      }
+      return t0 <= t1;
+    }
     case Cylinder: {
       double axis[3], rel[3], len2 = 0, t = 0;
       for (int k = 0; k < 3; ++k) {
@@ -174,6 +190,10 @@ void RefinementRegion::bounds(std::array<double, 3>& lo, std::array<double, 3>& 
       case Cylinder:
         lo[k] = std::min(a[k], b[k]) - radius, hi[k] = std::max(a[k], b[k]) + radius;
         break;
+      case Wake:
+        lo[k] = std::min(a[k], a[k] + length * direction[k]);
+        hi[k] = std::max(b[k], b[k] + length * direction[k]);
+        break;
     }
   }
 }
@@ -189,6 +209,13 @@ double RefinementRegion::volume() const {
       double len2 = 0;
       for (int k = 0; k < 3; ++k) len2 += (b[k] - a[k]) * (b[k] - a[k]);
       return pi * radius * radius * std::sqrt(len2);
+    }
+    case Wake: {
+      // The box plus the prism its shadow sweeps: length times its projected area.
+      const double e[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
+      const double shadow = std::fabs(direction[0]) * e[1] * e[2] + std::fabs(direction[1]) * e[0] * e[2] +
+                            std::fabs(direction[2]) * e[0] * e[1];
+      return e[0] * e[1] * e[2] + length * shadow;
     }
   }
   return 0;
@@ -222,10 +249,19 @@ RefinementRegion parse_region(const std::string& text) {
     r.b = {v[3], v[4], v[5]};
     r.radius = v[6];
     if (r.a == r.b) throw UsageError(what + ": the cylinder's axis has zero length");
+  } else if (kind == "wake") {
+    if (v.size() != 4) throw UsageError(what + ": a wake takes 4 numbers DX,DY,DZ,LENGTH");
+    r.kind = RefinementRegion::Wake;
+    const double norm = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    if (!(norm > 0)) throw UsageError(what + ": the wake's direction has zero length");
+    r.direction = {v[0] / norm, v[1] / norm, v[2] / norm};
+    r.length = v[3];
+    if (!(r.length > 0)) throw UsageError(what + ": the wake's length must be positive");
   } else {
-    throw UsageError(what + ": unknown region kind '" + kind + "'; use box, sphere or cylinder");
+    throw UsageError(what + ": unknown region kind '" + kind + "'; use box, sphere, cylinder or wake");
   }
-  if (r.kind != RefinementRegion::Box && !(r.radius > 0)) throw UsageError(what + ": the radius must be positive");
+  if ((r.kind == RefinementRegion::Sphere || r.kind == RefinementRegion::Cylinder) && !(r.radius > 0))
+    throw UsageError(what + ": the radius must be positive");
   return r;
 }
 

@@ -390,6 +390,16 @@ TEST_F(OctmeshSphere, RegionsAndGradingRefineMore) {
   o.regions = {"box:1.2,-0.5,-0.5,1.9,0.5,0.5:6"};
   const MeshRun region = mesh_run(o, dir_);
   EXPECT_GT(int(region.report["cells_by_level"]["6"]), 0);
+  o.regions = {"wake:1,0,0,0.8:6"};  // behind the sphere along +x, to x = 1.8
+  const MeshRun wake = mesh_run(o, dir_);
+  std::size_t behind = 0, ahead = 0;
+  for (std::size_t c = 0; c < wake.mesh.cell_count(); ++c) {
+    if (wake.mesh.cell_key[c].level != 6) continue;
+    const double x = -2.0 + (double(anchor(wake.mesh.cell_key[c])[0]) + 0.5 * cell_size(6)) * 4.0 / double(kRootLength);
+    (x > 1.0 ? behind : ahead) += x > 1.0 || x < -1.1;
+  }
+  EXPECT_GT(behind, 100u);
+  EXPECT_EQ(ahead, 0u);
   EXPECT_EQ(plain.report["cells_by_level"].count("6"), 0u);
   o = options();
   o.cells_between_levels = 3;
@@ -511,6 +521,17 @@ TEST(OctmeshOptions, ParsersRefuseBadText) {
   EXPECT_TRUE(c.contains({0.4, 0, 1}));
   EXPECT_FALSE(c.contains({0.6, 0, 1}));
   EXPECT_FALSE(c.contains({0, 0, 2.1}));
+  RefinementRegion w = parse_region("wake:2,0,0,3:5");
+  w.a = {0, 0, 0};
+  w.b = {1, 1, 1};
+  EXPECT_TRUE(w.contains({0.5, 0.5, 0.5}));   // the body's box
+  EXPECT_TRUE(w.contains({3.9, 0.5, 0.5}));   // downstream, within the length
+  EXPECT_FALSE(w.contains({4.1, 0.5, 0.5}));  // beyond it
+  EXPECT_FALSE(w.contains({-0.1, 0.5, 0.5})); // upstream
+  EXPECT_FALSE(w.contains({2, 1.1, 0.5}));    // beside the shadow
+  EXPECT_DOUBLE_EQ(w.volume(), 1 + 3 * 1);
+  EXPECT_THROW(parse_region("wake:0,0,0,3:5"), UsageError);
+  EXPECT_THROW(parse_region("wake:1,0,0,-1:5"), UsageError);
   const OctmeshDomain d = make_domain({0, 0, 0}, {10, 2.2, 3.9}, 5);
   EXPECT_EQ(d.brick.nx, 5u);
   EXPECT_EQ(d.brick.ny, 1u);
