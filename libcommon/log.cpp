@@ -1,5 +1,8 @@
 #include "libcommon/log.hpp"
 
+#include <fstream>
+#include <string>
+
 #include <unistd.h>
 
 #include <cstdio>
@@ -72,6 +75,15 @@ void Progress::draw(std::uint64_t done) {
   std::fprintf(stderr, "] %3d%%", static_cast<int>(100 * done / total_));
   std::fflush(stderr);
   drawn_ = true;
+}
+
+std::uint64_t peak_rss_bytes() {
+  std::ifstream status("/proc/self/status");
+  std::string line;
+  while (std::getline(status, line)) {
+    if (line.rfind("VmHWM:", 0) == 0) return std::stoull(line.substr(6)) * 1024;  // "VmHWM:  1234 kB"
+  }
+  return 0;
 }
 
 }  // namespace lm::log

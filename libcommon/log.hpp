@@ -49,6 +49,10 @@ class Progress {
   bool drawn_ = false;
 };
 
+// The process's peak resident memory so far (VmHWM, Linux), in bytes; 0 where
+// the kernel does not say. For the memory figures of --report.
+std::uint64_t peak_rss_bytes();
+
 // Seconds of wall time since construction, for the timings of --report.
 class Stopwatch {
  public:

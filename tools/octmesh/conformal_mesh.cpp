@@ -9,6 +9,7 @@
 // nodes.
 #include "tools/octmesh/conformal_mesh.hpp"
 
+#include <malloc.h>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
@@ -310,7 +311,12 @@ void build_conformal_mesh(const LinearOctree& tree, const std::vector<std::uint8
   mesh.face_owner.reserve(face_total);
   mesh.face_neighbour.reserve(face_total);
   mesh.face_zone.reserve(face_total);
-  for (auto& p : parts) {
+  for (std::size_t k = 0; k < parts.size(); ++k) {
+    FaceBlock& p = parts[k];
+    // The blocks live in the heap, the mesh's arrays in their own mappings:
+    // hand the freed blocks' pages back as we go, or the process would hold
+    // both copies at the end.
+    if (k % 64 == 63) malloc_trim(0);
     for (std::uint64_t s : p.sizes) mesh.face_offsets.push_back(mesh.face_offsets.back() + s);
     for (std::uint32_t n : p.nodes) mesh.face_nodes.push_back(renumber[n]);
     mesh.face_owner.insert(mesh.face_owner.end(), p.owner.begin(), p.owner.end());

@@ -575,8 +575,8 @@ int run_octmesh(const OctmeshOptions& o, RunContext& ctx) {
 
   log::Stopwatch clock;
   auto& r = ctx.report;
-  Report seconds;
-  const std::string bytes = read_input_bytes(input);
+  Report seconds, peak_mib;  // per phase: its time, and the peak memory once it is done
+  std::string bytes = read_input_bytes(input);
   Provenance provenance;
   provenance.tool = ctx.tool;
   provenance.version = levelmesh_version();
@@ -584,10 +584,12 @@ int run_octmesh(const OctmeshOptions& o, RunContext& ctx) {
   provenance.add_input(input, bytes);
   r["input"] = {{"path", input}, {"sha256", provenance.inputs.front().sha256}};
   const SdfFile file = read_sdf_bytes(bytes, display_name(input));
+  std::string().swap(bytes);  // hashed and parsed: not needed again
   provenance.history = file.provenance.history;
   provenance.history.push_back(file.provenance.to_json());
   const double h = file.voxel_size();
   seconds["read"] = clock.seconds();
+  peak_mib["read"] = double(log::peak_rss_bytes()) / (1 << 20);
 
   clock = log::Stopwatch();
   Vec box_lo, box_hi;
@@ -667,10 +669,12 @@ int run_octmesh(const OctmeshOptions& o, RunContext& ctx) {
   seed_surface(file, d, levels, features, seeds);
   for (const auto& region : regions) seed_region(region, d, seeds);
   seconds["seed"] = clock.seconds();
+  peak_mib["seed"] = double(log::peak_rss_bytes()) / (1 << 20);
 
   clock = log::Stopwatch();
   const LinearOctree tree = build_balanced_octree(d.brick, std::move(seeds), o.cells_between_levels);
   seconds["balance"] = clock.seconds();
+  peak_mib["balance"] = double(log::peak_rss_bytes()) / (1 << 20);
   if (o.max_cells > 0 && double(tree.size()) > o.max_cells)
     throw ResourceError("the octree has " + std::to_string(tree.size()) + " cells, over --max-cells " +
                         std::to_string(std::uint64_t(o.max_cells)) + "; use a coarser --level or raise the budget");
@@ -680,6 +684,7 @@ int run_octmesh(const OctmeshOptions& o, RunContext& ctx) {
   const std::uint8_t side = o.keep == "solid" ? kSolid : kFluid;
   const Selection selection = select_region(tree, d, classes, side, o.seed_point);
   seconds["classify"] = clock.seconds();
+  peak_mib["classify"] = double(log::peak_rss_bytes()) / (1 << 20);
   if (selection.leak_cells > 0)
     log::warning("the kept region touches " + std::to_string(selection.leak_cells) +
                  " cut cells that also touch another " + (side == kFluid ? "fluid" : "solid") +
@@ -757,12 +762,14 @@ int run_octmesh(const OctmeshOptions& o, RunContext& ctx) {
   mesh.fields = {std::move(level_field), std::move(cut_field), std::move(phi_field)};
   mesh.provenance = provenance.to_json();
   seconds["mesh"] = clock.seconds();
+  peak_mib["mesh"] = double(log::peak_rss_bytes()) / (1 << 20);
 
   clock = log::Stopwatch();
   write_lmsh(mesh, out.stream());
   out.commit();
   if (!o.vtk.empty()) write_vtu(mesh, o.vtk);
   seconds["write"] = clock.seconds();
+  peak_mib["write"] = double(log::peak_rss_bytes()) / (1 << 20);
 
   std::uint64_t boundary_faces = 0;
   Report faces_by_zone = Report::object();
@@ -797,6 +804,7 @@ int run_octmesh(const OctmeshOptions& o, RunContext& ctx) {
   r["wall_faces_without_zone"] = zone_misses;
   seconds["total"] = total_clock.seconds();
   r["phase_seconds"] = seconds;
+  r["phase_peak_mib"] = peak_mib;
   r["seconds"] = total_clock.seconds();
   if (zone_misses > 0)
     log::warning(std::to_string(zone_misses) + " wall faces found no zone in the field near them and were given '" +
