@@ -17,6 +17,7 @@
 #include <string>
 
 #include "libcommon/errors.hpp"
+#include "libcommon/memory.hpp"
 
 namespace lm {
 namespace {
@@ -144,20 +145,53 @@ void build_conformal_mesh(const LinearOctree& tree, const std::vector<std::uint8
   if (keep.size() != leaves) throw InternalError("build_conformal_mesh: keep has the wrong size");
   const int finest = tree.finest_level;
   NodeTable nodes{tree, cells_per_axis(tree.brick, finest), {}, {}};
-  // Every leaf marks its eight corners as nodes in their owners' masks (an OR:
-  // the result does not depend on the order).
+  // The nodes are the corners of the kept leaves, and where a kept leaf meets
+  // finer leaves across a side, that side's edge midpoints and centre (the
+  // corners of its four sub-faces). Every node is then used by a kept cell's
+  // face, and a face's loop takes a point iff it is a node, the same test for
+  // every face around an edge: the mesh stays conformal and watertight. Each
+  // kept leaf marks its points in their owners' masks (an OR: the result does
+  // not depend on the order).
   {
     std::vector<std::atomic<std::uint32_t>> marks(leaves);
+    const auto mark = [&](std::size_t j, const Point& p, const std::array<U64, 3>& anchor) {
+      const int bit = nodes.slot_in(p, j, anchor);
+      if (bit < 0) throw InternalError("build_conformal_mesh: a node is off its owner's lattice (octree not balanced?)");
+      marks[j].fetch_or(1u << bit, std::memory_order_relaxed);
+    };
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves, 4096), [&](const auto& r) {
       for (std::size_t i = r.begin(); i != r.end(); ++i) {
+        if (!keep[i]) continue;
         const Neighbourhood n = neighbourhood(tree, nodes.extent, i);
         for (int c = 0; c < 8; ++c) {
           Point p;
           for (int a = 0; a < 3; ++a) p[a] = 2 * n.anchor[a] + (((c >> a) & 1) ? 2 * n.w : 0);
-          const std::size_t j = n.leaf[c];  // the corner is the anchor of octant c (or on the max side)
-          const int bit = nodes.slot_in(p, j, n.leaf_anchor[c]);
-          if (bit < 0) throw InternalError("build_conformal_mesh: a corner is off its owner's lattice (octree not balanced?)");
-          marks[j].fetch_or(1u << bit, std::memory_order_relaxed);
+          mark(n.leaf[c], p, n.leaf_anchor[c]);  // the corner is the anchor of octant c (or on the max side)
+        }
+        for (int s = 0; s < 6; ++s) {
+          const int a = s / 2, u = (a + 1) % 3, v = (a + 2) % 3;
+          const bool positive = s % 2 == 1;
+          if (positive ? n.at_max[a] : n.anchor[a] == 0) continue;
+          std::size_t j;
+          if (positive) {
+            j = n.leaf[1 << a];
+          } else {
+            U64 g[3] = {n.anchor[0], n.anchor[1], n.anchor[2]};
+            g[a] -= 1;
+            j = tree.locate(g[0], g[1], g[2], i);
+          }
+          if (tree.level[j] <= n.level) continue;
+          for (int q = 0; q < 9; ++q) {
+            const int iu = q % 3, iv = q / 3;
+            if (iu != 1 && iv != 1) continue;  // corners are marked above
+            Point p;
+            p[a] = 2 * n.anchor[a] + (positive ? 2 * n.w : 0);
+            p[u] = 2 * n.anchor[u] + U64(iu) * n.w;
+            p[v] = 2 * n.anchor[v] + U64(iv) * n.w;
+            std::array<U64, 3> owner_anchor;
+            const std::size_t owner = nodes.owner(n, p, owner_anchor);
+            mark(owner, p, owner_anchor);
+          }
         }
       }
     });
@@ -291,26 +325,20 @@ void build_conformal_mesh(const LinearOctree& tree, const std::vector<std::uint8
     }
   });
 
-  // Assemble, keeping only the nodes the faces use, in provisional-id order.
+  // Assemble the blocks in order.
   std::size_t face_total = 0, index_total = 0;
   for (const auto& p : parts) {
     face_total += p.sizes.size();
     index_total += p.nodes.size();
   }
-  std::vector<std::uint32_t> renumber(node_count, 0);
-  for (const auto& p : parts)
-    for (std::uint32_t n : p.nodes) renumber[n] = 1;
-  std::uint32_t used = 0;
-  for (auto& r : renumber) r = r ? used++ : std::uint32_t(-1);
-
   mesh = Mesh();
   mesh.face_offsets.clear();
-  mesh.face_offsets.reserve(face_total + 1);
+  reserve_huge(mesh.face_offsets, face_total + 1);
   mesh.face_offsets.push_back(0);
-  mesh.face_nodes.reserve(index_total);
-  mesh.face_owner.reserve(face_total);
-  mesh.face_neighbour.reserve(face_total);
-  mesh.face_zone.reserve(face_total);
+  reserve_huge(mesh.face_nodes, index_total);
+  reserve_huge(mesh.face_owner, face_total);
+  reserve_huge(mesh.face_neighbour, face_total);
+  reserve_huge(mesh.face_zone, face_total);
   for (std::size_t k = 0; k < parts.size(); ++k) {
     FaceBlock& p = parts[k];
     // The blocks live in the heap, the mesh's arrays in their own mappings:
@@ -318,7 +346,7 @@ void build_conformal_mesh(const LinearOctree& tree, const std::vector<std::uint8
     // both copies at the end.
     if (k % 64 == 63) malloc_trim(0);
     for (std::uint64_t s : p.sizes) mesh.face_offsets.push_back(mesh.face_offsets.back() + s);
-    for (std::uint32_t n : p.nodes) mesh.face_nodes.push_back(renumber[n]);
+    mesh.face_nodes.insert(mesh.face_nodes.end(), p.nodes.begin(), p.nodes.end());
     mesh.face_owner.insert(mesh.face_owner.end(), p.owner.begin(), p.owner.end());
     mesh.face_neighbour.insert(mesh.face_neighbour.end(), p.neighbour.begin(), p.neighbour.end());
     mesh.face_zone.insert(mesh.face_zone.end(), p.zone.begin(), p.zone.end());
@@ -326,7 +354,8 @@ void build_conformal_mesh(const LinearOctree& tree, const std::vector<std::uint8
   }
 
   // Node coordinates from the owners' lattice points.
-  mesh.nodes.resize(used);
+  reserve_huge(mesh.nodes, node_count);
+  mesh.nodes.resize(node_count);
   std::array<double, 3> step;
   for (int a = 0; a < 3; ++a) step[a] = spec.root_extent[a] / double(U64{1} << (finest + 1));
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves, 4096), [&](const auto& r) {
@@ -338,8 +367,7 @@ void build_conformal_mesh(const LinearOctree& tree, const std::vector<std::uint8
       U64 id = nodes.base[i];
       for (int bit = 0; bit < 27; ++bit) {
         if (!((m >> bit) & 1u)) continue;
-        const std::uint32_t target = renumber[id++];
-        if (target == std::uint32_t(-1)) continue;
+        const U64 target = id++;
         const int idx[3] = {bit % 3, (bit / 3) % 3, bit / 9};
         for (int a = 0; a < 3; ++a)
           mesh.nodes[target][a] = spec.origin[a] + double(2 * anchor[a] + U64(idx[a]) * w) * step[a];

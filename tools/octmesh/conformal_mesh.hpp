@@ -39,8 +39,9 @@ struct ConformalMeshSpec {
 // leaves in Morton order; faces are grouped by the cell that creates them in
 // that order; each face's owner is the lower cell index and its node loop's
 // right-hand normal points from owner to neighbour (out of the kept region on
-// boundary faces). Only nodes used by kept cells are stored. Deterministic
-// whatever the number of threads.
+// boundary faces). Nodes are the corners of kept cells and the corners of
+// the sub-faces where a kept cell meets finer ones: every node is used.
+// Deterministic whatever the number of threads.
 void build_conformal_mesh(const LinearOctree& tree, const std::vector<std::uint8_t>& keep,
                           const ConformalMeshSpec& spec, Mesh& mesh,
                           std::vector<std::uint32_t>& cell_leaf);

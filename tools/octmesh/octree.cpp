@@ -13,6 +13,7 @@
 #include <string>
 
 #include "libcommon/errors.hpp"
+#include "libcommon/memory.hpp"
 
 namespace lm {
 namespace {
@@ -168,7 +169,7 @@ LinearOctree build_balanced_octree(const Brick& brick, std::vector<LevelCodes> s
   for (int l = finest; l >= 1; --l) {
     const auto extent = cells_per_axis(brick, l);
     LevelCodes candidates;
-    candidates.reserve(seeds[l].size() + internal[l].size() * (grading == 1 ? 8 : 27));
+    reserve_huge(candidates, seeds[l].size() + internal[l].size() * (grading == 1 ? 8 : 27));
     for (std::uint64_t s : seeds[l]) candidates.push_back(s >> 3);
     LevelCodes().swap(seeds[l]);
     // Parent blocks in parallel, in fixed-size chunks so the concatenation
@@ -197,7 +198,7 @@ LinearOctree build_balanced_octree(const Brick& brick, std::vector<LevelCodes> s
   const std::uint64_t trees = std::uint64_t{brick.nx} * brick.ny * brick.nz;
   for (int l = 1; l <= finest; ++l) expected += 8 * internal[l - 1].size() - internal[l].size();
   expected += trees - (finest > 0 ? internal[0].size() : 0);
-  leaves.reserve(expected);
+  reserve_huge(leaves, expected);
   {
     const LevelCodes none;
     const LevelCodes& refined_roots = finest > 0 ? internal[0] : none;
@@ -229,6 +230,8 @@ LinearOctree build_balanced_octree(const Brick& brick, std::vector<LevelCodes> s
   LinearOctree tree;
   tree.brick = brick;
   tree.finest_level = finest;
+  reserve_huge(tree.code, leaves.size());
+  reserve_huge(tree.level, leaves.size());
   tree.code.resize(leaves.size());
   tree.level.resize(leaves.size());
   for (std::size_t i = 0; i < leaves.size(); ++i) {

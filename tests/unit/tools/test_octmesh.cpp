@@ -232,7 +232,9 @@ TEST(ConformalMesh, EveryCellClosedAndTheBoundaryWatertight) {
       // Dropping random cells can pinch the boundary (two kept cells meeting
       // only at an edge): then four boundary faces share that edge. Never an
       // odd count: that would be a hole.
-      if (pass == 0) EXPECT_EQ(check.open_boundary_edges, 0u);
+      if (pass == 0) {
+        EXPECT_EQ(check.open_boundary_edges, 0u);
+      }
       EXPECT_EQ(check.odd_boundary_edges, 0u);
       double expected = 0;
       std::size_t polyhedra = 0;
@@ -245,6 +247,9 @@ TEST(ConformalMesh, EveryCellClosedAndTheBoundaryWatertight) {
         EXPECT_EQ(mesh.cell_key[c].level, l);
       }
       EXPECT_NEAR(check.total_volume, expected, 1e-12 * expected);
+      std::vector<std::uint8_t> used(mesh.nodes.size(), 0);
+      for (std::uint32_t node : mesh.face_nodes) used[node] = 1;
+      EXPECT_EQ(std::count(used.begin(), used.end(), 0), 0) << "unused nodes";
       EXPECT_GT(polyhedra, 0u);
       if (pass == 0) {
         EXPECT_EQ(mesh.cell_count(), tree.size());
@@ -252,7 +257,9 @@ TEST(ConformalMesh, EveryCellClosedAndTheBoundaryWatertight) {
         EXPECT_NEAR(expected, 0.7 * 0.9 * 1.1 * brick.nx * brick.ny * brick.nz, 1e-12);
       }
       for (std::size_t f = 0; f < mesh.face_count(); ++f) {
-        if (mesh.face_neighbour[f] >= 0) EXPECT_LT(mesh.face_owner[f], mesh.face_neighbour[f]);
+        if (mesh.face_neighbour[f] >= 0) {
+          EXPECT_LT(mesh.face_owner[f], mesh.face_neighbour[f]);
+        }
         EXPECT_EQ(mesh.face_neighbour[f] >= 0, mesh.face_zone[f] == 7);
       }
     }

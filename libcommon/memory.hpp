@@ -1,0 +1,29 @@
+// memory.hpp — big arrays on huge pages.
+//
+// Why: octmesh writes arrays of hundreds of megabytes once each; on a virtual
+// machine every first touch of a 4 KiB page is a fault that costs microseconds,
+// a fifth of octmesh's time before this. With transparent huge pages in
+// "madvise" mode (Debian's default) the kernel backs an advised range with
+// 2 MiB pages, 512 times fewer faults. Advice only: where the kernel says no,
+// nothing changes.
+#pragma once
+
+#include <cstddef>
+#include <vector>
+
+namespace lm {
+
+// Advises the kernel to back the whole 2 MiB pages inside [DATA, DATA + BYTES)
+// with huge pages. Call it before the range is first written. No effect for
+// ranges under 4 MiB or where the advice is refused.
+void advise_huge_pages(void* data, std::size_t bytes);
+
+// V.reserve(COUNT), then the advice on the new buffer (when it is fresh).
+template <typename T>
+void reserve_huge(std::vector<T>& v, std::size_t count) {
+  const bool fresh = v.capacity() < count;
+  v.reserve(count);
+  if (fresh) advise_huge_pages(v.data(), v.capacity() * sizeof(T));
+}
+
+}  // namespace lm
