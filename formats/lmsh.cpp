@@ -11,6 +11,7 @@
 #include <unordered_map>
 #include <unordered_set>
 
+#include "formats/crc32.hpp"
 #include "formats/zones.hpp"
 #include "libcommon/errors.hpp"
 #include "libcommon/io.hpp"
@@ -33,43 +34,6 @@ void Mesh::add_face(std::initializer_list<std::uint32_t> face, std::int64_t owne
 
 namespace {
 
-// CRC-32 (IEEE 802.3, reflected polynomial 0xEDB88320, init and final xor ~0),
-// eight bytes per step ("slicing by 8": table k maps a byte to its CRC after k
-// more zero bytes), because meshes run to gigabytes and one table lookup per
-// byte would cost seconds.
-struct Crc32Tables {
-  std::array<std::array<std::uint32_t, 256>, 8> t{};
-  Crc32Tables() {
-    for (std::uint32_t i = 0; i < 256; ++i) {
-      std::uint32_t c = i;
-      for (int k = 0; k < 8; ++k) c = (c & 1U) ? (0xEDB88320U ^ (c >> 1)) : (c >> 1);
-      t[0][i] = c;
-    }
-    for (int k = 1; k < 8; ++k)
-      for (std::uint32_t i = 0; i < 256; ++i) t[k][i] = (t[k - 1][i] >> 8) ^ t[0][t[k - 1][i] & 0xFFU];
-  }
-};
-
-// Continues a CRC over DATA; start with state 0xFFFFFFFF, finish with ~state.
-std::uint32_t crc32_update(std::uint32_t crc, const char* data, std::size_t size) {
-  static const Crc32Tables tables;
-  const auto& t = tables.t;
-  const auto* p = reinterpret_cast<const unsigned char*>(data);
-  while (size >= 8) {
-    const std::uint32_t lo = crc ^ (std::uint32_t(p[0]) | std::uint32_t(p[1]) << 8 | std::uint32_t(p[2]) << 16 |
-                                    std::uint32_t(p[3]) << 24);
-    crc = t[7][lo & 0xFFU] ^ t[6][(lo >> 8) & 0xFFU] ^ t[5][(lo >> 16) & 0xFFU] ^ t[4][lo >> 24] ^ t[3][p[4]] ^
-          t[2][p[5]] ^ t[1][p[6]] ^ t[0][p[7]];
-    p += 8;
-    size -= 8;
-  }
-  while (size-- > 0) crc = t[0][(crc ^ *p++) & 0xFFU] ^ (crc >> 8);
-  return crc;
-}
-
-std::uint32_t crc32(const char* data, std::size_t size) {
-  return crc32_update(0xFFFFFFFFU, data, size) ^ 0xFFFFFFFFU;
-}
 
 // A printable form of a FourCC for messages.
 std::string fourcc_text(const std::string& id) {

@@ -117,6 +117,65 @@ void write_lmsh(const Mesh& mesh, std::ostream& out);
 // Writes MESH to PATH atomically via AtomicOutput ("-": stdout).
 void write_lmsh(const Mesh& mesh, const std::string& path);
 
+// ---- Writing one file from slices (MPI ranks) ----------------------------
+//
+// A mesh split into contiguous slices in global order (nodes, faces with their
+// node-list entries, cells) can be written slice by slice, each at its own
+// offsets of one file, with the same bytes write_lmsh() gives for the whole.
+// Every rank builds the same LmshLayout from the global counts and the shared
+// metadata; each writes its slice and returns the CRC-32 of each piece it
+// wrote; one rank joins all pieces' CRCs (crc32_combine) and writes the frame:
+// the file header, the chunk headers, the counts, ZONE, the field headers,
+// PROV and the checksums.
+
+struct LmshCounts {
+  std::uint64_t nodes = 0, faces = 0, indices = 0, cells = 0;
+};
+
+// One slice: PART holds this slice's nodes, faces (face_offsets from 0 over
+// its own face_nodes; node ids, owners and neighbours global), cells, and the
+// values of every field for its nodes or cells (fields in the metadata's
+// order); FIRST_* say where it starts in the whole.
+struct LmshSlice {
+  const Mesh* part = nullptr;
+  std::uint64_t first_node = 0, first_face = 0, first_index = 0, first_cell = 0;
+};
+
+// Where a run of bytes went and its CRC-32.
+struct LmshPiece {
+  std::uint64_t offset = 0, length = 0;
+  std::uint32_t crc = 0;
+};
+
+// Receives bytes for the file at OFFSET (pwrite, MPI_File_write_at, a buffer).
+using LmshSink = void (*)(void* context, std::uint64_t offset, const char* data, std::size_t size);
+
+class LmshLayout {
+ public:
+  // METADATA gives the zones, the fields' names, locations and components
+  // (not their values) and the provenance.
+  LmshLayout(const LmshCounts& counts, const Mesh& metadata);
+  std::uint64_t file_size() const { return size_; }
+  // Writes SLICE's bytes through SINK; returns its pieces. Throws InternalError
+  // when the slice does not fit the counts.
+  std::vector<LmshPiece> write_slice(const LmshSlice& slice, LmshSink sink, void* context) const;
+  // Writes everything else, given the pieces of all slices (any order).
+  // Throws InternalError unless the pieces and the frame tile every chunk.
+  void write_frame(const std::vector<LmshPiece>& slice_pieces, LmshSink sink, void* context) const;
+
+ private:
+  struct Chunk {
+    char id[4];
+    std::uint64_t header = 0;  // offset of the FourCC
+    std::uint64_t payload = 0, size = 0;
+  };
+  LmshCounts counts_;
+  const Mesh& meta_;
+  Chunk node_, face_, cell_, zone_, fild_, prov_;
+  std::uint64_t size_ = 0;
+  std::vector<std::uint64_t> field_values_;  // offset of each field's values
+};
+
 // Shared validation (used by reader and writer): an empty string when MESH
 // keeps every invariant above, else the one-line reason for the first broken one.
 std::string mesh_problem(const Mesh& mesh);

@@ -32,7 +32,7 @@ set(edit_text_sources ${common} ${PROJECT_SOURCE_DIR}/libcommon/numbers.cpp
   ${PROJECT_SOURCE_DIR}/tools/sdfedit/shapes.cpp ${PROJECT_SOURCE_DIR}/tools/sdfedit/pattern.cpp
   ${PROJECT_SOURCE_DIR}/tools/ffd/lattice.cpp)
 
-set(lmsh_sources ${common} ${PROJECT_SOURCE_DIR}/formats/lmsh.cpp ${PROJECT_SOURCE_DIR}/formats/zones.cpp
+set(lmsh_sources ${common} ${PROJECT_SOURCE_DIR}/formats/lmsh.cpp ${PROJECT_SOURCE_DIR}/formats/crc32.cpp ${PROJECT_SOURCE_DIR}/formats/zones.cpp
   ${PROJECT_SOURCE_DIR}/libcommon/io.cpp)
 
 lm_fuzz_test(surface "-lz" ${surface_sources})
