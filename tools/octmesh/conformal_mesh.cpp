@@ -80,9 +80,9 @@ Neighbourhood neighbourhood(const LinearOctree& tree, const std::array<U64, 3>& 
 
 struct NodeTable {
   const LinearOctree& tree;
-  std::array<U64, 3> extent;         // domain in finest units
-  std::vector<std::uint32_t> mask;   // per leaf, owned node slots
-  std::vector<U64> base;             // per leaf, id of its first node
+  std::array<U64, 3> extent;                     // domain in finest units
+  const std::vector<std::uint32_t>* mask = nullptr;  // per leaf, owned node slots
+  const std::vector<U64>* base = nullptr;            // per leaf, (global) id of its first node
 
   // Slot of P in the lattice of leaf J (anchored at ANCHOR), or -1 when P is
   // not on it.
@@ -122,9 +122,9 @@ struct NodeTable {
     const std::size_t j = owner(n, p, anchor);
     const int bit = slot_in(p, j, anchor);
     if (bit < 0) return -1;
-    const std::uint32_t m = mask[j];
+    const std::uint32_t m = (*mask)[j];
     if (!((m >> bit) & 1u)) return -1;
-    return std::int64_t(base[j] + popcount27(m & ((1u << bit) - 1u)));
+    return std::int64_t((*base)[j] + popcount27(m & ((1u << bit) - 1u)));
   }
 };
 
@@ -138,35 +138,60 @@ struct FaceBlock {
 
 }  // namespace
 
-void build_conformal_mesh(const LinearOctree& tree, const std::vector<std::uint8_t>& keep,
-                          const ConformalMeshSpec& spec, Mesh& mesh,
-                          std::vector<std::uint32_t>& cell_leaf) {
-  const std::size_t leaves = tree.size();
-  if (keep.size() != leaves) throw InternalError("build_conformal_mesh: keep has the wrong size");
-  const int finest = tree.finest_level;
-  NodeTable nodes{tree, cells_per_axis(tree.brick, finest), {}, {}};
-  // The nodes are the corners of the kept leaves, and where a kept leaf meets
-  // finer leaves across a side, that side's edge midpoints and centre (the
-  // corners of its four sub-faces). Every node is then used by a kept cell's
-  // face, and a face's loop takes a point iff it is a node, the same test for
-  // every face around an edge: the mesh stays conformal and watertight. Each
-  // kept leaf marks its points in their owners' masks (an OR: the result does
-  // not depend on the order).
-  {
-    std::vector<std::atomic<std::uint32_t>> marks(leaves);
-    const auto mark = [&](std::size_t j, const Point& p, const std::array<U64, 3>& anchor) {
-      const int bit = nodes.slot_in(p, j, anchor);
-      if (bit < 0) throw InternalError("build_conformal_mesh: a node is off its owner's lattice (octree not balanced?)");
-      marks[j].fetch_or(1u << bit, std::memory_order_relaxed);
-    };
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves, 4096), [&](const auto& r) {
-      for (std::size_t i = r.begin(); i != r.end(); ++i) {
-        if (!keep[i]) continue;
-        const Neighbourhood n = neighbourhood(tree, nodes.extent, i);
+namespace {
+
+// The code range [first, last) of finest cells the leaves begin .. end-1 cover.
+std::pair<U64, U64> code_range(const LinearOctree& view, std::size_t begin, std::size_t end) {
+  const int last = int(end) - 1;
+  return {view.code[begin], view.code[last] + (U64{1} << (3 * (view.finest_level - view.level[last])))};
+}
+
+// The finest cell holding lattice point P (clamped at the domain's max sides).
+std::array<U64, 3> cell_of_point(const Point& p, const std::array<U64, 3>& extent) {
+  return {std::min(p[0] >> 1, extent[0] - 1), std::min(p[1] >> 1, extent[1] - 1), std::min(p[2] >> 1, extent[2] - 1)};
+}
+
+}  // namespace
+
+std::vector<std::uint32_t> local_node_masks(const LinearOctree& view, const std::vector<std::uint8_t>& keep,
+                                            std::size_t begin, std::size_t end) {
+  if (keep.size() != view.size() || begin >= end || end > view.size())
+    throw InternalError("local_node_masks: bad ranges (a levelmesh bug)");
+  const auto extent = cells_per_axis(view.brick, view.finest_level);
+  NodeTable nodes{view, extent, nullptr, nullptr};
+  const auto [first_code, end_code] = code_range(view, begin, end);
+  std::vector<std::atomic<std::uint32_t>> marks(end - begin);
+  // Marks P as a node of its owner when the owner is local.
+  const auto mark = [&](const Point& p, std::size_t hint) {
+    const auto g = cell_of_point(p, extent);
+    const U64 code = encode_code(view.brick, view.finest_level, g[0], g[1], g[2]);
+    if (code < first_code || code >= end_code) return;  // another rank's leaf owns it
+    const std::size_t j = view.locate(g[0], g[1], g[2], hint);
+    const int bit = nodes.slot_in(p, j, view.anchor(j));
+    if (bit < 0) throw InternalError("build_conformal_mesh: a node is off its owner's lattice (octree not balanced?)");
+    marks[j - begin].fetch_or(1u << bit, std::memory_order_relaxed);
+  };
+  // Every kept leaf of the view (local or ghost) marks its corners, and where
+  // a finer leaf lies across one of its sides, that side's edge midpoints and
+  // centre, in their owners' masks when the owner is local. For a ghost, whose
+  // neighbours may lie beyond the view, each point is taken on its own: only
+  // where a local leaf owns it, and the octant across is tested next to it
+  // (the leaves there touch that owner, so they are in the view).
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, view.size(), 4096), [&](const auto& r) {
+    for (std::size_t i = r.begin(); i != r.end(); ++i) {
+      if (!keep[i]) continue;
+      const bool local = i >= begin && i < end;
+      if (local) {
+        // The fast path: the neighbourhood (all in the view) gives the owners.
+        const Neighbourhood n = neighbourhood(view, extent, i);
+        const auto owned = [&](std::size_t j) { return j >= begin && j < end; };
         for (int c = 0; c < 8; ++c) {
+          if (!owned(n.leaf[c])) continue;
           Point p;
           for (int a = 0; a < 3; ++a) p[a] = 2 * n.anchor[a] + (((c >> a) & 1) ? 2 * n.w : 0);
-          mark(n.leaf[c], p, n.leaf_anchor[c]);  // the corner is the anchor of octant c (or on the max side)
+          const int bit = nodes.slot_in(p, n.leaf[c], n.leaf_anchor[c]);
+          if (bit < 0) throw InternalError("build_conformal_mesh: a corner is off its owner's lattice (octree not balanced?)");
+          marks[n.leaf[c] - begin].fetch_or(1u << bit, std::memory_order_relaxed);
         }
         for (int s = 0; s < 6; ++s) {
           const int a = s / 2, u = (a + 1) % 3, v = (a + 2) % 3;
@@ -178,9 +203,9 @@ void build_conformal_mesh(const LinearOctree& tree, const std::vector<std::uint8
           } else {
             U64 g[3] = {n.anchor[0], n.anchor[1], n.anchor[2]};
             g[a] -= 1;
-            j = tree.locate(g[0], g[1], g[2], i);
+            j = view.locate(g[0], g[1], g[2], i);
           }
-          if (tree.level[j] <= n.level) continue;
+          if (view.level[j] <= n.level) continue;
           for (int q = 0; q < 9; ++q) {
             const int iu = q % 3, iv = q / 3;
             if (iu != 1 && iv != 1) continue;  // corners are marked above
@@ -190,43 +215,120 @@ void build_conformal_mesh(const LinearOctree& tree, const std::vector<std::uint8
             p[v] = 2 * n.anchor[v] + U64(iv) * n.w;
             std::array<U64, 3> owner_anchor;
             const std::size_t owner = nodes.owner(n, p, owner_anchor);
-            mark(owner, p, owner_anchor);
+            if (!owned(owner)) continue;
+            const int bit = nodes.slot_in(p, owner, owner_anchor);
+            if (bit < 0) throw InternalError("build_conformal_mesh: a node is off its owner's lattice (octree not balanced?)");
+            marks[owner - begin].fetch_or(1u << bit, std::memory_order_relaxed);
           }
         }
+        continue;
       }
-    });
-    nodes.mask.resize(leaves);
-    for (std::size_t i = 0; i < leaves; ++i) nodes.mask[i] = marks[i].load(std::memory_order_relaxed);
-  }
-  nodes.base.resize(leaves + 1);
-  nodes.base[0] = 0;
-  for (std::size_t i = 0; i < leaves; ++i) nodes.base[i + 1] = nodes.base[i] + popcount27(nodes.mask[i]);
-  const U64 node_count = nodes.base[leaves];
-  if (node_count >= (U64{1} << 32)) throw ResourceError("octmesh: more than 2^32 nodes: mesh with fewer cells");
+      // A ghost: only what lands on local owners, each point checked on its own.
+      const auto anchor = view.anchor(i);
+      const U64 w = view.edge(i);
+      const int l = view.level[i];
+      for (int c = 0; c < 8; ++c) {
+        Point p;
+        for (int a = 0; a < 3; ++a) p[a] = 2 * anchor[a] + (((c >> a) & 1) ? 2 * w : 0);
+        mark(p, i);
+      }
+      if (l == view.finest_level) continue;  // nothing finer than the finest
+      for (int s = 0; s < 6; ++s) {
+        const int a = s / 2, u = (a + 1) % 3, v = (a + 2) % 3;
+        const bool positive = s % 2 == 1;
+        if (positive ? anchor[a] + w == extent[a] : anchor[a] == 0) continue;
+        // The finest cell across the side next to lattice point (iu, iv) of it.
+        const auto across = [&](int iu, int iv) -> std::size_t {
+          U64 g[3];
+          g[a] = positive ? anchor[a] + w : anchor[a] - 1;
+          g[u] = anchor[u] + U64(iu) * (w / 2) - (iu == 2 ? 1 : 0);
+          g[v] = anchor[v] + U64(iv) * (w / 2) - (iv == 2 ? 1 : 0);
+          return view.locate(g[0], g[1], g[2], i);
+        };
+        for (int q = 0; q < 9; ++q) {
+          const int iu = q % 3, iv = q / 3;
+          if (iu != 1 && iv != 1) continue;  // corners are marked above
+          Point p;
+          p[a] = 2 * anchor[a] + (positive ? 2 * w : 0);
+          p[u] = 2 * anchor[u] + U64(iu) * w;
+          p[v] = 2 * anchor[v] + U64(iv) * w;
+          const auto g = cell_of_point(p, extent);
+          const U64 code = encode_code(view.brick, view.finest_level, g[0], g[1], g[2]);
+          if (code < first_code || code >= end_code) continue;
+          if (view.level[across(iu, iv)] <= l) continue;
+          mark(p, i);
+        }
+      }
+    }
+  });
+  std::vector<std::uint32_t> masks(end - begin);
+  for (std::size_t i = 0; i < masks.size(); ++i) masks[i] = marks[i].load(std::memory_order_relaxed);
+  return masks;
+}
 
-  // Cell ids of the kept leaves.
-  std::vector<std::int64_t> cell_of(leaves, -1);
-  cell_leaf.clear();
-  for (std::size_t i = 0; i < leaves; ++i) {
-    if (keep[i]) {
-      cell_of[i] = std::int64_t(cell_leaf.size());
-      cell_leaf.push_back(std::uint32_t(i));
+std::vector<std::size_t> touching_leaves(const LinearOctree& tree, std::size_t begin, std::size_t end) {
+  const auto extent = cells_per_axis(tree.brick, tree.finest_level);
+  std::vector<std::size_t> out;
+  for (std::size_t i = begin; i < end; ++i) {
+    const auto g = tree.anchor(i);
+    const U64 w = tree.edge(i);
+    const int l = tree.level[i];
+    for (int d = 0; d < 27; ++d) {
+      if (d == 13) continue;  // the leaf itself
+      const int off[3] = {d % 3 - 1, (d / 3) % 3 - 1, d / 9 - 1};
+      U64 n[3];
+      bool inside = true;
+      for (int a = 0; a < 3; ++a) {
+        if (off[a] < 0 && g[a] < w) inside = false;
+        if (off[a] > 0 && g[a] + w >= extent[a]) inside = false;
+        n[a] = off[a] < 0 ? g[a] - w : g[a] + U64(off[a]) * w;
+      }
+      if (!inside) continue;
+      // Every leaf inside the same-level octant N (or the one around it).
+      const U64 first = encode_code(tree.brick, tree.finest_level, n[0], n[1], n[2]);
+      const U64 last = first + (U64{1} << (3 * (tree.finest_level - l)));
+      for (std::size_t j = tree.locate(n[0], n[1], n[2], i); j < tree.size() && tree.code[j] < last; ++j)
+        if (j < begin || j >= end) out.push_back(j);
     }
   }
+  std::sort(out.begin(), out.end());
+  out.erase(std::unique(out.begin(), out.end()), out.end());
+  return out;
+}
+
+void build_slice_mesh(const LinearOctree& view, const std::vector<std::uint8_t>& keep,
+                      const std::vector<std::uint32_t>& masks, const std::vector<std::uint64_t>& node_base,
+                      const std::vector<std::int64_t>& cell_id, const ConformalMeshSpec& spec, std::size_t begin,
+                      std::size_t end, Mesh& part, std::vector<std::uint32_t>& cell_leaf) {
+  const std::size_t leaves = view.size();
+  if (keep.size() != leaves || masks.size() != leaves || node_base.size() != leaves || cell_id.size() != leaves)
+    throw InternalError("build_slice_mesh: per-leaf arrays of the wrong size (a levelmesh bug)");
+  const int finest = view.finest_level;
+  NodeTable nodes{view, cells_per_axis(view.brick, finest), &masks, &node_base};
+  cell_leaf.clear();
+  for (std::size_t i = begin; i < end; ++i)
+    if (keep[i]) cell_leaf.push_back(std::uint32_t(i));
+  const std::size_t cells = cell_leaf.size();
+  std::vector<std::uint8_t> polyhedron(cells, 0);
 
   const std::size_t block = 4096;
-  const std::size_t blocks = (leaves + block - 1) / block;
+  const std::size_t blocks = (end - begin + block - 1) / block;
   std::vector<FaceBlock> parts(blocks);
+  std::vector<std::size_t> first_cell_of_block(blocks + 1, 0);  // local cell index of each block's first kept leaf
+  for (std::size_t b = 0, c = 0; b < blocks; ++b) {
+    first_cell_of_block[b] = c;
+    for (std::size_t i = begin + b * block; i < std::min(end, begin + (b + 1) * block); ++i) c += keep[i];
+  }
   tbb::parallel_for(std::size_t(0), blocks, [&](std::size_t b) {
     FaceBlock& out = parts[b];
     {
       // About three faces of four or five nodes per cell: reserve once.
-      const std::size_t cells = std::min(leaves, (b + 1) * block) - b * block;
-      out.sizes.reserve(cells * 7 / 2);
-      out.owner.reserve(cells * 7 / 2);
-      out.neighbour.reserve(cells * 7 / 2);
-      out.zone.reserve(cells * 7 / 2);
-      out.nodes.reserve(cells * 15);
+      const std::size_t n = std::min(end, begin + (b + 1) * block) - (begin + b * block);
+      out.sizes.reserve(n * 7 / 2);
+      out.owner.reserve(n * 7 / 2);
+      out.neighbour.reserve(n * 7 / 2);
+      out.zone.reserve(n * 7 / 2);
+      out.nodes.reserve(n * 15);
     }
     std::vector<std::uint32_t> loop;
     const auto emit = [&](std::int64_t self, std::int64_t other, std::int32_t zone) {
@@ -248,11 +350,13 @@ void build_conformal_mesh(const LinearOctree& tree, const std::vector<std::uint8
       if (id < 0) throw InternalError("build_conformal_mesh: a cell corner is not a node (octree not balanced?)");
       return std::uint32_t(id);
     };
-    const std::size_t end = std::min(leaves, (b + 1) * block);
-    for (std::size_t i = b * block; i < end; ++i) {
+    std::size_t local_cell = first_cell_of_block[b];
+    const std::size_t stop = std::min(end, begin + (b + 1) * block);
+    for (std::size_t i = begin + b * block; i < stop; ++i) {
       if (!keep[i]) continue;
-      const std::int64_t self = cell_of[i];
-      const Neighbourhood n = neighbourhood(tree, nodes.extent, i);
+      const std::int64_t self = cell_id[i];
+      bool poly = false;
+      const Neighbourhood n = neighbourhood(view, nodes.extent, i);
       const auto& anchor = n.anchor;
       const U64 w = n.w;
       const int l = n.level;
@@ -278,6 +382,7 @@ void build_conformal_mesh(const LinearOctree& tree, const std::vector<std::uint8
             }
           }
           if (!positive) std::reverse(loop.begin(), loop.end());
+          poly = poly || loop.size() != 4;
         };
         const bool on_boundary = positive ? n.at_max[a] : anchor[a] == 0;
         if (on_boundary) {
@@ -287,18 +392,19 @@ void build_conformal_mesh(const LinearOctree& tree, const std::vector<std::uint8
         }
         U64 probe[3] = {anchor[0], anchor[1], anchor[2]};
         probe[a] = positive ? anchor[a] + w : anchor[a] - 1;
-        const std::size_t j = positive ? n.leaf[1 << a] : tree.locate(probe[0], probe[1], probe[2], i);
-        const int lj = tree.level[j];
+        const std::size_t j = positive ? n.leaf[1 << a] : view.locate(probe[0], probe[1], probe[2], i);
+        const int lj = view.level[j];
         if (lj == l) {
-          if (keep[j] && !positive) continue;  // the neighbour makes it
           full_side();
-          emit(self, keep[j] ? cell_of[j] : -1, keep[j] ? spec.interior_zone : spec.wall_zone);
+          if (keep[j] && !positive) continue;  // the neighbour makes it
+          emit(self, keep[j] ? cell_id[j] : -1, keep[j] ? spec.interior_zone : spec.wall_zone);
         } else if (lj < l) {
-          if (keep[j]) continue;  // the coarser neighbour makes the four faces
+          if (keep[j]) continue;  // the coarser neighbour makes the face, a quadrilateral
           full_side();
           emit(self, -1, spec.wall_zone);
         } else {
           // Four finer neighbours (balance: exactly one level finer).
+          poly = true;
           const U64 half = w / 2;
           for (int q = 0; q < 4; ++q) {
             const int qu = q & 1, qv = q >> 1;
@@ -306,8 +412,8 @@ void build_conformal_mesh(const LinearOctree& tree, const std::vector<std::uint8
             g[a] = probe[a];
             g[u] = anchor[u] + U64(qu) * half;
             g[v] = anchor[v] + U64(qv) * half;
-            const std::size_t c = tree.locate(g[0], g[1], g[2], j);
-            if (tree.level[c] != l + 1) throw InternalError("build_conformal_mesh: octree is not 2:1 balanced");
+            const std::size_t c = view.locate(g[0], g[1], g[2], j);
+            if (view.level[c] != l + 1) throw InternalError("build_conformal_mesh: octree is not 2:1 balanced");
             static const int square[4][2] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
             loop.clear();
             for (const auto& sq : square) {
@@ -318,10 +424,11 @@ void build_conformal_mesh(const LinearOctree& tree, const std::vector<std::uint8
               loop.push_back(need(n, p));
             }
             if (!positive) std::reverse(loop.begin(), loop.end());
-            emit(self, keep[c] ? cell_of[c] : -1, keep[c] ? spec.interior_zone : spec.wall_zone);
+            emit(self, keep[c] ? cell_id[c] : -1, keep[c] ? spec.interior_zone : spec.wall_zone);
           }
         }
       }
+      polyhedron[local_cell++] = poly;
     }
   });
 
@@ -331,68 +438,79 @@ void build_conformal_mesh(const LinearOctree& tree, const std::vector<std::uint8
     face_total += p.sizes.size();
     index_total += p.nodes.size();
   }
-  mesh = Mesh();
-  mesh.face_offsets.clear();
-  reserve_huge(mesh.face_offsets, face_total + 1);
-  mesh.face_offsets.push_back(0);
-  reserve_huge(mesh.face_nodes, index_total);
-  reserve_huge(mesh.face_owner, face_total);
-  reserve_huge(mesh.face_neighbour, face_total);
-  reserve_huge(mesh.face_zone, face_total);
+  part = Mesh();
+  part.face_offsets.clear();
+  reserve_huge(part.face_offsets, face_total + 1);
+  part.face_offsets.push_back(0);
+  reserve_huge(part.face_nodes, index_total);
+  reserve_huge(part.face_owner, face_total);
+  reserve_huge(part.face_neighbour, face_total);
+  reserve_huge(part.face_zone, face_total);
   for (std::size_t k = 0; k < parts.size(); ++k) {
     FaceBlock& p = parts[k];
     // The blocks live in the heap, the mesh's arrays in their own mappings:
     // hand the freed blocks' pages back as we go, or the process would hold
     // both copies at the end.
     if (k % 64 == 63) malloc_trim(0);
-    for (std::uint64_t s : p.sizes) mesh.face_offsets.push_back(mesh.face_offsets.back() + s);
-    mesh.face_nodes.insert(mesh.face_nodes.end(), p.nodes.begin(), p.nodes.end());
-    mesh.face_owner.insert(mesh.face_owner.end(), p.owner.begin(), p.owner.end());
-    mesh.face_neighbour.insert(mesh.face_neighbour.end(), p.neighbour.begin(), p.neighbour.end());
-    mesh.face_zone.insert(mesh.face_zone.end(), p.zone.begin(), p.zone.end());
+    for (std::uint64_t sz : p.sizes) part.face_offsets.push_back(part.face_offsets.back() + sz);
+    part.face_nodes.insert(part.face_nodes.end(), p.nodes.begin(), p.nodes.end());
+    part.face_owner.insert(part.face_owner.end(), p.owner.begin(), p.owner.end());
+    part.face_neighbour.insert(part.face_neighbour.end(), p.neighbour.begin(), p.neighbour.end());
+    part.face_zone.insert(part.face_zone.end(), p.zone.begin(), p.zone.end());
     p = FaceBlock();
   }
 
-  // Node coordinates from the owners' lattice points.
-  reserve_huge(mesh.nodes, node_count);
-  mesh.nodes.resize(node_count);
+  // The local leaves' nodes, in id order, from their owners' lattice points.
+  U64 local_nodes = 0;
+  for (std::size_t i = begin; i < end; ++i) local_nodes += popcount27(masks[i]);
+  reserve_huge(part.nodes, local_nodes);
+  part.nodes.resize(local_nodes);
   std::array<double, 3> step;
   for (int a = 0; a < 3; ++a) step[a] = spec.root_extent[a] / double(U64{1} << (finest + 1));
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves, 4096), [&](const auto& r) {
+  const U64 first_node = node_base[begin];
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(begin, end, 4096), [&](const auto& r) {
     for (std::size_t i = r.begin(); i != r.end(); ++i) {
-      std::uint32_t m = nodes.mask[i];
+      const std::uint32_t m = masks[i];
       if (!m) continue;
-      const auto anchor = tree.anchor(i);
-      const U64 w = tree.edge(i);
-      U64 id = nodes.base[i];
+      const auto anchor = view.anchor(i);
+      const U64 w = view.edge(i);
+      U64 id = node_base[i] - first_node;
       for (int bit = 0; bit < 27; ++bit) {
         if (!((m >> bit) & 1u)) continue;
-        const U64 target = id++;
         const int idx[3] = {bit % 3, (bit / 3) % 3, bit / 9};
         for (int a = 0; a < 3; ++a)
-          mesh.nodes[target][a] = spec.origin[a] + double(2 * anchor[a] + U64(idx[a]) * w) * step[a];
+          part.nodes[id][a] = spec.origin[a] + double(2 * anchor[a] + U64(idx[a]) * w) * step[a];
+        ++id;
       }
     }
   });
 
-  // Cells: a hexahedron when it has six quadrilateral faces, else a polyhedron.
-  const std::size_t cells = cell_leaf.size();
-  std::vector<std::uint8_t> face_count(cells, 0), odd(cells, 0);
-  for (std::size_t f = 0; f + 1 < mesh.face_offsets.size(); ++f) {
-    const bool quad = mesh.face_offsets[f + 1] - mesh.face_offsets[f] == 4;
-    for (std::int64_t c : {mesh.face_owner[f], mesh.face_neighbour[f]}) {
-      if (c < 0) continue;
-      if (face_count[c] < 255) ++face_count[c];
-      if (!quad) odd[c] = 1;
-    }
-  }
-  mesh.cell_type.resize(cells);
-  mesh.cell_key.resize(cells);
-  mesh.cell_zone.assign(cells, -1);
+  part.cell_type.resize(cells);
+  part.cell_key.resize(cells);
+  part.cell_zone.assign(cells, -1);
   for (std::size_t c = 0; c < cells; ++c) {
-    mesh.cell_type[c] = face_count[c] == 6 && !odd[c] ? CellType::Hex : CellType::Polyhedron;
-    mesh.cell_key[c] = tree.key(cell_leaf[c]);
+    part.cell_type[c] = polyhedron[c] ? CellType::Polyhedron : CellType::Hex;
+    part.cell_key[c] = view.key(cell_leaf[c]);
   }
+}
+
+void build_conformal_mesh(const LinearOctree& tree, const std::vector<std::uint8_t>& keep,
+                          const ConformalMeshSpec& spec, Mesh& mesh, std::vector<std::uint32_t>& cell_leaf) {
+  const std::size_t leaves = tree.size();
+  if (keep.size() != leaves) throw InternalError("build_conformal_mesh: keep has the wrong size");
+  const std::vector<std::uint32_t> masks = local_node_masks(tree, keep, 0, leaves);
+  std::vector<std::uint64_t> base(leaves);
+  std::uint64_t nodes = 0;
+  for (std::size_t i = 0; i < leaves; ++i) {
+    base[i] = nodes;
+    nodes += popcount27(masks[i]);
+  }
+  if (nodes >= (U64{1} << 32)) throw ResourceError("octmesh: more than 2^32 nodes: mesh with fewer cells");
+  std::vector<std::int64_t> cell_id(leaves, -1);
+  std::int64_t cells = 0;
+  for (std::size_t i = 0; i < leaves; ++i)
+    if (keep[i]) cell_id[i] = cells++;
+  build_slice_mesh(tree, keep, masks, base, cell_id, spec, 0, leaves, mesh, cell_leaf);
 }
 
 }  // namespace lm

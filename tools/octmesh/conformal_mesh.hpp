@@ -46,4 +46,30 @@ void build_conformal_mesh(const LinearOctree& tree, const std::vector<std::uint8
                           const ConformalMeshSpec& spec, Mesh& mesh,
                           std::vector<std::uint32_t>& cell_leaf);
 
+// ---- The same mesh slice by slice (the parallel path) ----------------------
+//
+// A rank holds a VIEW: its local leaves [begin, end) of the Morton order and
+// the ghost leaves of other ranks that touch them, all sorted; per view leaf
+// KEEP, and after the first pass the node masks, the global id of each leaf's
+// first node and the global cell id (-1: not kept), local ones computed here
+// and ghost ones received from their ranks. The slices' meshes, written in
+// rank order (formats/lmsh.hpp, LmshLayout), are byte for byte the whole mesh.
+
+// Pass 1: the node masks of the local leaves (index i - begin), from the
+// corners and sub-face corners of every kept leaf of the view.
+std::vector<std::uint32_t> local_node_masks(const LinearOctree& view, const std::vector<std::uint8_t>& keep,
+                                            std::size_t begin, std::size_t end);
+
+// Pass 2: the local kept cells' faces (node ids and cell ids global), the
+// local leaves' nodes and the local cells, into PART; CELL_LEAF gets the view
+// index of each local cell.
+void build_slice_mesh(const LinearOctree& view, const std::vector<std::uint8_t>& keep,
+                      const std::vector<std::uint32_t>& masks, const std::vector<std::uint64_t>& node_base,
+                      const std::vector<std::int64_t>& cell_id, const ConformalMeshSpec& spec, std::size_t begin,
+                      std::size_t end, Mesh& part, std::vector<std::uint32_t>& cell_leaf);
+
+// The leaves outside [begin, end) that touch one inside (faces, edges,
+// corners): a range's ghosts, found in a whole tree.
+std::vector<std::size_t> touching_leaves(const LinearOctree& tree, std::size_t begin, std::size_t end);
+
 }  // namespace lm

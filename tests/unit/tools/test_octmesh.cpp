@@ -266,6 +266,110 @@ TEST(ConformalMesh, EveryCellClosedAndTheBoundaryWatertight) {
   }
 }
 
+// The parallel path without MPI: the leaves cut into P contiguous ranges, each
+// "rank" sees its range and the ghosts that touch it, computes its masks,
+// gets the others' (as an exchange would bring them), builds its slice; the
+// slices written at their offsets must be the serial mesh's bytes.
+TEST(ConformalSlices, RankSlicesGiveTheBytesOfTheWholeMesh) {
+  const Brick brick{2, 1, 2};
+  const LinearOctree tree = build_balanced_octree(brick, random_seeds(brick, 6, 30, 9), 1);
+  std::vector<std::uint8_t> keep(tree.size(), 1);
+  std::mt19937 rng(4);
+  for (auto& k : keep) k = rng() % 4 != 0;
+  ConformalMeshSpec spec;
+  spec.origin = {0.5, -1, 2};
+  spec.root_extent = {1, 1.25, 0.75};
+  spec.side_zone = {1, 1, 2, 2, 3, 3};
+  spec.interior_zone = 4;
+  spec.wall_zone = 5;
+  Mesh whole;
+  std::vector<std::uint32_t> whole_cells;
+  build_conformal_mesh(tree, keep, spec, whole, whole_cells);
+  whole.zones = {{1, ZoneKind::Boundary, "x", "wall"}, {2, ZoneKind::Boundary, "y", "symmetry"},
+                 {3, ZoneKind::Boundary, "z", "wall"}, {4, ZoneKind::Interior, "interior", "interior"},
+                 {5, ZoneKind::Boundary, "w", "wall"}};
+  const std::string expected = write_lmsh_bytes(whole);
+  for (std::size_t ranks : {2, 3, 4}) {
+    const auto range = [&](std::size_t r) { return tree.size() * r / ranks; };
+    struct Rank {
+      LinearOctree view;
+      std::vector<std::size_t> leaf;  // whole-tree index of each view leaf
+      std::size_t begin = 0, end = 0;  // the local leaves in the view
+    };
+    std::vector<Rank> rank(ranks);
+    std::vector<std::uint32_t> mask(tree.size());
+    for (std::size_t r = 0; r < ranks; ++r) {
+      Rank& k = rank[r];
+      k.leaf = touching_leaves(tree, range(r), range(r + 1));
+      for (std::size_t i = range(r); i < range(r + 1); ++i) k.leaf.push_back(i);
+      std::sort(k.leaf.begin(), k.leaf.end());
+      k.view.brick = tree.brick;
+      k.view.finest_level = tree.finest_level;
+      for (std::size_t i : k.leaf) {
+        k.view.code.push_back(tree.code[i]);
+        k.view.level.push_back(tree.level[i]);
+      }
+      k.begin = std::size_t(std::lower_bound(k.leaf.begin(), k.leaf.end(), range(r)) - k.leaf.begin());
+      k.end = k.begin + (range(r + 1) - range(r));
+      std::vector<std::uint8_t> view_keep;
+      for (std::size_t i : k.leaf) view_keep.push_back(keep[i]);
+      const auto local = local_node_masks(k.view, view_keep, k.begin, k.end);
+      for (std::size_t i = 0; i < local.size(); ++i) mask[range(r) + i] = local[i];
+    }
+    // What the exchange would give every rank: global node and cell numbers.
+    std::vector<std::uint64_t> base(tree.size());
+    std::vector<std::int64_t> cell(tree.size(), -1);
+    std::uint64_t nodes = 0;
+    std::int64_t cells = 0;
+    for (std::size_t i = 0; i < tree.size(); ++i) {
+      base[i] = nodes;
+      nodes += std::uint64_t(__builtin_popcount(mask[i]));
+      if (keep[i]) cell[i] = cells++;
+    }
+    Mesh meta = whole;
+    const LmshCounts counts{whole.nodes.size(), whole.face_count(), whole.face_nodes.size(), whole.cell_count()};
+    ASSERT_EQ(nodes, counts.nodes) << ranks << " ranks";
+    const LmshLayout layout(counts, meta);
+    std::string file(layout.file_size(), '\0');
+    std::vector<LmshPiece> pieces;
+    std::uint64_t faces = 0, indices = 0, first_cell = 0;
+    for (std::size_t r = 0; r < ranks; ++r) {
+      Rank& k = rank[r];
+      std::vector<std::uint8_t> view_keep;
+      std::vector<std::uint32_t> view_mask;
+      std::vector<std::uint64_t> view_base;
+      std::vector<std::int64_t> view_cell;
+      for (std::size_t i : k.leaf) {
+        view_keep.push_back(keep[i]);
+        view_mask.push_back(mask[i]);
+        view_base.push_back(base[i]);
+        view_cell.push_back(cell[i]);
+      }
+      Mesh part;
+      std::vector<std::uint32_t> part_cells;
+      build_slice_mesh(k.view, view_keep, view_mask, view_base, view_cell, spec, k.begin, k.end, part, part_cells);
+      const LmshSlice slice{&part, base[range(r)], faces, indices, first_cell};
+      const auto mine = layout.write_slice(
+          slice,
+          [](void* out, std::uint64_t offset, const char* data, std::size_t size) {
+            static_cast<std::string*>(out)->replace(offset, size, data, size);
+          },
+          &file);
+      pieces.insert(pieces.end(), mine.begin(), mine.end());
+      faces += part.face_count();
+      indices += part.face_nodes.size();
+      first_cell += part.cell_count();
+    }
+    layout.write_frame(
+        pieces,
+        [](void* out, std::uint64_t offset, const char* data, std::size_t size) {
+          static_cast<std::string*>(out)->replace(offset, size, data, size);
+        },
+        &file);
+    EXPECT_TRUE(file == expected) << ranks << " ranks: the sliced mesh differs from the whole";
+  }
+}
+
 // A distance field of a sphere of radius R at the origin, written to a file.
 std::string sphere_field(const std::filesystem::path& dir, double radius, double voxel, const std::string& name,
                          double hollow = 0) {
