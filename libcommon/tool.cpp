@@ -221,4 +221,12 @@ int Tool::run(int argc, char** argv, const std::function<int(RunContext&)>& work
   return code;
 }
 
+Provenance run_provenance(const RunContext& ctx) {
+  Provenance p;
+  p.tool = ctx.tool;
+  p.version = levelmesh_version();
+  p.command_line = ctx.command_line;
+  return p;
+}
+
 }  // namespace lm

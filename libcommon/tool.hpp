@@ -19,6 +19,7 @@
 #include <utility>
 #include <vector>
 
+#include "libcommon/provenance.hpp"
 #include "libcommon/report.hpp"
 
 namespace lm {
@@ -31,6 +32,10 @@ struct RunContext {
   bool quiet = false;
   bool verbose = false;
 };
+
+// The provenance of this run's outputs: tool, levelmesh version and command
+// line; the work adds its inputs (and their history).
+Provenance run_provenance(const RunContext& ctx);
 
 class Tool {
  public:

@@ -75,10 +75,7 @@ int run_ffd(const FfdOptions& o, RunContext& ctx) {
 
   log::Stopwatch clock;
   const std::string bytes = read_input_bytes(input);
-  Provenance provenance;
-  provenance.tool = ctx.tool;
-  provenance.version = levelmesh_version();
-  provenance.command_line = ctx.command_line;
+  Provenance provenance = run_provenance(ctx);
   provenance.add_input(input, bytes);
   const std::string moves_text = o.moves_file.empty() ? std::string() : read_input_bytes(o.moves_file);
   if (!o.moves_file.empty()) provenance.add_input(o.moves_file, moves_text);

@@ -366,10 +366,7 @@ int run_meshslice(const MeshSliceOptions& o, RunContext& ctx) {
   AtomicOutput out(o.output, true);
   log::Stopwatch clock;
 
-  Provenance provenance;
-  provenance.tool = ctx.tool;
-  provenance.version = levelmesh_version();
-  provenance.command_line = ctx.command_line;
+  Provenance provenance = run_provenance(ctx);
   Mesh mesh;
   {
     const std::string bytes = read_input_bytes(o.input);

@@ -577,10 +577,7 @@ int run_octmesh(const OctmeshOptions& o, RunContext& ctx) {
   auto& r = ctx.report;
   Report seconds, peak_mib;  // per phase: its time, and the peak memory once it is done
   std::string bytes = read_input_bytes(input);
-  Provenance provenance;
-  provenance.tool = ctx.tool;
-  provenance.version = levelmesh_version();
-  provenance.command_line = ctx.command_line;
+  Provenance provenance = run_provenance(ctx);
   provenance.add_input(input, bytes);
   r["input"] = {{"path", input}, {"sha256", provenance.inputs.front().sha256}};
   const SdfFile file = read_sdf_bytes(bytes, display_name(input));

@@ -59,10 +59,7 @@ int run_sdfedit(const SdfeditOptions& o, RunContext& ctx) {
     return p.inputs.front();
   });
   SdfFile file = read_sdf_bytes(bytes, display_name(input));
-  Provenance provenance;
-  provenance.tool = ctx.tool;
-  provenance.version = levelmesh_version();
-  provenance.command_line = ctx.command_line;
+  Provenance provenance = run_provenance(ctx);
   provenance.inputs.push_back(digest.get());
   provenance.history = file.provenance.history;
   provenance.history.push_back(file.provenance.to_json());

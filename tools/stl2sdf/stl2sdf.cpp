@@ -46,10 +46,7 @@ int run_stl2sdf(const Stl2SdfOptions& o, RunContext& ctx) {
   AtomicOutput out(o.output, true);
 
   log::Stopwatch clock;
-  Provenance provenance;
-  provenance.tool = ctx.tool;
-  provenance.version = levelmesh_version();
-  provenance.command_line = ctx.command_line;
+  Provenance provenance = run_provenance(ctx);
 
   // Read every input into one triangle soup; zone ids index one zone table.
   Surface all;
