@@ -3,6 +3,7 @@
 #include <cctype>
 #include <cerrno>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 
 #include "libcommon/errors.hpp"
@@ -44,6 +45,16 @@ std::vector<double> parse_number_list(const std::string& text, const std::string
     start = comma + 1;
   }
   return out;
+}
+
+std::string shown_number(double value) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.6g", value);
+  return text;
+}
+
+std::string shown_point(const std::array<double, 3>& p) {
+  return "(" + shown_number(p[0]) + ", " + shown_number(p[1]) + ", " + shown_number(p[2]) + ")";
 }
 
 }  // namespace lm

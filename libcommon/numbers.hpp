@@ -2,6 +2,7 @@
 // every tool: the whole text must be the number, and it must be finite.
 #pragma once
 
+#include <array>
 #include <string>
 #include <vector>
 
@@ -18,5 +19,11 @@ std::vector<double> parse_number_list(const std::string& text, const std::string
 // TEXT made safe for a one-line message: control characters become '?', text
 // longer than 80 characters is cut.
 std::string shown(const std::string& text);
+
+// A number for a message: 6 significant digits ("%.6g").
+std::string shown_number(double value);
+
+// A point for a message: "(x, y, z)", each as shown_number().
+std::string shown_point(const std::array<double, 3>& p);
 
 }  // namespace lm

@@ -7,6 +7,7 @@
 #include "libcommon/errors.hpp"
 #include "libcommon/io.hpp"
 #include "libcommon/log.hpp"
+#include "libcommon/numbers.hpp"
 #include "libcommon/version.hpp"
 #include "tools/ffd/deform_field.hpp"
 
@@ -15,12 +16,6 @@ namespace {
 
 bool ends_with(const std::string& s, const std::string& tail) {
   return s.size() >= tail.size() && s.compare(s.size() - tail.size(), tail.size(), tail) == 0;
-}
-
-std::string describe(const Vec3& p) {
-  char text[96];
-  std::snprintf(text, sizeof text, "(%.6g, %.6g, %.6g)", p[0], p[1], p[2]);
-  return text;
 }
 
 }  // namespace
@@ -52,7 +47,7 @@ FfdLattice ffd_lattice(const FfdOptions& o, const std::string& moves_text, const
     const auto& c = fold.control_point;
     throw BadInputError("the moves fold the lattice near control point " + std::to_string(c[0]) + "," +
                         std::to_string(c[1]) + "," + std::to_string(c[2]) + " (Jacobian " +
-                        std::to_string(fold.min_det) + " at " + describe(fold.where) +
+                        std::to_string(fold.min_det) + " at " + shown_point(fold.where) +
                         "); move it less or use a finer lattice");
   }
   return lattice;

@@ -25,12 +25,6 @@ constexpr Rgb kNoValue{165, 165, 165};    // a field value that is NaN or infini
 constexpr Rgb kLine{64, 64, 64};          // mesh lines
 constexpr int kMaxPixels = 16384;         // per side of the picture
 
-std::string num(double x) {
-  char text[32];
-  std::snprintf(text, sizeof text, "%.6g", x);
-  return text;
-}
-
 const char* axis_name(int axis) { return axis == 0 ? "x" : axis == 1 ? "y" : "z"; }
 
 // Blue (t = 0), white (t = 0.5), red (t = 1): a diverging map, so both ends of a
@@ -380,26 +374,26 @@ int run_meshslice(const MeshSliceOptions& o, RunContext& ctx) {
   if (mesh.cell_count() == 0 || mesh.nodes.empty())
     throw BadInputError(name + ": the mesh has no cells, so there is nothing to slice");
   log::debug("read " + std::to_string(mesh.cell_count()) + " cells, " +
-             std::to_string(mesh.face_count()) + " faces in " + num(clock.seconds()) + " s");
+             std::to_string(mesh.face_count()) + " faces in " + shown_number(clock.seconds()) + " s");
 
   std::array<double, 3> lo, hi;
   lo.fill(INFINITY), hi.fill(-INFINITY);
   for (const auto& p : mesh.nodes)
     for (int k = 0; k < 3; ++k) lo[k] = std::min(lo[k], p[k]), hi[k] = std::max(hi[k], p[k]);
-  const std::string range = "[" + num(lo[axis]) + ", " + num(hi[axis]) + "]";
+  const std::string range = "[" + shown_number(lo[axis]) + ", " + shown_number(hi[axis]) + "]";
   const double at = std::isnan(o.at) ? 0.5 * (lo[axis] + hi[axis]) : o.at;
   if (!(at >= lo[axis] && at <= hi[axis]))
-    throw UsageError("--at " + num(at) + " is outside the mesh's range on " + axis_name(axis) + ", " +
+    throw UsageError("--at " + shown_number(at) + " is outside the mesh's range on " + axis_name(axis) + ", " +
                      range + "; give a position within it");
 
   clock = log::Stopwatch();
   const MeshSlice slice = slice_mesh(mesh, axis, at);
-  const std::string plane = std::string(axis_name(axis)) + " = " + num(at);
+  const std::string plane = std::string(axis_name(axis)) + " = " + shown_number(at);
   if (slice.cells.empty())
     throw UsageError("the plane " + plane + " cuts no cell of " + name + " (its " + axis_name(axis) +
                      " range is " + range + "); choose another --at");
   log::debug("the plane " + plane + " cuts " + std::to_string(slice.cells.size()) + " cells and " +
-             std::to_string(slice.faces_cut) + " faces (" + num(clock.seconds()) + " s)");
+             std::to_string(slice.faces_cut) + " faces (" + shown_number(clock.seconds()) + " s)");
   if (slice.nodes_on_plane)
     log::debug(std::to_string(slice.nodes_on_plane) + " nodes lie on the plane; they count as " +
                (slice.on_plane_counts_below ? "below" : "above") + " it, so the cells " +
@@ -418,8 +412,8 @@ int run_meshslice(const MeshSliceOptions& o, RunContext& ctx) {
   }
   const double rows = std::round(o.width * (w.v1 - w.v0) / (w.u1 - w.u0));
   if (!(rows >= 1 && rows <= kMaxPixels))
-    throw UsageError("the window " + num(w.u0) + "," + num(w.v0) + "," + num(w.u1) + "," + num(w.v1) +
-                     " at --width " + std::to_string(o.width) + " would be " + num(rows) +
+    throw UsageError("the window " + shown_number(w.u0) + "," + shown_number(w.v0) + "," + shown_number(w.u1) + "," + shown_number(w.v1) +
+                     " at --width " + std::to_string(o.width) + " would be " + shown_number(rows) +
                      " pixels high (1..16384); change --width or --window");
   const int height = static_cast<int>(rows);
 
@@ -432,7 +426,7 @@ int run_meshslice(const MeshSliceOptions& o, RunContext& ctx) {
     log::warning("the window shows none of the " + std::to_string(slice.cells.size()) +
                  " cells cut; widen --window");
   if (!o.colour.empty())
-    log::debug("colour: " + o.colour + " from " + num(colouring.lo) + " (blue) to " + num(colouring.hi) +
+    log::debug("colour: " + o.colour + " from " + shown_number(colouring.lo) + " (blue) to " + shown_number(colouring.hi) +
                " (red)");
   const std::string png = encode_png(
       image, {{"Software", std::string("levelmesh meshslice ") + levelmesh_version()},
@@ -440,7 +434,7 @@ int run_meshslice(const MeshSliceOptions& o, RunContext& ctx) {
   out.stream().write(png.data(), static_cast<std::streamsize>(png.size()));
   out.commit();
   log::debug("drew " + std::to_string(o.width) + "x" + std::to_string(height) + " pixels (" +
-             num(clock.seconds()) + " s)");
+             shown_number(clock.seconds()) + " s)");
 
   auto& r = ctx.report;
   r["input"] = {{"path", o.input}, {"sha256", provenance.inputs.front().sha256}};

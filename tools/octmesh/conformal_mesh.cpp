@@ -161,15 +161,19 @@ std::vector<std::uint32_t> local_node_masks(const LinearOctree& view, const std:
   NodeTable nodes{view, extent, nullptr, nullptr};
   const auto [first_code, end_code] = code_range(view, begin, end);
   std::vector<std::atomic<std::uint32_t>> marks(end - begin);
+  // Marks P as a node of the local leaf J (anchored at ANCHOR) that owns it.
+  const auto mark_owned = [&](std::size_t j, const Point& p, const std::array<U64, 3>& anchor) {
+    const int bit = nodes.slot_in(p, j, anchor);
+    if (bit < 0) throw InternalError("build_conformal_mesh: a node is off its owner's lattice (octree not balanced?)");
+    marks[j - begin].fetch_or(1u << bit, std::memory_order_relaxed);
+  };
   // Marks P as a node of its owner when the owner is local.
   const auto mark = [&](const Point& p, std::size_t hint) {
     const auto g = cell_of_point(p, extent);
     const U64 code = encode_code(view.brick, view.finest_level, g[0], g[1], g[2]);
     if (code < first_code || code >= end_code) return;  // another rank's leaf owns it
     const std::size_t j = view.locate(g[0], g[1], g[2], hint);
-    const int bit = nodes.slot_in(p, j, view.anchor(j));
-    if (bit < 0) throw InternalError("build_conformal_mesh: a node is off its owner's lattice (octree not balanced?)");
-    marks[j - begin].fetch_or(1u << bit, std::memory_order_relaxed);
+    mark_owned(j, p, view.anchor(j));
   };
   // Every kept leaf of the view (local or ghost) marks its corners, and where
   // a finer leaf lies across one of its sides, that side's edge midpoints and
@@ -189,9 +193,7 @@ std::vector<std::uint32_t> local_node_masks(const LinearOctree& view, const std:
           if (!owned(n.leaf[c])) continue;
           Point p;
           for (int a = 0; a < 3; ++a) p[a] = 2 * n.anchor[a] + (((c >> a) & 1) ? 2 * n.w : 0);
-          const int bit = nodes.slot_in(p, n.leaf[c], n.leaf_anchor[c]);
-          if (bit < 0) throw InternalError("build_conformal_mesh: a corner is off its owner's lattice (octree not balanced?)");
-          marks[n.leaf[c] - begin].fetch_or(1u << bit, std::memory_order_relaxed);
+          mark_owned(n.leaf[c], p, n.leaf_anchor[c]);
         }
         for (int s = 0; s < 6; ++s) {
           const int a = s / 2, u = (a + 1) % 3, v = (a + 2) % 3;
@@ -216,9 +218,7 @@ std::vector<std::uint32_t> local_node_masks(const LinearOctree& view, const std:
             std::array<U64, 3> owner_anchor;
             const std::size_t owner = nodes.owner(n, p, owner_anchor);
             if (!owned(owner)) continue;
-            const int bit = nodes.slot_in(p, owner, owner_anchor);
-            if (bit < 0) throw InternalError("build_conformal_mesh: a node is off its owner's lattice (octree not balanced?)");
-            marks[owner - begin].fetch_or(1u << bit, std::memory_order_relaxed);
+            mark_owned(owner, p, owner_anchor);
           }
         }
         continue;

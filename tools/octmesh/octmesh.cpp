@@ -45,58 +45,61 @@ using Sampler = openvdb::tools::GridSampler<openvdb::FloatGrid::ConstAccessor, o
 
 enum CellState : std::uint8_t { kSolid = 0, kFluid = 1, kCut = 2 };
 
-std::string number(double v) {
-  char text[32];
-  std::snprintf(text, sizeof text, "%.6g", v);
-  return text;
-}
-
-std::string describe(const Vec& p) {
-  char text[96];
-  std::snprintf(text, sizeof text, "(%.6g, %.6g, %.6g)", p[0], p[1], p[2]);
-  return text;
-}
-
 Vec parse_point(const std::string& text, const std::string& what) {
   const auto v = parse_number_list(text, what);
   if (v.size() != 3) throw UsageError(what + " '" + text + "': give three numbers X,Y,Z");
   return {v[0], v[1], v[2]};
 }
 
-// The box of the surface: centres of the voxels within half a voxel of it,
-// grown by half a voxel.
-bool surface_box(const openvdb::FloatGrid& phi, Vec& lo, Vec& hi) {
+// One pass over the band: the box of the surface (centres of the voxels within
+// half a voxel of it, grown by half a voxel) and how many of those voxels each
+// zone has (each stands for about h^2 of surface: the cell budget's estimate).
+struct SurfaceSample {
+  bool any = false;
+  Vec lo{0, 0, 0}, hi{0, 0, 0};
+  std::map<std::int32_t, std::uint64_t> voxels_by_zone;
+};
+
+SurfaceSample sample_surface(const SdfFile& file) {
+  const openvdb::FloatGrid& phi = *file.surface;
   const float h = float(phi.voxelSize()[0]);
   using LeafManager = openvdb::tree::LeafManager<const openvdb::FloatTree>;
   LeafManager leaves(phi.tree());
-  struct Box {
+  struct Part {
     openvdb::Coord lo{std::numeric_limits<int>::max()}, hi{std::numeric_limits<int>::min()};
     bool any = false;
+    std::map<std::int32_t, std::uint64_t> zones;
   };
-  tbb::enumerable_thread_specific<Box> boxes;
+  tbb::enumerable_thread_specific<Part> parts;
+  tbb::enumerable_thread_specific<openvdb::Int32Grid::ConstAccessor> zone_access(
+      [&] { return file.zone->getConstAccessor(); });
   leaves.foreach([&](const openvdb::FloatTree::LeafNodeType& leaf, std::size_t) {
-    Box& box = boxes.local();
+    Part& part = parts.local();
+    auto& zones = zone_access.local();
     for (auto it = leaf.cbeginValueOn(); it; ++it) {
       if (std::fabs(*it) > 0.5f * h) continue;
-      box.lo.minComponent(it.getCoord());
-      box.hi.maxComponent(it.getCoord());
-      box.any = true;
+      part.lo.minComponent(it.getCoord());
+      part.hi.maxComponent(it.getCoord());
+      part.any = true;
+      ++part.zones[zones.getValue(it.getCoord())];
     }
   });
-  Box all;
-  for (const Box& b : boxes) {
-    if (!b.any) continue;
-    all.lo.minComponent(b.lo);
-    all.hi.maxComponent(b.hi);
-    all.any = true;
+  SurfaceSample sample;
+  openvdb::Coord lo{std::numeric_limits<int>::max()}, hi{std::numeric_limits<int>::min()};
+  for (const Part& part : parts) {
+    if (!part.any) continue;
+    lo.minComponent(part.lo);
+    hi.maxComponent(part.hi);
+    sample.any = true;
+    for (const auto& [zone, count] : part.zones) sample.voxels_by_zone[zone] += count;
   }
-  if (!all.any) return false;
-  const openvdb::Vec3d a = phi.indexToWorld(all.lo), b = phi.indexToWorld(all.hi);
+  if (!sample.any) return sample;
+  const openvdb::Vec3d a = phi.indexToWorld(lo), b = phi.indexToWorld(hi);
   for (int k = 0; k < 3; ++k) {
-    lo[k] = a[k] - 0.5 * h;
-    hi[k] = b[k] + 0.5 * h;
+    sample.lo[k] = a[k] - 0.5 * h;
+    sample.hi[k] = b[k] + 0.5 * h;
   }
-  return true;
+  return sample;
 }
 
 // Per-zone surface levels as a table indexed by zone id.
@@ -387,15 +390,15 @@ Selection select_region(const LinearOctree& tree, const OctmeshDomain& d, const 
   const Vec seed = parse_point(seed_text, "--seed-point");
   for (int a = 0; a < 3; ++a)
     if (!(seed[a] >= d.lo[a] && seed[a] <= d.hi[a]))
-      throw UsageError("--seed-point " + describe(seed) + " is outside the domain " + describe(d.lo) + " - " +
-                       describe(d.hi) + "; give a point inside it");
+      throw UsageError("--seed-point " + shown_point(seed) + " is outside the domain " + shown_point(d.lo) + " - " +
+                       shown_point(d.hi) + "; give a point inside it");
   const std::size_t start = leaf_at(tree, d, seed);
   const char* side_name = side == kFluid ? "fluid" : "solid";
   if (c.state[start] == kCut)
-    throw UsageError("--seed-point " + describe(seed) + " is in a cell the surface passes through; move it at "
+    throw UsageError("--seed-point " + shown_point(seed) + " is in a cell the surface passes through; move it at "
                      "least one cell away from the surface");
   if (c.state[start] != side)
-    throw UsageError("--seed-point " + describe(seed) + " is on the " + (side == kFluid ? "solid" : "fluid") +
+    throw UsageError("--seed-point " + shown_point(seed) + " is on the " + (side == kFluid ? "solid" : "fluid") +
                      " side (phi = " + std::to_string(c.phi[start]) + "), but --keep is " + side_name +
                      "; give a point in the " + side_name);
   std::vector<std::uint8_t> in_region(n, 0);
@@ -547,7 +550,7 @@ int run_octmesh(const OctmeshOptions& o, RunContext& ctx) {
   const std::array<Zone, 6> side_zones = parse_boundary_spec(o.boundary);
   std::vector<RefinementRegion> regions;
   for (const auto& text : o.regions) regions.push_back(parse_region(text));
-  if (!(o.grow >= 1)) throw UsageError("--grow must be at least 1 (got " + number(o.grow) + ")");
+  if (!(o.grow >= 1)) throw UsageError("--grow must be at least 1 (got " + shown_number(o.grow) + ")");
   if (o.cells_between_levels < 1) throw UsageError("--cells-between-levels must be at least 1");
   if (o.roots < 0) throw UsageError("--roots must be 0 (automatic) or positive");
   if (!(o.curvature >= 0)) throw UsageError("--curvature must be 0 (off) or positive");
@@ -589,8 +592,10 @@ int run_octmesh(const OctmeshOptions& o, RunContext& ctx) {
   peak_mib["read"] = double(log::peak_rss_bytes()) / (1 << 20);
 
   clock = log::Stopwatch();
-  Vec box_lo, box_hi;
-  if (!surface_box(*file.surface, box_lo, box_hi))
+  const SurfaceSample surface = sample_surface(file);
+  const Vec& box_lo = surface.lo;
+  const Vec& box_hi = surface.hi;
+  if (!surface.any)
     throw BadInputError(display_name(input) + ": the field has no surface (no voxel near phi = 0); is it empty?");
   Vec lo, hi;
   if (domain_numbers.empty()) {
@@ -604,8 +609,8 @@ int run_octmesh(const OctmeshOptions& o, RunContext& ctx) {
     hi = {domain_numbers[3], domain_numbers[4], domain_numbers[5]};
     for (int a = 0; a < 3; ++a)
       if (box_lo[a] < lo[a] || box_hi[a] > hi[a])
-        throw UsageError("--domain " + describe(lo) + " - " + describe(hi) + " does not contain the surface's box " +
-                         describe(box_lo) + " - " + describe(box_hi) + "; enlarge it");
+        throw UsageError("--domain " + shown_point(lo) + " - " + shown_point(hi) + " does not contain the surface's box " +
+                         shown_point(box_lo) + " - " + shown_point(box_hi) + "; enlarge it");
   }
   for (auto& region : regions)
     if (region.kind == RefinementRegion::Wake) region.a = box_lo, region.b = box_hi;
@@ -633,19 +638,15 @@ int run_octmesh(const OctmeshOptions& o, RunContext& ctx) {
     double edge = 0;
     for (int a = 0; a < 3; ++a) edge = std::max(edge, d.cell_edge(a, l));
     if (edge < h && l == levels.max_level)
-      log::warning("level " + std::to_string(l) + " cells (edge " + number(edge) + ") are smaller than the field's voxels (" +
-                   number(h) + "): the field cannot resolve them; make the field with stl2sdf --voxel " + number(edge));
+      log::warning("level " + std::to_string(l) + " cells (edge " + shown_number(edge) + ") are smaller than the field's voxels (" +
+                   shown_number(h) + "): the field cannot resolve them; make the field with stl2sdf --voxel " + shown_number(edge));
   }
 
   // The cell budget, from the surface's area (voxels within half a voxel of it,
   // each about h^2 of it) and the regions' volumes, before any big allocation.
   {
     std::vector<double> area(finest + 1, 0.0);
-    {
-      auto zones = file.zone->getConstAccessor();
-      for (auto it = file.surface->cbeginValueOn(); it; ++it)
-        if (std::fabs(*it) <= 0.5 * h) area[levels.of(zones.getValue(it.getCoord()))] += h * h;
-    }
+    for (const auto& [zone, voxels] : surface.voxels_by_zone) area[levels.of(zone)] += double(voxels) * h * h;
     double estimate = double(d.brick.nx) * d.brick.ny * d.brick.nz;
     for (int l = 0; l <= finest; ++l) {
       const double edge = d.cell_edge(0, l) * d.cell_edge(1, l) * d.cell_edge(2, l);
@@ -685,7 +686,7 @@ int run_octmesh(const OctmeshOptions& o, RunContext& ctx) {
   if (selection.leak_cells > 0)
     log::warning("the kept region touches " + std::to_string(selection.leak_cells) +
                  " cut cells that also touch another " + (side == kFluid ? "fluid" : "solid") +
-                 " region, first at " + describe(selection.leak_at) +
+                 " region, first at " + shown_point(selection.leak_at) +
                  ": the wall there is thinner than the cells; refine it (--level) to keep the regions apart");
 
   // Zones: the field's, the domain sides', one interior and one cell zone.
@@ -808,7 +809,7 @@ int run_octmesh(const OctmeshOptions& o, RunContext& ctx) {
                  table.find(fallback_wall)->name + "'");
   log::info(std::to_string(cells) + " cells (" + std::to_string(cut_cells) + " cut), " +
             std::to_string(mesh.face_count()) + " faces, " + std::to_string(mesh.nodes.size()) + " nodes in " +
-            number(total_clock.seconds()) + " s");
+            shown_number(total_clock.seconds()) + " s");
   return 0;
 }
 

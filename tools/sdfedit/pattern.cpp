@@ -34,13 +34,7 @@ Vec3 cross(const Vec3& a, const Vec3& b) {
 }
 bool finite(const Vec3& a) { return std::isfinite(a[0]) && std::isfinite(a[1]) && std::isfinite(a[2]); }
 
-// Short text of a number for messages.
-std::string num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.6g", v);
-  return buf;
-}
-std::string vec(const Vec3& v) { return num(v[0]) + "," + num(v[1]) + "," + num(v[2]); }
+std::string vec(const Vec3& v) { return shown_number(v[0]) + "," + shown_number(v[1]) + "," + shown_number(v[2]); }
 
 [[noreturn]] void usage(const std::string& message) { throw UsageError("pattern: " + message); }
 
@@ -407,7 +401,7 @@ Vec3 fit_tangent(const Poly& poly, double t, double length) {
       n = norm(v);
     }
   }
-  if (!(n > 0)) throw InternalError("pattern: fitted curve has no tangent at t=" + num(t));
+  if (!(n > 0)) throw InternalError("pattern: fitted curve has no tangent at t=" + shown_number(t));
   return mul(v, 1 / n);
 }
 
@@ -457,10 +451,10 @@ void prepare_arc(PatternSpec& p) {
     usage("arc= normal " + vec(p.arc_normal) + " is parallel to start - centre; give the normal of the arc's plane");
   const double off = dot(r0, n);
   if (std::abs(off) > 1e-9 * r)
-    usage("arc= start point is " + num(off) + " off the plane through the centre normal to " + vec(p.arc_normal) +
+    usage("arc= start point is " + shown_number(off) + " off the plane through the centre normal to " + vec(p.arc_normal) +
           " (allowed: 1e-9 of the radius); move it onto the plane or fix the normal");
   if (p.arc_degrees == 0 || std::abs(p.arc_degrees) > 360)
-    usage("arc= sweep " + num(p.arc_degrees) + " degrees is out of range; give 0 < |degrees| <= 360");
+    usage("arc= sweep " + shown_number(p.arc_degrees) + " degrees is out of range; give 0 < |degrees| <= 360");
   p.arc_normal = n;
   p.arc_start = add(p.arc_centre, sub(r0, mul(n, off)));  // exactly on the plane
   p.length = norm(sub(p.arc_start, p.arc_centre)) * std::abs(p.arc_degrees) * kPi / 180;
@@ -516,7 +510,7 @@ void prepare_pattern(PatternSpec& p) {
   if (p.count < 1 || p.count > kMaxCount)
     usage("count=" + std::to_string(p.count) + " is out of range; give 1.." + std::to_string(kMaxCount));
   if (!std::isfinite(p.margin) || p.margin < 0)
-    usage("margin=" + num(p.margin) + " is negative or not finite; give an arc length >= 0");
+    usage("margin=" + shown_number(p.margin) + " is negative or not finite; give an arc length >= 0");
   if (!p.align_tangent) {
     const double n = norm(p.align_direction);
     if (!finite(p.align_direction) || !(n > 0) || !std::isfinite(n))
@@ -538,7 +532,7 @@ void prepare_pattern(PatternSpec& p) {
     default: usage("unknown curve kind; give polyline=, arc= or fit=");
   }
   if (!(2 * p.margin < p.length))
-    usage("margin=" + num(p.margin) + " is not less than half the curve length (" + num(p.length / 2) +
+    usage("margin=" + shown_number(p.margin) + " is not less than half the curve length (" + shown_number(p.length / 2) +
           "); lower it");
 }
 
@@ -631,7 +625,7 @@ double curve_length(const PatternSpec& pattern) {
 }
 
 void curve_point(const PatternSpec& p, double s, Vec3& point, Vec3& tangent) {
-  if (!(s >= 0 && s <= 1)) throw InternalError("pattern: curve_point at s=" + num(s) + ", outside [0,1]");
+  if (!(s >= 0 && s <= 1)) throw InternalError("pattern: curve_point at s=" + shown_number(s) + ", outside [0,1]");
   const double length = curve_length(p);
   switch (p.curve) {
     case PatternCurve::Polyline: {

@@ -1,15 +1,12 @@
 #include "tools/sdfslice/sdfslice.hpp"
 
 #include <openvdb/tools/Interpolation.h>
-#include <vtkImageData.h>
-#include <vtkNew.h>
-#include <vtkPNGWriter.h>
-#include <vtkUnsignedCharArray.h>
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
 
+#include "formats/png_image.hpp"
 #include "formats/vdb_file.hpp"
 #include "libcommon/errors.hpp"
 #include "libcommon/numbers.hpp"
@@ -111,10 +108,7 @@ int run_sdfslice(const SdfSliceOptions& o, RunContext& ctx) {
     }
   }
 
-  vtkNew<vtkImageData> image;
-  image->SetDimensions(width, height, 1);
-  image->AllocateScalars(VTK_UNSIGNED_CHAR, 3);
-  auto* pixels = static_cast<unsigned char*>(image->GetScalarPointer());
+  RgbImage image(width, height);
   std::size_t contour_pixels = 0;
   for (int y = 0; y < height; ++y) {
     for (int x = 0; x < width; ++x) {
@@ -135,20 +129,12 @@ int run_sdfslice(const SdfSliceOptions& o, RunContext& ctx) {
         zone_colour(zone[i], rgb);
         ++contour_pixels;
       }
-      // VTK images start at the bottom row.
-      unsigned char* p = pixels + 3 * (static_cast<std::size_t>(height - 1 - y) * width + x);
-      p[0] = rgb[0], p[1] = rgb[1], p[2] = rgb[2];
+      image.set(x, y, rgb[0], rgb[1], rgb[2]);
     }
   }
 
-  vtkNew<vtkPNGWriter> writer;
-  writer->SetInputData(image);
-  writer->WriteToMemoryOn();
-  writer->Write();
-  vtkUnsignedCharArray* png = writer->GetResult();
-  if (!png || png->GetNumberOfValues() == 0) throw InternalError("the PNG encoder produced nothing");
-  out.stream().write(reinterpret_cast<const char*>(png->GetPointer(0)),
-                     static_cast<std::streamsize>(png->GetNumberOfValues()));
+  const std::string png = encode_png(image);
+  out.stream().write(png.data(), static_cast<std::streamsize>(png.size()));
   out.commit();
 
   auto& r = ctx.report;
