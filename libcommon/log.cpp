@@ -13,6 +13,8 @@ namespace {
 std::atomic<int> g_level{static_cast<int>(Level::Normal)};
 std::string g_program = "levelmesh";
 std::mutex g_mutex;  // one line at a time, even from worker threads
+int g_rank = 0, g_ranks = 1;
+std::string g_held_error;
 
 void print(const char* kind, const std::string& message) {
   std::lock_guard<std::mutex> lock(g_mutex);
@@ -25,20 +27,35 @@ Level level() { return static_cast<Level>(g_level.load()); }
 void set_program(const std::string& name) { g_program = name; }
 const std::string& program() { return g_program; }
 
-void error(const std::string& message) { print("error: ", message); }
+void set_rank(int rank, int ranks) {
+  g_rank = rank;
+  g_ranks = ranks;
+}
+int rank() { return g_rank; }
+int ranks() { return g_ranks; }
+const std::string& held_error() { return g_held_error; }
+
+void error(const std::string& message) {
+  if (g_rank == 0) {
+    print("error: ", message);
+  } else {
+    std::lock_guard<std::mutex> lock(g_mutex);
+    g_held_error = message;
+  }
+}
 void warning(const std::string& message) {
-  if (level() >= Level::Normal) print("warning: ", message);
+  if (g_rank == 0 && level() >= Level::Normal) print("warning: ", message);
 }
 void info(const std::string& message) {
-  if (level() >= Level::Normal) print("", message);
+  if (g_rank == 0 && level() >= Level::Normal) print("", message);
 }
 void debug(const std::string& message) {
-  if (level() >= Level::Verbose) print("", message);
+  if (g_rank == 0 && level() >= Level::Verbose) print("", message);
 }
 
 Progress::Progress(const std::string& label, std::uint64_t total)
     : label_(label), total_(total == 0 ? 1 : total),
-      enabled_(level() >= Level::Normal && isatty(STDERR_FILENO)) {}
+      enabled_(g_rank == 0 && level() >= Level::Normal && isatty(STDERR_FILENO)) {}
 
 Progress::~Progress() {
   if (!enabled_) return;

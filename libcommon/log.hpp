@@ -19,7 +19,17 @@ Level level();
 void set_program(const std::string& name);
 const std::string& program();
 
-void error(const std::string& message);    // always printed, even with -q
+// Under mpirun (libcommon/parallel.hpp sets it): this process's rank and the
+// number of ranks; 0 and 1 otherwise. Only rank 0 prints warnings, info and
+// progress. Other ranks hold their errors back (held_error()): a failure all
+// ranks share is printed once, by rank 0, and the session prints a held
+// error only when rank 0 did not fail too.
+void set_rank(int rank, int ranks);
+int rank();
+int ranks();
+const std::string& held_error();
+
+void error(const std::string& message);    // always printed (rank 0), even with -q
 void warning(const std::string& message);  // printed unless -q
 void info(const std::string& message);     // printed unless -q
 void debug(const std::string& message);    // printed only with -v

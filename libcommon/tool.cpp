@@ -207,7 +207,7 @@ int Tool::run(int argc, char** argv, const std::function<int(RunContext&)>& work
   }
   if (!error_text.empty()) log::error(error_text);
 
-  if (!impl.report_path.empty()) {
+  if (!impl.report_path.empty() && log::rank() == 0) {  // one report per run, not per MPI rank
     report["exit_code"] = code;
     report["error"] = error_text;
     report["wall_seconds"] = clock.seconds();

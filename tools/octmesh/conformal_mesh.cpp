@@ -128,6 +128,22 @@ struct NodeTable {
   }
 };
 
+// World size of one half-unit per axis.
+std::array<double, 3> half_unit_step(const ConformalMeshSpec& spec, int finest) {
+  std::array<double, 3> step;
+  for (int a = 0; a < 3; ++a) step[a] = spec.root_extent[a] / double(U64{1} << (finest + 1));
+  return step;
+}
+
+// World position of lattice slot BIT of the leaf at ANCHOR with edge W.
+std::array<double, 3> lattice_position(const ConformalMeshSpec& spec, const std::array<double, 3>& step,
+                                       const std::array<U64, 3>& anchor, U64 w, int bit) {
+  const int idx[3] = {bit % 3, (bit / 3) % 3, bit / 9};
+  std::array<double, 3> x;
+  for (int a = 0; a < 3; ++a) x[a] = spec.origin[a] + double(2 * anchor[a] + U64(idx[a]) * w) * step[a];
+  return x;
+}
+
 // Faces made by one block of leaves, concatenated afterwards in block order.
 struct FaceBlock {
   std::vector<std::uint64_t> sizes;
@@ -267,29 +283,21 @@ std::vector<std::uint32_t> local_node_masks(const LinearOctree& view, const std:
 }
 
 std::vector<std::size_t> touching_leaves(const LinearOctree& tree, std::size_t begin, std::size_t end) {
-  const auto extent = cells_per_axis(tree.brick, tree.finest_level);
+  std::vector<std::size_t> all(end - begin);
+  for (std::size_t i = begin; i < end; ++i) all[i - begin] = i;
+  return touching_leaves(tree, begin, end, all);
+}
+
+std::vector<std::size_t> touching_leaves(const LinearOctree& tree, std::size_t begin, std::size_t end,
+                                         const std::vector<std::size_t>& near_edge) {
   std::vector<std::size_t> out;
-  for (std::size_t i = begin; i < end; ++i) {
-    const auto g = tree.anchor(i);
-    const U64 w = tree.edge(i);
-    const int l = tree.level[i];
-    for (int d = 0; d < 27; ++d) {
-      if (d == 13) continue;  // the leaf itself
-      const int off[3] = {d % 3 - 1, (d / 3) % 3 - 1, d / 9 - 1};
-      U64 n[3];
-      bool inside = true;
-      for (int a = 0; a < 3; ++a) {
-        if (off[a] < 0 && g[a] < w) inside = false;
-        if (off[a] > 0 && g[a] + w >= extent[a]) inside = false;
-        n[a] = off[a] < 0 ? g[a] - w : g[a] + U64(off[a]) * w;
-      }
-      if (!inside) continue;
-      // Every leaf inside the same-level octant N (or the one around it).
-      const U64 first = encode_code(tree.brick, tree.finest_level, n[0], n[1], n[2]);
-      const U64 last = first + (U64{1} << (3 * (tree.finest_level - l)));
+  for (std::size_t i : near_edge) {
+    // Every leaf inside each same-level neighbour octant (or the one around it).
+    tree.for_each_neighbour_octant(i, [&](U64 first, U64 last) {
+      const auto n = decode_code(tree.brick, tree.finest_level, first);
       for (std::size_t j = tree.locate(n[0], n[1], n[2], i); j < tree.size() && tree.code[j] < last; ++j)
         if (j < begin || j >= end) out.push_back(j);
-    }
+    });
   }
   std::sort(out.begin(), out.end());
   out.erase(std::unique(out.begin(), out.end()), out.end());
@@ -465,8 +473,7 @@ void build_slice_mesh(const LinearOctree& view, const std::vector<std::uint8_t>&
   for (std::size_t i = begin; i < end; ++i) local_nodes += popcount27(masks[i]);
   reserve_huge(part.nodes, local_nodes);
   part.nodes.resize(local_nodes);
-  std::array<double, 3> step;
-  for (int a = 0; a < 3; ++a) step[a] = spec.root_extent[a] / double(U64{1} << (finest + 1));
+  const auto step = half_unit_step(spec, finest);
   const U64 first_node = node_base[begin];
   tbb::parallel_for(tbb::blocked_range<std::size_t>(begin, end, 4096), [&](const auto& r) {
     for (std::size_t i = r.begin(); i != r.end(); ++i) {
@@ -477,10 +484,7 @@ void build_slice_mesh(const LinearOctree& view, const std::vector<std::uint8_t>&
       U64 id = node_base[i] - first_node;
       for (int bit = 0; bit < 27; ++bit) {
         if (!((m >> bit) & 1u)) continue;
-        const int idx[3] = {bit % 3, (bit / 3) % 3, bit / 9};
-        for (int a = 0; a < 3; ++a)
-          part.nodes[id][a] = spec.origin[a] + double(2 * anchor[a] + U64(idx[a]) * w) * step[a];
-        ++id;
+        part.nodes[id++] = lattice_position(spec, step, anchor, w, bit);
       }
     }
   });
@@ -492,6 +496,22 @@ void build_slice_mesh(const LinearOctree& view, const std::vector<std::uint8_t>&
     part.cell_type[c] = polyhedron[c] ? CellType::Polyhedron : CellType::Hex;
     part.cell_key[c] = view.key(cell_leaf[c]);
   }
+}
+
+std::array<double, 3> node_position(const LinearOctree& view, const std::vector<std::uint32_t>& masks,
+                                    const std::vector<std::uint64_t>& node_base, const ConformalMeshSpec& spec,
+                                    std::uint64_t node) {
+  // Ids grow along the Morton order, so the owner is the last leaf whose first id is <= NODE.
+  const auto it = std::upper_bound(node_base.begin(), node_base.end(), node);
+  if (it == node_base.begin()) throw InternalError("node_position: no leaf of the view owns node " + std::to_string(node));
+  const std::size_t i = std::size_t(it - node_base.begin()) - 1;
+  std::uint32_t m = masks[i];
+  U64 rank = node - node_base[i];
+  if (rank >= U64(popcount27(m))) throw InternalError("node_position: no leaf of the view owns node " + std::to_string(node));
+  int bit = 0;
+  for (;; ++bit)
+    if (((m >> bit) & 1u) && rank-- == 0) break;
+  return lattice_position(spec, half_unit_step(spec, view.finest_level), view.anchor(i), view.edge(i), bit);
 }
 
 void build_conformal_mesh(const LinearOctree& tree, const std::vector<std::uint8_t>& keep,

@@ -68,8 +68,20 @@ void build_slice_mesh(const LinearOctree& view, const std::vector<std::uint8_t>&
                       const std::vector<std::int64_t>& cell_id, const ConformalMeshSpec& spec, std::size_t begin,
                       std::size_t end, Mesh& part, std::vector<std::uint32_t>& cell_leaf);
 
+// The position of node NODE (a global id) of the view: the node of the view
+// leaf whose ids hold it (MASKS and NODE_BASE per view leaf, as for
+// build_slice_mesh), exactly as build_slice_mesh places it. Throws
+// InternalError when no view leaf owns it.
+std::array<double, 3> node_position(const LinearOctree& view, const std::vector<std::uint32_t>& masks,
+                                    const std::vector<std::uint64_t>& node_base, const ConformalMeshSpec& spec,
+                                    std::uint64_t node);
+
 // The leaves outside [begin, end) that touch one inside (faces, edges,
 // corners): a range's ghosts, found in a whole tree.
 std::vector<std::size_t> touching_leaves(const LinearOctree& tree, std::size_t begin, std::size_t end);
+// The same, looking only around the leaves NEAR_EDGE of [begin, end) (the
+// others are known to touch none outside).
+std::vector<std::size_t> touching_leaves(const LinearOctree& tree, std::size_t begin, std::size_t end,
+                                         const std::vector<std::size_t>& near_edge);
 
 }  // namespace lm

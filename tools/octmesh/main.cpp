@@ -3,11 +3,15 @@
 // Usage:  octmesh [IN.vdb|-] [--level L,zone=L,...] [--domain ...|--grow F] [--boundary ...]
 //                 [--seed-point X,Y,Z] [--region ...] [-o OUT.lmsh|-] [--vtk OUT.vtu]
 // Exit status: 0 success, 2 usage, 3 bad input, 4 resource limit (cell budget), 5 internal error.
+#include <algorithm>
+#include <thread>
+
 #include "formats/lmsh.hpp"
 #include "formats/vdb_version.hpp"
 #include "tools/octmesh/octmesh.hpp"
 
 int main(int argc, char** argv) {
+  lm::MpiSession mpi(argc, argv);  // under mpirun: one rank of the job
   lm::OctmeshOptions options;
   lm::Tool tool("octmesh", "Octree mesh (LMSH) from a distance field (.vdb)",
                 "octmesh [IN.vdb|-] [--level L,zone=L,...] [--domain X0,Y0,Z0,X1,Y1,Z1 | --grow F] "
@@ -26,5 +30,11 @@ int main(int argc, char** argv) {
       "Examples:\n"
       "  octmesh blade.vdb --level 7,tip=8 --boundary zmin=inlet:velocity-inlet,zmax=outlet:pressure-outlet -o blade.lmsh\n"
       "  octmesh part.vdb --level 6 --seed-point 0,0,50 --region box:-1,-1,0,1,1,20:7 --vtk part.vtu -o part.lmsh");
-  return tool.run(argc, argv, [&](lm::RunContext& ctx) { return lm::run_octmesh(options, ctx); });
+  const int code = tool.run(argc, argv, [&](lm::RunContext& ctx) {
+    // Ranks on one machine share its cores unless --threads says otherwise.
+    if (options.threads == 0 && mpi.local_ranks() > 1)
+      options.threads = std::max(1, int(std::thread::hardware_concurrency()) / mpi.local_ranks());
+    return lm::run_octmesh(options, ctx, mpi.world());
+  });
+  return mpi.finish(code);
 }

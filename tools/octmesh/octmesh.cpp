@@ -22,7 +22,10 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <deque>
+#include <limits>
 #include <memory>
 
 #include "formats/lmsh.hpp"
@@ -33,7 +36,9 @@
 #include "libcommon/log.hpp"
 #include "libcommon/numbers.hpp"
 #include "libcommon/version.hpp"
+#include "libcommon/parallel.hpp"
 #include "tools/octmesh/conformal_mesh.hpp"
+#include "tools/octmesh/distributed.hpp"
 #include "tools/octmesh/octmesh.hpp"
 #include "tools/octmesh/octree.hpp"
 
@@ -215,7 +220,7 @@ int voxel_level(const openvdb::Coord& ijk, float phi0, int zone_level, const Fea
 // Surface seeds: for every voxel within reach of the surface, the octants of
 // its zone's level that overlap its cube.
 void seed_surface(const SdfFile& file, const OctmeshDomain& d, const ZoneLevels& levels,
-                  const FeatureRefinement& features, std::vector<LevelCodes>& seeds) {
+                  const FeatureRefinement& features, const Comm& comm, std::vector<LevelCodes>& seeds) {
   const openvdb::FloatGrid& phi = *file.surface;
   const double h = file.voxel_size();
   const float reach = float(0.9 * h);  // sqrt(3)/2 plus room for interpolation
@@ -230,7 +235,11 @@ void seed_surface(const SdfFile& file, const OctmeshDomain& d, const ZoneLevels&
       [&] { return file.zone->getConstAccessor(); });
   tbb::enumerable_thread_specific<openvdb::FloatGrid::ConstAccessor> phi_access(
       [&] { return phi.getConstAccessor(); });
-  leaves.foreach([&](const openvdb::FloatTree::LeafNodeType& leaf, std::size_t) {
+  // Each rank seeds from its share of the VDB leaves (any split gives the same octree).
+  const std::size_t share_begin = leaves.leafCount() * std::size_t(comm.rank()) / std::size_t(comm.size());
+  const std::size_t share_end = leaves.leafCount() * std::size_t(comm.rank() + 1) / std::size_t(comm.size());
+  leaves.foreach([&](const openvdb::FloatTree::LeafNodeType& leaf, std::size_t index) {
+    if (index < share_begin || index >= share_end) return;
     Scratch& mine = local.local();
     auto& zones = zone_access.local();
     auto& access = phi_access.local();
@@ -281,7 +290,8 @@ void seed_surface(const SdfFile& file, const OctmeshDomain& d, const ZoneLevels&
     }
 }
 
-void seed_region(const RefinementRegion& region, const OctmeshDomain& d, std::vector<LevelCodes>& seeds) {
+void seed_region(const RefinementRegion& region, const OctmeshDomain& d, const Comm& comm,
+                 std::vector<LevelCodes>& seeds) {
   Vec lo, hi;
   region.bounds(lo, hi);
   const int level = region.level;
@@ -293,7 +303,11 @@ void seed_region(const RefinementRegion& region, const OctmeshDomain& d, std::ve
     last[a] = std::min<std::int64_t>(std::int64_t(n[a]) - 1, std::int64_t(std::ceil((hi[a] - d.lo[a]) / c - 0.5)));
     if (first[a] > last[a]) return;
   }
-  for (std::int64_t z = first[2]; z <= last[2]; ++z)
+  // Each rank seeds its share of the layers.
+  const std::int64_t layers = last[2] - first[2] + 1;
+  const std::int64_t z_begin = first[2] + layers * comm.rank() / comm.size();
+  const std::int64_t z_end = first[2] + layers * (comm.rank() + 1) / comm.size();
+  for (std::int64_t z = z_begin; z < z_end; ++z)
     for (std::int64_t y = first[1]; y <= last[1]; ++y)
       for (std::int64_t x = first[0]; x <= last[0]; ++x) {
         const std::int64_t g[3] = {x, y, z};
@@ -361,26 +375,28 @@ Classification classify(const LinearOctree& tree, const OctmeshDomain& d, const 
   return c;
 }
 
-// The leaf that contains world point P (inside the domain).
-std::size_t leaf_at(const LinearOctree& tree, const OctmeshDomain& d, const Vec& p) {
-  const auto n = cells_per_axis(tree.brick, tree.finest_level);
-  std::uint64_t g[3];
-  for (int a = 0; a < 3; ++a) {
-    const double f = std::floor((p[a] - d.lo[a]) / d.cell_edge(a, tree.finest_level));
-    g[a] = std::uint64_t(std::clamp(f, 0.0, double(n[a] - 1)));
-  }
-  return tree.locate(g[0], g[1], g[2], 0);
-}
-
 struct Selection {
-  std::vector<std::uint8_t> keep;
-  std::uint64_t leak_cells = 0;  // kept cut cells touching the kept side's cells outside the region
+  std::vector<std::uint8_t> keep;  // per view leaf
+  std::uint64_t leak_cells = 0;    // kept cut cells touching the kept side's cells outside the region (all ranks)
   Vec leak_at{0, 0, 0};
 };
 
-Selection select_region(const LinearOctree& tree, const OctmeshDomain& d, const Classification& c,
-                        std::uint8_t side, const std::string& seed_text) {
+// A double through the integer reductions: one rank gives its bits, the others 0.
+std::uint64_t bits_of(double x) {
+  std::uint64_t b;
+  std::memcpy(&b, &x, sizeof b);
+  return b;
+}
+double double_of(std::uint64_t b) {
+  double x;
+  std::memcpy(&x, &b, sizeof x);
+  return x;
+}
+
+Selection select_region(const Comm& comm, const RankView& v, const Halo& halo, const OctmeshDomain& d,
+                        const Classification& c, std::uint8_t side, const std::string& seed_text) {
   Selection s;
+  const LinearOctree& tree = v.leaves;
   const std::size_t n = tree.size();
   s.keep.assign(n, 0);
   if (seed_text.empty()) {
@@ -392,69 +408,73 @@ Selection select_region(const LinearOctree& tree, const OctmeshDomain& d, const 
     if (!(seed[a] >= d.lo[a] && seed[a] <= d.hi[a]))
       throw UsageError("--seed-point " + shown_point(seed) + " is outside the domain " + shown_point(d.lo) + " - " +
                        shown_point(d.hi) + "; give a point inside it");
-  const std::size_t start = leaf_at(tree, d, seed);
+  // The finest cell of the seed, and the rank whose range holds it.
+  const auto extent = cells_per_axis(tree.brick, tree.finest_level);
+  std::uint64_t g[3];
+  for (int a = 0; a < 3; ++a) {
+    const double f = std::floor((seed[a] - d.lo[a]) / d.cell_edge(a, tree.finest_level));
+    g[a] = std::uint64_t(std::clamp(f, 0.0, double(extent[a] - 1)));
+  }
+  const std::uint64_t seed_code = encode_code(tree.brick, tree.finest_level, g[0], g[1], g[2]);
+  const bool here = v.begin < v.end && seed_code >= v.range_start[comm.rank()] &&
+                    seed_code < v.range_start[comm.rank() + 1];
+  const std::size_t start = here ? tree.locate(g[0], g[1], g[2], v.begin) : n;
+  std::vector<std::uint64_t> probe{0, 0};
+  if (here) probe = {std::uint64_t(c.state[start]) + 1, bits_of(c.phi[start])};
+  comm.sum(probe);
+  const int start_state = int(probe[0]) - 1;
   const char* side_name = side == kFluid ? "fluid" : "solid";
-  if (c.state[start] == kCut)
+  if (start_state == kCut)
     throw UsageError("--seed-point " + shown_point(seed) + " is in a cell the surface passes through; move it at "
                      "least one cell away from the surface");
-  if (c.state[start] != side)
+  if (start_state != side)
     throw UsageError("--seed-point " + shown_point(seed) + " is on the " + (side == kFluid ? "solid" : "fluid") +
-                     " side (phi = " + std::to_string(c.phi[start]) + "), but --keep is " + side_name +
+                     " side (phi = " + std::to_string(float(double_of(probe[1]))) + "), but --keep is " + side_name +
                      "; give a point in the " + side_name);
-  std::vector<std::uint8_t> in_region(n, 0);
-  std::vector<std::size_t> stack{start}, around;
-  in_region[start] = 1;
-  while (!stack.empty()) {
-    const std::size_t i = stack.back();
-    stack.pop_back();
-    around.clear();
-    tree.face_neighbours(i, around);
-    for (std::size_t j : around)
-      if (!in_region[j] && c.state[j] == side) {
-        in_region[j] = 1;
-        stack.push_back(j);
-      }
-  }
+  // The region: the kept side's cells joined to the seed's through faces.
+  std::vector<std::uint8_t> in_region(n, 0), admit(n, 0);
+  if (here) in_region[start] = 1;
+  for (std::size_t i = 0; i < n; ++i) admit[i] = c.state[i] == side;
+  grow_over_faces(comm, v, halo, admit, in_region);
   // The cut cells joined to the region through cut cells: the surface layer
   // around it. One of them that also touches the kept side outside the region
   // means the two regions are not separated at this resolution (a leak).
   std::vector<std::uint8_t> in_layer(n, 0);
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!in_region[i]) continue;
-    s.keep[i] = 1;
+  std::vector<std::size_t> around;
+  for (std::size_t i = 0; i < n; ++i) admit[i] = c.state[i] == kCut;
+  for (std::size_t i = v.begin; i < v.end; ++i) {
+    if (!admit[i]) continue;
     around.clear();
     tree.face_neighbours(i, around);
-    for (std::size_t j : around)
-      if (c.state[j] == kCut && !in_layer[j]) {
-        in_layer[j] = 1;
-        stack.push_back(j);
-      }
+    for (std::size_t j : around) in_layer[i] = in_layer[i] || in_region[j];
   }
-  std::sort(stack.begin(), stack.end());  // visit order does not change the set; the leak site is the first cell
-  std::size_t first_leak = n;
-  while (!stack.empty()) {
-    const std::size_t i = stack.back();
-    stack.pop_back();
-    s.keep[i] = 1;
+  grow_over_faces(comm, v, halo, admit, in_layer);
+  for (std::size_t i = 0; i < n; ++i) s.keep[i] = in_region[i] || in_layer[i];
+  std::uint64_t leaks = 0, first_leak = std::numeric_limits<std::uint64_t>::max();
+  for (std::size_t i = v.begin; i < v.end; ++i) {
+    if (!in_layer[i]) continue;
     around.clear();
     tree.face_neighbours(i, around);
     bool touches_other = false;
-    for (std::size_t j : around) {
-      touches_other = touches_other || (c.state[j] == side && !in_region[j]);
-      if (c.state[j] == kCut && !in_layer[j]) {
-        in_layer[j] = 1;
-        stack.push_back(j);
-      }
-    }
+    for (std::size_t j : around) touches_other = touches_other || (c.state[j] == side && !in_region[j]);
     if (touches_other) {
-      ++s.leak_cells;
-      first_leak = std::min(first_leak, i);
+      ++leaks;
+      first_leak = std::min<std::uint64_t>(first_leak, v.first_global + (i - v.begin));
     }
   }
+  s.leak_cells = comm.sum(leaks);
+  first_leak = comm.min(first_leak);
   if (s.leak_cells > 0) {
-    const auto g = tree.anchor(first_leak);
-    const double w = double(tree.edge(first_leak));
-    s.leak_at = world(d, tree.finest_level, g[0] + 0.5 * w, g[1] + 0.5 * w, g[2] + 0.5 * w);
+    std::vector<std::uint64_t> at{0, 0, 0};
+    if (first_leak >= v.first_global && first_leak < v.first_global + (v.end - v.begin)) {
+      const std::size_t i = v.begin + std::size_t(first_leak - v.first_global);
+      const auto a = tree.anchor(i);
+      const double w = double(tree.edge(i));
+      const Vec p = world(d, tree.finest_level, a[0] + 0.5 * w, a[1] + 0.5 * w, a[2] + 0.5 * w);
+      at = {bits_of(p[0]), bits_of(p[1]), bits_of(p[2])};
+    }
+    comm.sum(at);
+    s.leak_at = {double_of(at[0]), double_of(at[1]), double_of(at[2])};
   }
   return s;
 }
@@ -465,9 +485,11 @@ Selection select_region(const LinearOctree& tree, const OctmeshDomain& d, const 
 // found no zone and took FALLBACK.
 // CELL_BOX(c, lo, hi) gives a cell's box, searched voxel by voxel when the
 // projection lands outside the band (cells much larger than voxels).
-template <typename CellBox>
+// NODE_AT(id) gives the position of any node a face uses (on a rank, some
+// belong to ghost leaves).
+template <typename NodeAt, typename CellBox>
 std::uint64_t assign_wall_zones(Mesh& mesh, const SdfFile& file, std::int32_t wall, std::int32_t fallback,
-                                const CellBox& cell_box) {
+                                const NodeAt& node_at, const CellBox& cell_box) {
   const openvdb::FloatGrid& grid = *file.surface;
   const double h = file.voxel_size();
   tbb::enumerable_thread_specific<openvdb::FloatGrid::ConstAccessor> access([&] { return grid.getConstAccessor(); });
@@ -482,7 +504,7 @@ std::uint64_t assign_wall_zones(Mesh& mesh, const SdfFile& file, std::int32_t wa
       openvdb::Vec3d p(0.0);
       const std::uint64_t b = mesh.face_offsets[f], e = mesh.face_offsets[f + 1];
       for (std::uint64_t k = b; k < e; ++k) {
-        const auto& x = mesh.nodes[mesh.face_nodes[k]];
+        const Vec x = node_at(mesh.face_nodes[k]);
         p += openvdb::Vec3d(x[0], x[1], x[2]);
       }
       p /= double(e - b);
@@ -541,7 +563,9 @@ std::uint64_t assign_wall_zones(Mesh& mesh, const SdfFile& file, std::int32_t wa
 
 }  // namespace
 
-int run_octmesh(const OctmeshOptions& o, RunContext& ctx) {
+int run_octmesh(const OctmeshOptions& o, RunContext& ctx) { return run_octmesh(o, ctx, Comm()); }
+
+int run_octmesh(const OctmeshOptions& o, RunContext& ctx, const Comm& comm) {
   log::Stopwatch total_clock;
   if (o.inputs.size() > 1)
     throw UsageError("octmesh meshes one field; give one .vdb (got " + std::to_string(o.inputs.size()) + ")");
@@ -574,12 +598,27 @@ int run_octmesh(const OctmeshOptions& o, RunContext& ctx) {
   if (o.threads > 0)
     thread_limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, o.threads);
   if (o.vtk == "-") throw UsageError("--vtk needs a file name (VTK writes files, not stdout)");
-  AtomicOutput out(o.output, true);
+  if (o.output == "-" && comm.size() > 1)
+    throw UsageError("under mpirun give the mesh a file, -o OUT.lmsh: mpirun relays the ranks' stdout through a "
+                     "terminal, which is no place for binary data");
+  if (!o.vtk.empty() && comm.size() > 1)
+    throw UsageError("--vtk writes the whole mesh from one process; under mpirun leave it out and look at the "
+                     "LMSH file with meshslice, or run octmesh without mpirun");
+  // One output, made by rank 0; the other ranks write into it (MPI-IO).
+  std::unique_ptr<AtomicOutput> out;
+  comm.on_root([&] { out = std::make_unique<AtomicOutput>(o.output, true); });
 
   log::Stopwatch clock;
   auto& r = ctx.report;
   Report seconds, peak_mib;  // per phase: its time, and the peak memory once it is done
-  std::string bytes = read_input_bytes(input);
+  // Under mpirun only rank 0 gets stdin: it reads the field and sends it on.
+  std::string bytes;
+  if (input == "-" && comm.size() > 1) {
+    comm.on_root([&] { bytes = read_input_bytes(input); });
+    bytes = comm.broadcast(bytes);
+  } else {
+    bytes = read_input_bytes(input);
+  }
   Provenance provenance = run_provenance(ctx);
   provenance.add_input(input, bytes);
   r["input"] = {{"path", input}, {"sha256", provenance.inputs.front().sha256}};
@@ -663,26 +702,49 @@ int run_octmesh(const OctmeshOptions& o, RunContext& ctx) {
                           std::to_string(std::uint64_t(o.max_cells)) + "; use a coarser --level or raise the budget");
   }
 
-  std::vector<LevelCodes> seeds(finest + 1);
-  seed_surface(file, d, levels, features, seeds);
-  for (const auto& region : regions) seed_region(region, d, seeds);
-  seconds["seed"] = clock.seconds();
-  peak_mib["seed"] = double(log::peak_rss_bytes()) / (1 << 20);
+  // Phase figures: the time here, and the largest peak memory of any rank.
+  const auto phase_done = [&](const char* name) {
+    seconds[name] = clock.seconds();
+    peak_mib[name] = double(comm.max(log::peak_rss_bytes())) / (1 << 20);
+  };
 
+  std::vector<LevelCodes> seeds(finest + 1);
+  seed_surface(file, d, levels, features, comm, seeds);
+  for (const auto& region : regions) seed_region(region, d, comm, seeds);
+  phase_done("seed");
+
+  // The octree, built over ranges of the Morton curve chosen from the seeds,
+  // then evened out by leaf count.
   clock = log::Stopwatch();
-  const LinearOctree tree = build_balanced_octree(d.brick, std::move(seeds), o.cells_between_levels);
-  seconds["balance"] = clock.seconds();
-  peak_mib["balance"] = double(log::peak_rss_bytes()) / (1 << 20);
-  if (o.max_cells > 0 && double(tree.size()) > o.max_cells)
-    throw ResourceError("the octree has " + std::to_string(tree.size()) + " cells, over --max-cells " +
+  LinearOctree local_tree;
+  if (comm.size() == 1) {
+    local_tree = build_balanced_octree(d.brick, std::move(seeds), o.cells_between_levels);
+  } else {
+    int seeded = 0;
+    for (int l = finest; l > 0 && seeded == 0; --l)
+      if (!seeds[l].empty()) seeded = l;
+    const int global_finest = int(comm.max(std::uint64_t(seeded)));
+    RangeOwners owners(comm, choose_seed_bounds(comm, seeds, global_finest));
+    local_tree = build_balanced_octree(d.brick, std::move(seeds), o.cells_between_levels, &owners);
+  }
+  const std::uint64_t octree_cells = comm.sum(std::uint64_t(local_tree.size()));
+  const int tree_finest = local_tree.finest_level;
+  phase_done("balance");
+  if (o.max_cells > 0 && double(octree_cells) > o.max_cells)
+    throw ResourceError("the octree has " + std::to_string(octree_cells) + " cells, over --max-cells " +
                         std::to_string(std::uint64_t(o.max_cells)) + "; use a coarser --level or raise the budget");
+  clock = log::Stopwatch();
+  repartition(comm, local_tree);
+  const RankView view = make_rank_view(comm, std::move(local_tree));
+  const Halo halo(comm, view);
+  const LinearOctree& tree = view.leaves;
+  phase_done("partition");
 
   clock = log::Stopwatch();
   const Classification classes = classify(tree, d, *file.surface, levels.min_level);
   const std::uint8_t side = o.keep == "solid" ? kSolid : kFluid;
-  const Selection selection = select_region(tree, d, classes, side, o.seed_point);
-  seconds["classify"] = clock.seconds();
-  peak_mib["classify"] = double(log::peak_rss_bytes()) / (1 << 20);
+  const Selection selection = select_region(comm, view, halo, d, classes, side, o.seed_point);
+  phase_done("classify");
   if (selection.leak_cells > 0)
     log::warning("the kept region touches " + std::to_string(selection.leak_cells) +
                  " cut cells that also touch another " + (side == kFluid ? "fluid" : "solid") +
@@ -715,35 +777,84 @@ int run_octmesh(const OctmeshOptions& o, RunContext& ctx) {
   spec.side_zone = side_id;
   spec.interior_zone = interior.id;
   spec.wall_zone = wall_placeholder;
-  Mesh mesh;
+
+  // Numbering: nodes and cells in Morton order, each rank's after the ranks
+  // before it; the ghosts' numbers come from their owners.
+  const std::size_t leaves = tree.size();
+  std::vector<std::uint32_t> masks(leaves, 0);
+  std::vector<std::uint64_t> node_base(leaves, 0);
+  std::vector<std::int64_t> cell_id(leaves, -1);
+  std::uint64_t first_node = 0;
+  std::int64_t first_cell = 0;
+  {
+    const std::vector<std::uint32_t> local_masks = local_node_masks(tree, selection.keep, view.begin, view.end);
+    std::uint64_t local_nodes = 0, local_cells = 0;
+    for (std::size_t i = view.begin; i < view.end; ++i) {
+      masks[i] = local_masks[i - view.begin];
+      node_base[i] = local_nodes;
+      local_nodes += std::uint64_t(__builtin_popcount(masks[i]));
+      if (selection.keep[i]) cell_id[i] = std::int64_t(local_cells++);
+    }
+    first_node = comm.exclusive_sum(local_nodes);
+    first_cell = std::int64_t(comm.exclusive_sum(local_cells));
+    if (comm.sum(local_nodes) >= (std::uint64_t{1} << 32))
+      throw ResourceError("octmesh: more than 2^32 nodes: mesh with fewer cells");
+    for (std::size_t i = view.begin; i < view.end; ++i) {
+      node_base[i] += first_node;
+      if (cell_id[i] >= 0) cell_id[i] += first_cell;
+    }
+  }
+  halo.share(masks);
+  halo.share(node_base);
+  halo.share(cell_id);
+  Mesh mesh;  // this rank's slice: its cells, the faces they make, its leaves' nodes
   std::vector<std::uint32_t> cell_leaf;
-  build_conformal_mesh(tree, selection.keep, spec, mesh, cell_leaf);
-  if (mesh.cell_count() == 0)
+  build_slice_mesh(tree, selection.keep, masks, node_base, cell_id, spec, view.begin, view.end, mesh, cell_leaf);
+  const std::uint64_t cells_total = comm.sum(std::uint64_t(mesh.cell_count()));
+  if (cells_total == 0)
     throw BadInputError(display_name(input) + ": no cell is on the kept (" + o.keep + ") side of the surface");
-  const std::uint64_t zone_misses =
-      assign_wall_zones(mesh, file, wall_placeholder, fallback_wall, [&](std::int64_t cell, Vec& box_lo, Vec& box_hi) {
-        const std::size_t leaf = cell_leaf[std::size_t(cell)];
+  // The view leaf of any cell a face names (owners may be ghosts).
+  std::vector<std::pair<std::int64_t, std::size_t>> ghost_cells;
+  for (std::size_t i = 0; i < leaves; ++i)
+    if (!view.local(i) && cell_id[i] >= 0) ghost_cells.emplace_back(cell_id[i], i);
+  const auto leaf_of_cell = [&](std::int64_t cell) -> std::size_t {
+    if (cell >= first_cell && cell < first_cell + std::int64_t(mesh.cell_count()))
+      return cell_leaf[std::size_t(cell - first_cell)];
+    const auto it = std::lower_bound(ghost_cells.begin(), ghost_cells.end(), std::make_pair(cell, std::size_t(0)));
+    if (it == ghost_cells.end() || it->first != cell) throw InternalError("octmesh: a face names a cell this rank cannot see");
+    return it->second;
+  };
+  const std::uint64_t zone_misses_here = assign_wall_zones(
+      mesh, file, wall_placeholder, fallback_wall,
+      [&](std::uint64_t id) -> Vec {
+        if (id >= first_node && id - first_node < mesh.nodes.size()) return mesh.nodes[id - first_node];
+        return node_position(tree, masks, node_base, spec, id);
+      },
+      [&](std::int64_t cell, Vec& box_lo, Vec& box_hi) {
+        const std::size_t leaf = leaf_of_cell(cell);
         const auto g = tree.anchor(leaf);
         const double w = double(tree.edge(leaf));
         box_lo = world(d, tree.finest_level, double(g[0]), double(g[1]), double(g[2]));
         box_hi = world(d, tree.finest_level, g[0] + w, g[1] + w, g[2] + w);
       });
-  std::vector<std::uint8_t> zone_used(std::size_t(next_id + 2), 0);
-  for (std::int32_t z : mesh.face_zone) zone_used[z] = 1;
+  const std::uint64_t zone_misses = comm.sum(zone_misses_here);
+  // Faces per zone over all ranks: the zone table lists the zones in use.
+  std::vector<std::uint64_t> faces_in_zone(std::size_t(next_id + 2), 0);
+  for (std::int32_t z : mesh.face_zone) ++faces_in_zone[z];
+  comm.sum(faces_in_zone);
   for (const Zone& z : table.zones())
-    if (zone_used[z.id]) mesh.zones.push_back(MeshZone{z.id, ZoneKind::Boundary, z.name, z.bc_type});
+    if (faces_in_zone[z.id]) mesh.zones.push_back(MeshZone{z.id, ZoneKind::Boundary, z.name, z.bc_type});
   mesh.zones.push_back(interior);
   mesh.zones.push_back(cells_zone);
   std::fill(mesh.cell_zone.begin(), mesh.cell_zone.end(), cells_zone.id);
 
-  // Fields, and the figures of the report.
+  // Fields, and the figures of the report (sums over the ranks).
   const std::size_t cells = mesh.cell_count();
   MeshField level_field{"level", FieldLocation::Cell, 1, std::vector<double>(cells)};
   MeshField cut_field{"cut", FieldLocation::Cell, 1, std::vector<double>(cells)};
   MeshField phi_field{"phi", FieldLocation::Cell, 1, std::vector<double>(cells)};
-  std::vector<std::uint64_t> by_level(finest + 1, 0);
-  std::uint64_t cut_cells = 0, hexes = 0;
-  double kept_volume = 0, cut_volume = 0;
+  // Per level: cells, cut cells, hexahedra (three counts each).
+  std::vector<std::uint64_t> by_level(3 * std::size_t(finest + 1), 0);
   for (std::size_t c = 0; c < cells; ++c) {
     const std::size_t leaf = cell_leaf[c];
     const int l = tree.level[leaf];
@@ -751,51 +862,86 @@ int run_octmesh(const OctmeshOptions& o, RunContext& ctx) {
     level_field.values[c] = l;
     cut_field.values[c] = cut ? 1 : 0;
     phi_field.values[c] = classes.phi[leaf];
-    ++by_level[l];
+    ++by_level[3 * l];
+    by_level[3 * l + 1] += cut;
+    by_level[3 * l + 2] += mesh.cell_type[c] == CellType::Hex;
+  }
+  comm.sum(by_level);
+  std::uint64_t cut_cells = 0, hexes = 0;
+  double kept_volume = 0, cut_volume = 0;
+  for (int l = 0; l <= finest; ++l) {
     const double volume = d.cell_edge(0, l) * d.cell_edge(1, l) * d.cell_edge(2, l);
-    (cut ? cut_volume : kept_volume) += volume;
-    cut_cells += cut;
-    hexes += mesh.cell_type[c] == CellType::Hex;
+    cut_cells += by_level[3 * l + 1];
+    hexes += by_level[3 * l + 2];
+    kept_volume += double(by_level[3 * l] - by_level[3 * l + 1]) * volume;
+    cut_volume += double(by_level[3 * l + 1]) * volume;
   }
   mesh.fields = {std::move(level_field), std::move(cut_field), std::move(phi_field)};
   mesh.provenance = provenance.to_json();
-  seconds["mesh"] = clock.seconds();
-  peak_mib["mesh"] = double(log::peak_rss_bytes()) / (1 << 20);
+  std::uint64_t boundary_faces = 0;
+  for (std::int64_t nb : mesh.face_neighbour) boundary_faces += nb < 0;
+  boundary_faces = comm.sum(boundary_faces);
+  const LmshCounts counts{comm.sum(std::uint64_t(mesh.nodes.size())), comm.sum(std::uint64_t(mesh.face_count())),
+                          comm.sum(std::uint64_t(mesh.face_nodes.size())), cells_total};
+  phase_done("mesh");
 
   clock = log::Stopwatch();
-  write_lmsh(mesh, out.stream());
-  out.commit();
-  if (!o.vtk.empty()) write_vtu(mesh, o.vtk);
-  seconds["write"] = clock.seconds();
-  peak_mib["write"] = double(log::peak_rss_bytes()) / (1 << 20);
-
-  std::uint64_t boundary_faces = 0;
-  Report faces_by_zone = Report::object();
-  {
-    std::vector<std::uint64_t> count(std::size_t(next_id + 2), 0);
-    for (std::size_t f = 0; f < mesh.face_count(); ++f) ++count[mesh.face_zone[f]];
-    for (const MeshZone& z : mesh.zones)
-      if (z.kind != ZoneKind::Cell) faces_by_zone[z.name] = count[z.id];
-    for (std::int64_t nb : mesh.face_neighbour) boundary_faces += nb < 0;
+  if (comm.size() == 1) {
+    write_lmsh(mesh, out->stream());
+    out->commit();
+    if (!o.vtk.empty()) write_vtu(mesh, o.vtk);
+  } else {
+    // Every rank writes its slice at its offsets of one file; rank 0 adds the
+    // frame (headers, zones, provenance, checksums joined from the slices').
+    Mesh metadata;
+    metadata.zones = mesh.zones;
+    for (const MeshField& f : mesh.fields) metadata.fields.push_back(MeshField{f.name, f.location, f.components, {}});
+    metadata.provenance = mesh.provenance;
+    const LmshLayout layout(counts, metadata);
+    const LmshSlice slice{&mesh, first_node, comm.exclusive_sum(mesh.face_count()),
+                          comm.exclusive_sum(mesh.face_nodes.size()), std::uint64_t(first_cell)};
+    const std::string path = comm.broadcast(comm.rank() == 0 ? out->temporary_path() : std::string());
+    ParallelFile target(comm, path);
+    const LmshSink sink = [](void* context, std::uint64_t offset, const char* data, std::size_t size) {
+      static_cast<ParallelFile*>(context)->write_at(offset, data, size);
+    };
+    std::vector<std::uint64_t> words;
+    for (const LmshPiece& piece : layout.write_slice(slice, sink, &target))
+      words.insert(words.end(), {piece.offset, piece.length, std::uint64_t(piece.crc)});
+    words = comm.gather_all(words);
+    if (comm.rank() == 0) {
+      std::vector<LmshPiece> pieces;
+      for (std::size_t k = 0; k + 3 <= words.size(); k += 3)
+        pieces.push_back(LmshPiece{words[k], words[k + 1], std::uint32_t(words[k + 2])});
+      layout.write_frame(pieces, sink, &target);
+    }
+    target.close();
+    if (comm.rank() == 0) out->commit();
   }
+  phase_done("write");
+
+  Report faces_by_zone = Report::object();
+  for (const MeshZone& z : mesh.zones)
+    if (z.kind != ZoneKind::Cell) faces_by_zone[z.name] = faces_in_zone[z.id];
+  r["ranks"] = comm.size();
   r["brick"] = {d.brick.nx, d.brick.ny, d.brick.nz};
   r["domain_min"] = {d.lo[0], d.lo[1], d.lo[2]};
   r["domain_max"] = {d.hi[0], d.hi[1], d.hi[2]};
   r["root_extent"] = {d.root_extent[0], d.root_extent[1], d.root_extent[2]};
   r["voxel_size"] = h;
-  r["levels"] = {{"min_surface", levels.min_level}, {"max_surface", levels.max_level}, {"finest", tree.finest_level}};
-  r["octree_cells"] = tree.size();
-  r["cells"] = cells;
-  r["cells_by_type"] = {{"hex", hexes}, {"polyhedron", cells - hexes}};
+  r["levels"] = {{"min_surface", levels.min_level}, {"max_surface", levels.max_level}, {"finest", tree_finest}};
+  r["octree_cells"] = octree_cells;
+  r["cells"] = cells_total;
+  r["cells_by_type"] = {{"hex", hexes}, {"polyhedron", cells_total - hexes}};
   Report per_level = Report::object();
   for (int l = 0; l <= finest; ++l)
-    if (by_level[l]) per_level[std::to_string(l)] = by_level[l];
+    if (by_level[3 * l]) per_level[std::to_string(l)] = by_level[3 * l];
   r["cells_by_level"] = per_level;
   r["cut_cells"] = cut_cells;
-  r["faces"] = mesh.face_count();
+  r["faces"] = counts.faces;
   r["boundary_faces"] = boundary_faces;
   r["faces_by_zone"] = faces_by_zone;
-  r["nodes"] = mesh.nodes.size();
+  r["nodes"] = counts.nodes;
   r["volume"] = {{"uncut", kept_volume}, {"cut", cut_volume},
                  {"domain", (d.hi[0] - d.lo[0]) * (d.hi[1] - d.lo[1]) * (d.hi[2] - d.lo[2])}};
   r["leak_cells"] = selection.leak_cells;
@@ -807,9 +953,10 @@ int run_octmesh(const OctmeshOptions& o, RunContext& ctx) {
   if (zone_misses > 0)
     log::warning(std::to_string(zone_misses) + " wall faces found no zone in the field near them and were given '" +
                  table.find(fallback_wall)->name + "'");
-  log::info(std::to_string(cells) + " cells (" + std::to_string(cut_cells) + " cut), " +
-            std::to_string(mesh.face_count()) + " faces, " + std::to_string(mesh.nodes.size()) + " nodes in " +
-            shown_number(total_clock.seconds()) + " s");
+  log::info(std::to_string(cells_total) + " cells (" + std::to_string(cut_cells) + " cut), " +
+            std::to_string(counts.faces) + " faces, " + std::to_string(counts.nodes) + " nodes in " +
+            shown_number(total_clock.seconds()) + " s" +
+            (comm.size() > 1 ? " on " + std::to_string(comm.size()) + " ranks" : std::string()));
   return 0;
 }
 

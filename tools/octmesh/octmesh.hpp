@@ -18,6 +18,7 @@
 
 #include "formats/zones.hpp"
 #include "libcommon/morton.hpp"
+#include "libcommon/parallel.hpp"
 #include "libcommon/tool.hpp"
 
 namespace lm {
@@ -95,6 +96,10 @@ OctmeshDomain make_domain(const std::array<double, 3>& lo, const std::array<doub
 // within a factor 1.25 of each other, else the count with the best ratio.
 int automatic_roots(const std::array<double, 3>& lo, const std::array<double, 3>& hi);
 
+// One process (all of the octree here), or one rank of COMM under mpirun:
+// every rank runs this with the same options and the output is the same
+// bytes for any number of ranks (tools/octmesh/distributed.hpp).
 int run_octmesh(const OctmeshOptions& options, RunContext& ctx);
+int run_octmesh(const OctmeshOptions& options, RunContext& ctx, const Comm& comm);
 
 }  // namespace lm

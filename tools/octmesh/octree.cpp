@@ -149,7 +149,8 @@ void LinearOctree::face_neighbours(std::size_t i, std::vector<std::size_t>& out)
   }
 }
 
-LinearOctree build_balanced_octree(const Brick& brick, std::vector<LevelCodes> seeds, int grading) {
+LinearOctree build_balanced_octree(const Brick& brick, std::vector<LevelCodes> seeds, int grading,
+                                   OctantOwners* owners) {
   if (grading < 1) throw InternalError("build_balanced_octree: grading must be >= 1");
   int finest = 0;
   for (int l = int(seeds.size()) - 1; l > 0; --l) {
@@ -158,11 +159,16 @@ LinearOctree build_balanced_octree(const Brick& brick, std::vector<LevelCodes> s
       break;
     }
   }
+  if (owners) finest = owners->finest(finest);
   if (finest > max_level_for(brick)) {
     throw InternalError("build_balanced_octree: level " + std::to_string(finest) +
                         " does not fit the 64-bit code on this brick");
   }
   seeds.resize(finest + 1);
+  // Codes whose anchors another rank owns go there; alone, everything stays.
+  const auto route = [&](int level, LevelCodes codes) {
+    return owners ? owners->route(level, finest, std::move(codes)) : codes;
+  };
 
   // internal[l]: the refined octants of level l, sorted.
   std::vector<LevelCodes> internal(finest + 1);
@@ -187,23 +193,31 @@ LinearOctree build_balanced_octree(const Brick& brick, std::vector<LevelCodes> s
       candidates.insert(candidates.end(), part.begin(), part.end());
       LevelCodes().swap(part);
     }
+    candidates = route(l - 1, std::move(candidates));
     sort_unique(candidates);
     internal[l - 1] = std::move(candidates);
   }
 
   // Leaves of level l: children of internal[l-1] that are not internal[l];
   // roots that are not internal[0].
+  // A child belongs to the rank owning its anchor, which may not be its
+  // parent's: those children are sent there and checked against that rank's
+  // refined octants (binary search; they are few, at the range's ends).
   std::vector<std::pair<std::uint64_t, std::uint8_t>> leaves;
   std::size_t expected = 0;
   const std::uint64_t trees = std::uint64_t{brick.nx} * brick.ny * brick.nz;
-  for (int l = 1; l <= finest; ++l) expected += 8 * internal[l - 1].size() - internal[l].size();
-  expected += trees - (finest > 0 ? internal[0].size() : 0);
+  for (int l = 1; l <= finest; ++l) expected += 8 * internal[l - 1].size() - std::min(8 * internal[l - 1].size(), internal[l].size());
+  expected += trees - std::min<std::uint64_t>(trees, finest > 0 ? internal[0].size() : 0);
   reserve_huge(leaves, expected);
+  const auto is_refined = [](const LevelCodes& refined, std::uint64_t c) {
+    return std::binary_search(refined.begin(), refined.end(), c);
+  };
   {
     const LevelCodes none;
     const LevelCodes& refined_roots = finest > 0 ? internal[0] : none;
     std::size_t r = 0;
     for (std::uint64_t t = 0; t < trees; ++t) {
+      if (owners && !owners->owns(0, finest, t)) continue;
       while (r < refined_roots.size() && refined_roots[r] < t) ++r;
       if (r < refined_roots.size() && refined_roots[r] == t) continue;
       leaves.emplace_back(t << (3 * finest), std::uint8_t(0));
@@ -214,14 +228,22 @@ LinearOctree build_balanced_octree(const Brick& brick, std::vector<LevelCodes> s
     const LevelCodes& refined = internal[l];
     const int shift = 3 * (finest - l);
     std::size_t r = 0;
+    LevelCodes elsewhere;
     for (std::uint64_t p : parents) {
       for (std::uint64_t i = 0; i < 8; ++i) {
         const std::uint64_t c = (p << 3) | i;
+        if (owners && !owners->owns(l, finest, c)) {
+          elsewhere.push_back(c);
+          continue;
+        }
         while (r < refined.size() && refined[r] < c) ++r;
         if (r < refined.size() && refined[r] == c) continue;
         leaves.emplace_back(c << shift, std::uint8_t(l));
       }
     }
+    if (owners)
+      for (std::uint64_t c : route(l, std::move(elsewhere)))
+        if (!is_refined(refined, c)) leaves.emplace_back(c << shift, std::uint8_t(l));
     if (l >= 2) LevelCodes().swap(internal[l - 2]);
   }
   internal.clear();

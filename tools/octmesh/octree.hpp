@@ -74,6 +74,51 @@ struct LinearOctree {
   // the next finer level (needs 2:1 balance). Sides on the domain boundary
   // contribute nothing.
   void face_neighbours(std::size_t i, std::vector<std::size_t>& out) const;
+  // Calls VISIT(first, end) for each of leaf I's 26 same-size neighbour
+  // octants inside the domain (faces, edges, corners) with the run of
+  // finest-level codes it covers: an aligned octant is one contiguous run.
+  template <typename Visit>
+  void for_each_neighbour_octant(std::size_t i, Visit&& visit) const;
+};
+
+template <typename Visit>
+void LinearOctree::for_each_neighbour_octant(std::size_t i, Visit&& visit) const {
+  const auto g = anchor(i);
+  const std::uint64_t w = edge(i);
+  const std::uint64_t volume = std::uint64_t{1} << (3 * (finest_level - level[i]));
+  const auto extent = cells_per_axis(brick, finest_level);
+  for (int d = 0; d < 27; ++d) {
+    if (d == 13) continue;  // the leaf itself
+    const int off[3] = {d % 3 - 1, (d / 3) % 3 - 1, d / 9 - 1};
+    std::uint64_t n[3];
+    bool inside = true;
+    for (int a = 0; a < 3; ++a) {
+      if (off[a] < 0 && g[a] < w) inside = false;
+      if (off[a] > 0 && g[a] + w >= extent[a]) inside = false;
+      n[a] = off[a] < 0 ? g[a] - w : g[a] + std::uint64_t(off[a]) * w;
+    }
+    if (!inside) continue;
+    const std::uint64_t first = encode_code(brick, finest_level, n[0], n[1], n[2]);
+    visit(first, first + volume);
+  }
+}
+
+// Where octants live when several ranks build one octree (the MPI path,
+// tools/octmesh/distributed.hpp). Every octant belongs to the rank whose range
+// of finest-level codes holds its anchor; the build asks the owners to move
+// codes to their ranks level by level. Without one (nullptr), this process
+// owns everything.
+class OctantOwners {
+ public:
+  virtual ~OctantOwners() = default;
+  // The finest level over all ranks, given this rank's.
+  virtual int finest(int local_finest) = 0;
+  // Moves every code of LEVEL in CODES to the rank that owns its anchor and
+  // returns the codes all ranks sent here (any order, duplicates possible).
+  // Collective.
+  virtual LevelCodes route(int level, int finest, LevelCodes codes) = 0;
+  // Whether this rank owns the octant CODE of LEVEL.
+  virtual bool owns(int level, int finest, std::uint64_t code) const = 0;
 };
 
 // Builds the balanced octree that contains every seed as a leaf or a refined
@@ -83,6 +128,10 @@ struct LinearOctree {
 // level is the highest level with a seed (0 when there is none: the roots).
 // Deterministic: the result depends only on the set of seeds, never on the
 // number of threads. Throws InternalError if seeds.size() - 1 > max_level_for().
-LinearOctree build_balanced_octree(const Brick& brick, std::vector<LevelCodes> seeds, int grading);
+// With OWNERS, each rank passes its share of the seeds (any split) and gets
+// the leaves it owns: together, in rank order, the same octree — whatever
+// the number of ranks.
+LinearOctree build_balanced_octree(const Brick& brick, std::vector<LevelCodes> seeds, int grading,
+                                   OctantOwners* owners = nullptr);
 
 }  // namespace lm

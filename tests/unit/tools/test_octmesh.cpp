@@ -29,6 +29,14 @@ using U64 = std::uint64_t;
 using Octant = std::tuple<int, U64, U64, U64>;  // level, global anchor in level units
 
 // Random seeds on BRICK with levels up to MAX_LEVEL.
+// Per leaf 1, except about one in DROP_ONE_IN at random.
+std::vector<std::uint8_t> random_keep(std::size_t leaves, unsigned drop_one_in, unsigned seed) {
+  std::vector<std::uint8_t> keep(leaves, 1);
+  std::mt19937 rng(seed);
+  for (auto& k : keep) k = rng() % drop_one_in != 0;
+  return keep;
+}
+
 std::vector<LevelCodes> random_seeds(const Brick& brick, int max_level, int count, unsigned seed) {
   std::mt19937 rng(seed);
   std::vector<LevelCodes> seeds(max_level + 1);
@@ -266,6 +274,50 @@ TEST(ConformalMesh, EveryCellClosedAndTheBoundaryWatertight) {
   }
 }
 
+// A rank finds the position of a node some ghost owns from the masks and
+// first ids alone; it must be the very double the owner writes.
+TEST(ConformalSlices, NodePositionsFromMasksAreTheMeshNodes) {
+  const Brick brick{2, 1, 1};
+  const LinearOctree tree = build_balanced_octree(brick, random_seeds(brick, 5, 20, 3), 1);
+  const std::vector<std::uint8_t> keep = random_keep(tree.size(), 3, 8);
+  ConformalMeshSpec spec;
+  spec.origin = {-1, 0.5, 2};
+  spec.root_extent = {0.7, 1.3, 0.9};
+  const std::vector<std::uint32_t> masks = local_node_masks(tree, keep, 0, tree.size());
+  std::vector<std::uint64_t> base(tree.size());
+  std::uint64_t nodes = 0;
+  std::vector<std::int64_t> cell(tree.size(), -1);
+  std::int64_t cells = 0;
+  for (std::size_t i = 0; i < tree.size(); ++i) {
+    base[i] = nodes;
+    nodes += std::uint64_t(__builtin_popcount(masks[i]));
+    if (keep[i]) cell[i] = cells++;
+  }
+  Mesh mesh;
+  std::vector<std::uint32_t> cell_leaf;
+  build_slice_mesh(tree, keep, masks, base, cell, spec, 0, tree.size(), mesh, cell_leaf);
+  ASSERT_EQ(mesh.nodes.size(), nodes);
+  for (std::uint64_t id = 0; id < nodes; ++id) ASSERT_EQ(node_position(tree, masks, base, spec, id), mesh.nodes[id]) << id;
+  EXPECT_THROW(node_position(tree, masks, base, spec, nodes), InternalError);
+}
+
+// Looking only around the leaves at a range's edge finds the same ghosts.
+TEST(ConformalSlices, GhostsFromTheEdgeLeavesAreAllTheGhosts) {
+  const Brick brick{1, 2, 1};
+  const LinearOctree tree = build_balanced_octree(brick, random_seeds(brick, 6, 25, 5), 1);
+  const std::size_t begin = tree.size() / 3, end = 2 * tree.size() / 3;
+  const auto all = touching_leaves(tree, begin, end);
+  // The leaves of the range that touch one outside it.
+  std::vector<std::size_t> edge;
+  for (std::size_t i = begin; i < end; ++i) {
+    const auto mine = touching_leaves(tree, i, i + 1);
+    if (std::any_of(mine.begin(), mine.end(), [&](std::size_t j) { return j < begin || j >= end; })) edge.push_back(i);
+  }
+  EXPECT_LT(edge.size(), end - begin);
+  EXPECT_EQ(touching_leaves(tree, begin, end, edge), all);
+  EXPECT_FALSE(all.empty());
+}
+
 // The parallel path without MPI: the leaves cut into P contiguous ranges, each
 // "rank" sees its range and the ghosts that touch it, computes its masks,
 // gets the others' (as an exchange would bring them), builds its slice; the
@@ -273,9 +325,7 @@ TEST(ConformalMesh, EveryCellClosedAndTheBoundaryWatertight) {
 TEST(ConformalSlices, RankSlicesGiveTheBytesOfTheWholeMesh) {
   const Brick brick{2, 1, 2};
   const LinearOctree tree = build_balanced_octree(brick, random_seeds(brick, 6, 30, 9), 1);
-  std::vector<std::uint8_t> keep(tree.size(), 1);
-  std::mt19937 rng(4);
-  for (auto& k : keep) k = rng() % 4 != 0;
+  const std::vector<std::uint8_t> keep = random_keep(tree.size(), 4, 4);
   ConformalMeshSpec spec;
   spec.origin = {0.5, -1, 2};
   spec.root_extent = {1, 1.25, 0.75};
