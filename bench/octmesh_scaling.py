@@ -3,8 +3,9 @@
 
 The same mesh (byte for byte: the tests check it) is made three ways in one
 run, on the shipped blade: one process with one thread; `mpirun -np 2` with
-one thread per rank; one process with two threads. Speed-up = wall time of
-the first over the others. The field is made once by stl2sdf (untimed). On
+one thread per rank; one process with two threads. Speed-up = time of the
+first over the others, both for the wall time of the whole command (with
+mpirun's start-up, about half a second) and for octmesh's own time. The field is made once by stl2sdf (untimed). On
 this 2-core machine two ranks are the most that do not oversubscribe.
 
     /usr/bin/python3 bench/octmesh_scaling.py --bin build/bin [--levels 6,7] [--repeats 3]
@@ -43,11 +44,11 @@ def main():
                 ("1 rank, 2 threads", [], 2)]
     print("octmesh on the blade (%d triangles, field %d voxels across), median of %d\n"
           % (triangles, args.resolution, args.repeats))
-    print("| level | cells | setting | wall s | speed-up | seconds: seed / balance / partition / classify / mesh / write |"
-          " peak MiB (largest rank) |")
-    print("|---|---|---|---|---|---|---|")
+    print("| level | cells | setting | wall s (with mpirun's start) | speed-up | octmesh's own s | speed-up |"
+          " seconds: read / seed / balance / partition / classify / mesh / write | peak MiB (largest rank) |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for level in [int(x) for x in args.levels.split(",")]:
-        base = None
+        base = base_own = None
         for name, launcher, threads in settings:
             runs = []
             for _ in range(args.repeats):
@@ -59,12 +60,16 @@ def main():
                 runs.append((wall, json.load(open(report))))
                 os.remove(mesh)
             wall = statistics.median(w for w, _ in runs)
+            own = statistics.median(r["seconds"] for _, r in runs)
             r = runs[-1][1]
             base = base or wall
+            base_own = base_own or own
             p = r["phase_seconds"]
-            phases = " / ".join("%.2f" % p.get(k, 0) for k in ["seed", "balance", "partition", "classify", "mesh", "write"])
-            print("| %d | %d | %s | %.2f | %.2f | %s | %.0f |" % (level, r["cells"], name, wall, base / wall, phases,
-                                                                max(r["phase_peak_mib"].values())))
+            phases = " / ".join("%.2f" % p.get(k, 0)
+                                for k in ["read", "seed", "balance", "partition", "classify", "mesh", "write"])
+            print("| %d | %d | %s | %.2f | %.2f | %.2f | %.2f | %s | %.0f |"
+                  % (level, r["cells"], name, wall, base / wall, own, base_own / own, phases,
+                     max(r["phase_peak_mib"].values())))
 
 
 if __name__ == "__main__":

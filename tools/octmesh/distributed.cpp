@@ -71,11 +71,21 @@ bool RangeOwners::owns(int level, int finest, U64 code) const {
 
 LevelCodes RangeOwners::route(int level, int finest, LevelCodes codes) {
   if (comm_.size() == 1) return codes;
+  // Most codes stay: only the others travel.
   std::vector<std::vector<U64>> out(static_cast<std::size_t>(comm_.size()));
-  const int shift = 3 * (finest - level);
-  for (U64 c : codes) out[std::size_t(owner_of(c << shift))].push_back(c);
-  LevelCodes().swap(codes);
-  return comm_.exchange(out);
+  const int shift = 3 * (finest - level), me = comm_.rank();
+  std::size_t kept = 0;
+  for (U64 c : codes) {
+    const int r = owner_of(c << shift);
+    if (r == me)
+      codes[kept++] = c;
+    else
+      out[std::size_t(r)].push_back(c);
+  }
+  codes.resize(kept);
+  const std::vector<U64> in = comm_.exchange(out);
+  codes.insert(codes.end(), in.begin(), in.end());
+  return codes;
 }
 
 void repartition(const Comm& comm, LinearOctree& local) {
