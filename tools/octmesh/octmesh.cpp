@@ -838,6 +838,10 @@ int run_octmesh(const OctmeshOptions& o, RunContext& ctx, const Comm& comm) {
         box_hi = world(d, tree.finest_level, g[0] + w, g[1] + w, g[2] + w);
       });
   const std::uint64_t zone_misses = comm.sum(zone_misses_here);
+  // The numbering is in the faces now; its arrays go before the fields come.
+  std::vector<std::uint32_t>().swap(masks);
+  std::vector<std::uint64_t>().swap(node_base);
+  std::vector<std::int64_t>().swap(cell_id);
   // Faces per zone over all ranks: the zone table lists the zones in use.
   std::vector<std::uint64_t> faces_in_zone(std::size_t(next_id + 2), 0);
   for (std::int32_t z : mesh.face_zone) ++faces_in_zone[z];
