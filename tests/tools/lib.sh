@@ -46,3 +46,19 @@ finish() {
   [ "$checks" -gt 0 ] || { echo "no checks ran"; exit 1; }
   [ "$failures" -eq 0 ]
 }
+
+# foam_check MSH DIR: OpenFOAM's fluent3DMeshToFoam and checkMesh on MSH in a
+# fresh case DIR (pipelines/foam_check.sh); logs DIR/convert.log, DIR/check.log.
+# Returns the converter's success (the verdict is in check.log).
+foam_check() {
+  local rc=0
+  "$LM_SOURCE/pipelines/foam_check.sh" "$1" "$2" > /dev/null 2>&1 || rc=$?
+  [ "$rc" -ne 2 ]
+}
+
+# foam_number DIR NAME: the number checkMesh printed after "NAME:" or "NAME =".
+foam_number() {
+  local x
+  x=$(sed -n "s/.*$2 *[:=] *\([-0-9.eE+]*\).*/\1/p" "$1/check.log" | head -1)
+  echo "${x%.}"  # checkMesh ends sentences with a full stop right after the number
+}
