@@ -12,6 +12,10 @@
 
 #include "libcommon/errors.hpp"
 
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
+
 namespace lm {
 namespace {
 
@@ -61,11 +65,59 @@ std::string to_hex(const std::array<std::uint8_t, 32>& digest) {
   throw BadInputError(path + ": cannot read: " + std::strerror(error_number) + "; check the path");
 }
 
+#if defined(__x86_64__)
+// The same compression with the x86 SHA extensions (Intel's SHA-NI: two rounds
+// per instruction), about ten times the speed of the portable code; the
+// provenance digest of every input is on each tool's critical path. The
+// instructions keep the state as the word pairs ABEF and CDGH; the schedule
+// is W[4j..4j+3] = msg2(msg1(W[4j-16..], W[4j-12..]) + W[4j-7..4j-4], W[4j-4..]).
+__attribute__((target("sha,sse4.1"))) void compress_sha_ni(std::uint32_t* state, const std::uint8_t* block) {
+  const __m128i byte_swap = _mm_set_epi64x(0x0c0d0e0f08090a0bULL, 0x0405060700010203ULL);
+  __m128i dcba = _mm_loadu_si128(reinterpret_cast<const __m128i*>(state));
+  __m128i hgfe = _mm_loadu_si128(reinterpret_cast<const __m128i*>(state + 4));
+  dcba = _mm_shuffle_epi32(dcba, 0xB1);                // CDAB
+  hgfe = _mm_shuffle_epi32(hgfe, 0x1B);                // EFGH
+  __m128i abef = _mm_alignr_epi8(dcba, hgfe, 8);       // ABEF
+  __m128i cdgh = _mm_blend_epi16(hgfe, dcba, 0xF0);    // CDGH
+  const __m128i abef_start = abef, cdgh_start = cdgh;
+  __m128i w[16];
+  for (int j = 0; j < 16; ++j) {
+    if (j < 4) {
+      w[j] = _mm_shuffle_epi8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(block + 16 * j)), byte_swap);
+    } else {
+      const __m128i partial = _mm_add_epi32(_mm_sha256msg1_epu32(w[j - 4], w[j - 3]), _mm_alignr_epi8(w[j - 1], w[j - 2], 4));
+      w[j] = _mm_sha256msg2_epu32(partial, w[j - 1]);
+    }
+    __m128i k = _mm_add_epi32(w[j], _mm_loadu_si128(reinterpret_cast<const __m128i*>(kRoundConstants + 4 * j)));
+    cdgh = _mm_sha256rnds2_epu32(cdgh, abef, k);
+    k = _mm_shuffle_epi32(k, 0x0E);
+    abef = _mm_sha256rnds2_epu32(abef, cdgh, k);
+  }
+  abef = _mm_add_epi32(abef, abef_start);
+  cdgh = _mm_add_epi32(cdgh, cdgh_start);
+  const __m128i feba = _mm_shuffle_epi32(abef, 0x1B);
+  const __m128i dchg = _mm_shuffle_epi32(cdgh, 0xB1);
+  _mm_storeu_si128(reinterpret_cast<__m128i*>(state), _mm_blend_epi16(feba, dchg, 0xF0));      // DCBA
+  _mm_storeu_si128(reinterpret_cast<__m128i*>(state + 4), _mm_alignr_epi8(dchg, feba, 8));     // HGFE
+}
+
+bool has_sha_ni() {
+  static const bool yes = __builtin_cpu_supports("sha") && __builtin_cpu_supports("sse4.1");
+  return yes;
+}
+#endif
+
 }  // namespace
 
 Sha256::Sha256() : state_(kInitialState), buffer_{} {}
 
 void Sha256::compress(const std::uint8_t* block) {
+#if defined(__x86_64__)
+  if (has_sha_ni()) {
+    compress_sha_ni(state_.data(), block);
+    return;
+  }
+#endif
   // Message schedule (6.2.2 step 1), expanded in full: 256 bytes on the stack
   // is cheaper than the index juggling of a rolling 16-word window.
   std::uint32_t w[64];

@@ -93,6 +93,15 @@ TEST(Sha256, FinishReturnsBytesOfHex) {
   EXPECT_EQ(digest[31], 0xad);
 }
 
+// A megabyte of patterned bytes against Python's hashlib: the many-block path
+// (the SHA extensions where the processor has them) over varied data.
+TEST(Sha256, MegabyteMatchesAnIndependentDigest) {
+  std::vector<unsigned char> bytes((std::size_t{1} << 20) + 17);
+  for (std::size_t i = 0; i < bytes.size(); ++i) bytes[i] = static_cast<unsigned char>((i * 2654435761ULL) >> 13);
+  EXPECT_EQ(lm::sha256_hex(bytes.data(), bytes.size()),
+            "02e2aa4c07dfabb9c1364aa3130cc3a1c07fcae0af64c5dd4c015113e38cd30f");
+}
+
 TEST(Sha256, StreamingEqualsOneShotForRandomSplits) {
   std::mt19937_64 rng(20240601);
   for (int trial = 0; trial < 200; ++trial) {
