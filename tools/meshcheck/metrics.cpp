@@ -1,0 +1,471 @@
+// metrics.cpp — the formulas of ../shared/docs/METRICS.md; see metrics.hpp.
+//
+// The OpenFOAM parts are written operation by operation as v1912 evaluates
+// them (its vector operators: a&b = ax*bx + ay*by + az*bz left to right,
+// s*v and v/s component-wise, mag = sqrt(a&a)), because checkMesh's maxima
+// and sums are what the results are compared with, and reordering a sum or
+// turning (1/3)*x/y into x/(3y) moves the last bits.
+#include "tools/meshcheck/metrics.hpp"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <utility>
+
+namespace lm {
+namespace {
+
+using V3 = std::array<double, 3>;
+
+constexpr double kPi = 3.14159265358979323846;  // OpenFOAM constant::mathematical::pi
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kVGreat = 1e300;
+
+inline V3 add(const V3& a, const V3& b) { return {a[0] + b[0], a[1] + b[1], a[2] + b[2]}; }
+inline V3 sub(const V3& a, const V3& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
+inline V3 mul(double s, const V3& a) { return {s * a[0], s * a[1], s * a[2]}; }
+inline V3 div(const V3& a, double s) { return {a[0] / s, a[1] / s, a[2] / s}; }
+inline void add_to(V3& a, const V3& b) { a[0] += b[0]; a[1] += b[1]; a[2] += b[2]; }
+inline double dot(const V3& a, const V3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+inline V3 cross(const V3& a, const V3& b) {
+  return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
+}
+inline double mag(const V3& a) { return std::sqrt(dot(a, a)); }
+// OpenFOAM's radToDeg: rad*180/pi in that order.
+inline double rad_to_deg(double rad) { return rad * 180.0 / kPi; }
+
+// Fixed blocks; every element is computed by exactly one task, so the split
+// (and the thread count) cannot change a result.
+template <class Body>
+void for_blocks(std::size_t n, std::size_t grain, const Body& body) {
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, grain),
+                    [&](const tbb::blocked_range<std::size_t>& r) { body(r.begin(), r.end()); },
+                    tbb::simple_partitioner());
+}
+constexpr std::size_t kFaceGrain = 4096, kCellGrain = 2048;
+
+// A cell's faces in OpenFOAM's accumulation order: those it owns in face
+// order, then those it neighbours in face order (the two global loops of
+// primitiveMeshCellCentresAndVols.C and cellClosedness, seen from one cell).
+struct CellFaces {
+  std::vector<std::size_t> offsets, faces;
+};
+
+CellFaces build_cell_faces(const Mesh& mesh) {
+  const std::size_t nc = mesh.cell_count(), nf = mesh.face_count();
+  CellFaces cf;
+  cf.offsets.assign(nc + 1, 0);
+  for (std::size_t f = 0; f < nf; ++f) {
+    ++cf.offsets[std::size_t(mesh.face_owner[f]) + 1];
+    if (mesh.face_neighbour[f] >= 0) ++cf.offsets[std::size_t(mesh.face_neighbour[f]) + 1];
+  }
+  for (std::size_t c = 0; c < nc; ++c) cf.offsets[c + 1] += cf.offsets[c];
+  cf.faces.resize(cf.offsets[nc]);
+  std::vector<std::size_t> next(cf.offsets.begin(), cf.offsets.end() - 1);
+  for (std::size_t f = 0; f < nf; ++f) cf.faces[next[std::size_t(mesh.face_owner[f])]++] = f;
+  for (std::size_t f = 0; f < nf; ++f)
+    if (mesh.face_neighbour[f] >= 0) cf.faces[next[std::size_t(mesh.face_neighbour[f])]++] = f;
+  return cf;
+}
+
+inline const V3& node(const Mesh& mesh, std::size_t k) { return mesh.nodes[mesh.face_nodes[k]]; }
+
+// v1912 face::centre() and face::areaNormal(), which pyramid::mag uses for the
+// face-pyramid check. They differ from primitiveMeshFaceCentresAndAreas in the
+// cross product's arguments, the weights' threshold and the final division.
+void foam_face_centre_and_normal(const Mesh& mesh, std::size_t f, V3& centre, V3& normal) {
+  const std::size_t b = mesh.face_offsets[f], e = mesh.face_offsets[f + 1], n = e - b;
+  if (n == 3) {
+    const V3 &p0 = node(mesh, b), &p1 = node(mesh, b + 1), &p2 = node(mesh, b + 2);
+    centre = mul(1.0 / 3.0, add(add(p0, p1), p2));
+    normal = mul(0.5, cross(sub(p1, p0), sub(p2, p0)));
+    return;
+  }
+  V3 cp{0, 0, 0};
+  for (std::size_t k = b; k < e; ++k) add_to(cp, node(mesh, k));
+  cp = div(cp, double(n));
+  double sum_a = 0;
+  V3 sum_ac{0, 0, 0}, nrm{0, 0, 0};
+  for (std::size_t k = b; k < e; ++k) {
+    const V3& p = node(mesh, k);
+    const V3& q = node(mesh, k + 1 < e ? k + 1 : b);
+    const V3 ttc = add(add(p, q), cp);
+    const double ta = mag(cross(sub(p, cp), sub(q, cp)));
+    sum_a += ta;
+    add_to(sum_ac, mul(ta, ttc));
+    add_to(nrm, mul(0.5, cross(sub(q, p), sub(cp, p))));
+  }
+  centre = sum_a > kFoamVSmall ? div(sum_ac, 3.0 * sum_a) : cp;
+  normal = nrm;
+}
+
+// primitiveMeshTools::faceSkewness (internal) and boundaryFaceSkewness: they
+// differ only in d and in the floor of fd.
+double skewness_of(const Mesh& mesh, std::size_t f, const V3& fc, const V3& area, const V3& cpf,
+                   const V3& d, double fd_factor) {
+  const V3 sv = sub(cpf, mul(dot(area, cpf) / (dot(area, d) + kFoamRootVSmall), d));
+  const V3 sv_hat = div(sv, mag(sv) + kFoamRootVSmall);
+  double fd = fd_factor * mag(d) + kFoamRootVSmall;
+  for (std::size_t k = mesh.face_offsets[f]; k < mesh.face_offsets[f + 1]; ++k)
+    fd = std::max(fd, std::abs(dot(sv_hat, sub(node(mesh, k), fc))));
+  return mag(sv) / fd;
+}
+
+// The interior corner angles of face F, degrees, into ANGLES.
+void corner_angles(const Mesh& mesh, std::size_t f, std::vector<double>& angles) {
+  const std::size_t b = mesh.face_offsets[f], e = mesh.face_offsets[f + 1], n = e - b;
+  angles.clear();
+  for (std::size_t i = 0; i < n; ++i) {
+    const V3& p = node(mesh, b + i);
+    const V3 to_prev = sub(node(mesh, b + (i + n - 1) % n), p);
+    const V3 to_next = sub(node(mesh, b + (i + 1) % n), p);
+    // atan2 keeps its accuracy near 0° and 180°, where acos of a cosine loses it.
+    angles.push_back(rad_to_deg(std::atan2(mag(cross(to_prev, to_next)), dot(to_prev, to_next))));
+  }
+}
+
+// (8√3/27) R³ for the tetrahedron A B C D; +inf when it has no finite circumsphere.
+double equilateral_tet_volume(const V3& a, const V3& b, const V3& c, const V3& d) {
+  const V3 u = sub(b, a), v = sub(c, a), w = sub(d, a);
+  const double den = 2.0 * dot(u, cross(v, w));
+  if (den == 0) return std::numeric_limits<double>::infinity();
+  const V3 num = add(add(mul(dot(u, u), cross(v, w)), mul(dot(v, v), cross(w, u))),
+                     mul(dot(w, w), cross(u, v)));
+  const double r = mag(num) / std::abs(den);
+  return 8.0 * std::sqrt(3.0) / 27.0 * r * r * r;
+}
+
+CellGeometry cell_geometry_from(const Mesh& mesh, const FaceGeometry& fg, const CellFaces& cf) {
+  const std::size_t nc = mesh.cell_count();
+  CellGeometry cg;
+  cg.centre.resize(nc);
+  cg.volume.resize(nc);
+  for_blocks(nc, kCellGrain, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t c = begin; c < end; ++c) {
+      const std::size_t b = cf.offsets[c], e = cf.offsets[c + 1];
+      V3 est{0, 0, 0};
+      for (std::size_t i = b; i < e; ++i) add_to(est, fg.centre[cf.faces[i]]);
+      est = div(est, double(e - b));
+      double sum3v = 0;
+      V3 sum_vc{0, 0, 0};
+      for (std::size_t i = b; i < e; ++i) {
+        const std::size_t f = cf.faces[i];
+        const V3& fc = fg.centre[f];
+        // Owner and neighbour written as v1912 writes them, not as ±one formula.
+        const double pyr3 = std::size_t(mesh.face_owner[f]) == c ? dot(fg.area[f], sub(fc, est))
+                                                                  : dot(fg.area[f], sub(est, fc));
+        const V3 pc = add(mul(3.0 / 4.0, fc), mul(1.0 / 4.0, est));
+        add_to(sum_vc, mul(pyr3, pc));
+        sum3v += pyr3;
+      }
+      cg.centre[c] = std::abs(sum3v) > kFoamVSmall ? div(sum_vc, sum3v) : est;
+      cg.volume[c] = sum3v * (1.0 / 3.0);
+    }
+  });
+  return cg;
+}
+
+}  // namespace
+
+FaceGeometry face_geometry(const Mesh& mesh) {
+  const std::size_t nf = mesh.face_count();
+  FaceGeometry fg;
+  fg.centre.resize(nf);
+  fg.area.resize(nf);
+  for_blocks(nf, kFaceGrain, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t f = begin; f < end; ++f) {
+      const std::size_t b = mesh.face_offsets[f], e = mesh.face_offsets[f + 1], n = e - b;
+      if (n == 3) {
+        const V3 &p0 = node(mesh, b), &p1 = node(mesh, b + 1), &p2 = node(mesh, b + 2);
+        fg.centre[f] = mul(1.0 / 3.0, add(add(p0, p1), p2));
+        fg.area[f] = mul(0.5, cross(sub(p1, p0), sub(p2, p0)));
+        continue;
+      }
+      V3 xm = node(mesh, b);
+      for (std::size_t k = b + 1; k < e; ++k) add_to(xm, node(mesh, k));
+      xm = div(xm, double(n));
+      V3 sum_n{0, 0, 0}, sum_ac{0, 0, 0};
+      double sum_a = 0;
+      for (std::size_t k = b; k < e; ++k) {
+        const V3& p = node(mesh, k);
+        const V3& q = node(mesh, k + 1 < e ? k + 1 : b);
+        const V3 c = add(add(p, q), xm);
+        const V3 t = cross(sub(q, p), sub(xm, p));
+        const double a = mag(t);
+        add_to(sum_n, t);
+        sum_a += a;
+        add_to(sum_ac, mul(a, c));
+      }
+      if (sum_a < kFoamRootVSmall) {
+        fg.centre[f] = xm;
+        fg.area[f] = {0, 0, 0};
+      } else {
+        fg.centre[f] = div(mul(1.0 / 3.0, sum_ac), sum_a);
+        fg.area[f] = mul(0.5, sum_n);
+      }
+    }
+  });
+  return fg;
+}
+
+CellGeometry cell_geometry(const Mesh& mesh, const FaceGeometry& faces) {
+  return cell_geometry_from(mesh, faces, build_cell_faces(mesh));
+}
+
+QualityMetrics compute_quality(const Mesh& mesh) {
+  const std::size_t nf = mesh.face_count(), nc = mesh.cell_count();
+  FaceGeometry fg = face_geometry(mesh);
+  const CellFaces cf = build_cell_faces(mesh);
+  CellGeometry cg = cell_geometry_from(mesh, fg, cf);
+
+  QualityMetrics q;
+  q.face_area.resize(nf);
+  q.face_orthogonality.resize(nf);
+  q.non_orthogonality_deg.resize(nf);
+  q.skewness.resize(nf);
+  q.flatness.resize(nf);
+  q.owner_pyramid_volume.resize(nf);
+  q.neighbour_pyramid_volume.resize(nf);
+  q.pyramid_errors.resize(nf);
+  q.volume_ratio.resize(nf);
+
+  for_blocks(nf, kFaceGrain, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t f = begin; f < end; ++f) {
+      const V3& fc = fg.centre[f];
+      const V3& area = fg.area[f];
+      const std::size_t own = std::size_t(mesh.face_owner[f]);
+      const bool internal = mesh.face_neighbour[f] >= 0;
+      const std::size_t nei = internal ? std::size_t(mesh.face_neighbour[f]) : 0;
+      const V3& co = cg.centre[own];
+      const double mag_area = mag(area);
+      q.face_area[f] = mag_area;
+
+      // §2.1 (primitiveMeshTools::faceOrthogonality).
+      if (internal) {
+        const V3 d = sub(cg.centre[nei], co);
+        const double cosine = dot(d, area) / (mag(d) * mag_area + kFoamRootVSmall);
+        q.face_orthogonality[f] = cosine;
+        q.non_orthogonality_deg[f] = rad_to_deg(std::acos(std::min(1.0, std::max(-1.0, cosine))));
+      } else {
+        q.face_orthogonality[f] = 1;
+        q.non_orthogonality_deg[f] = 0;
+      }
+
+      // §2.2.
+      const V3 cpf = sub(fc, co);
+      if (internal) {
+        q.skewness[f] = skewness_of(mesh, f, fc, area, cpf, sub(cg.centre[nei], co), 0.2);
+      } else {
+        // normalised(): zero for a vector shorter than ROOTVSMALL.
+        const V3 nhat = mag_area < kFoamRootVSmall ? V3{0, 0, 0} : div(area, mag_area);
+        const double along = dot(nhat, cpf);
+        const V3 d{nhat[0] * along, nhat[1] * along, nhat[2] * along};  // n̂*(n̂&Cpf)
+        q.skewness[f] = skewness_of(mesh, f, fc, area, cpf, d, 0.4);
+      }
+
+      // §2.8.
+      const std::size_t b = mesh.face_offsets[f], e = mesh.face_offsets[f + 1];
+      double flat = 1;
+      if (e - b > 3 && mag_area > kFoamRootVSmall) {
+        double sum_a = 0;
+        for (std::size_t k = b; k < e; ++k) {
+          const V3& p = node(mesh, k);
+          const V3& nx = node(mesh, k + 1 < e ? k + 1 : b);
+          sum_a += mag(mul(0.5, cross(sub(nx, p), sub(fc, p))));
+        }
+        flat = mag_area / (sum_a + kFoamRootVSmall);
+      }
+      q.flatness[f] = flat;
+
+      // §2.5 (primitiveMeshTools::facePyramidVolume, checkFacePyramids with -SMALL).
+      V3 pc, pn;
+      foam_face_centre_and_normal(mesh, f, pc, pn);
+      const double vo = -((1.0 / 3.0) * dot(pn, sub(co, pc)));
+      q.owner_pyramid_volume[f] = vo;
+      std::uint8_t bad = vo < -kFoamSmall;
+      if (internal) {
+        const double vn = (1.0 / 3.0) * dot(pn, sub(cg.centre[nei], pc));
+        q.neighbour_pyramid_volume[f] = vn;
+        bad += vn < -kFoamSmall;
+      } else {
+        q.neighbour_pyramid_volume[f] = kNaN;
+      }
+      q.pyramid_errors[f] = bad;
+
+      // §2.11 (polyMeshTools::volRatio).
+      if (internal) {
+        const double vo_cell = cg.volume[own], vn_cell = cg.volume[nei];
+        q.volume_ratio[f] = std::min(vo_cell, vn_cell) / (std::max(vo_cell, vn_cell) + kFoamVSmall);
+      } else {
+        q.volume_ratio[f] = 1;
+      }
+    }
+  });
+
+  q.openness.resize(nc);
+  q.aspect_ratio.resize(nc);
+  q.cell_non_orthogonality_deg.resize(nc);
+  q.cell_skewness.resize(nc);
+  q.cell_volume_ratio.resize(nc);
+  q.fluent_orthogonal_quality.resize(nc);
+  q.fluent_equiangle_skewness.resize(nc);
+  q.fluent_equivolume_skewness.resize(nc);
+  q.fluent_aspect_ratio.resize(nc);
+
+  for_blocks(nc, kCellGrain, [&](std::size_t begin, std::size_t end) {
+    std::vector<std::uint32_t> cell_nodes;
+    std::vector<double> angles;
+    for (std::size_t c = begin; c < end; ++c) {
+      const std::size_t b = cf.offsets[c], e = cf.offsets[c + 1];
+      const V3& cc = cg.centre[c];
+
+      // §2.3 / §2.4 (primitiveMeshTools::cellClosedness), 3-D.
+      V3 sum_closed{0, 0, 0}, sum_mag{0, 0, 0};
+      double max_non_orth = 0, max_skew = 0, min_ratio = 1;
+      for (std::size_t i = b; i < e; ++i) {
+        const std::size_t f = cf.faces[i];
+        const V3& a = fg.area[f];
+        if (std::size_t(mesh.face_owner[f]) == c)
+          add_to(sum_closed, a);
+        else
+          sum_closed = sub(sum_closed, a);
+        add_to(sum_mag, V3{std::abs(a[0]), std::abs(a[1]), std::abs(a[2])});
+        max_non_orth = std::max(max_non_orth, q.non_orthogonality_deg[f]);
+        max_skew = std::max(max_skew, q.skewness[f]);
+        min_ratio = std::min(min_ratio, q.volume_ratio[f]);
+      }
+      double openness = 0;
+      for (int k = 0; k < 3; ++k)
+        openness = std::max(openness, std::abs(sum_closed[k]) / (sum_mag[k] + kFoamRootVSmall));
+      q.openness[c] = openness;
+      double min_cmpt = kVGreat, max_cmpt = -kVGreat;
+      for (int k = 0; k < 3; ++k) {
+        min_cmpt = std::min(min_cmpt, sum_mag[k]);
+        max_cmpt = std::max(max_cmpt, sum_mag[k]);
+      }
+      const double v = std::max(kFoamRootVSmall, cg.volume[c]);
+      q.aspect_ratio[c] =
+          std::max(max_cmpt / (min_cmpt + kFoamRootVSmall),
+                   1.0 / 6.0 * (sum_mag[0] + sum_mag[1] + sum_mag[2]) / std::pow(v, 2.0 / 3.0));
+      q.cell_non_orthogonality_deg[c] = max_non_orth;
+      q.cell_skewness[c] = max_skew;
+      q.cell_volume_ratio[c] = min_ratio;
+
+      if (b == e) {  // no faces: no centre, nothing FLUENT could measure
+        q.fluent_orthogonal_quality[c] = q.fluent_equiangle_skewness[c] = kNaN;
+        q.fluent_equivolume_skewness[c] = q.fluent_aspect_ratio[c] = kNaN;
+        continue;
+      }
+
+      // §4.1.
+      double oq = 1;
+      for (std::size_t i = b; i < e; ++i) {
+        const std::size_t f = cf.faces[i];
+        const bool owned = std::size_t(mesh.face_owner[f]) == c;
+        const V3 a_out = owned ? fg.area[f] : mul(-1.0, fg.area[f]);
+        const V3 to_face = sub(fg.centre[f], cc);
+        oq = std::min(oq, dot(a_out, to_face) / (q.face_area[f] * mag(to_face) + kFoamRootVSmall));
+        if (mesh.face_neighbour[f] >= 0) oq = std::min(oq, q.face_orthogonality[f]);
+      }
+      q.fluent_orthogonal_quality[c] = oq;
+
+      // §4.2.
+      double eas = 0;
+      if (mesh.cell_type[c] == CellType::Polyhedron) eas = kNaN;
+      for (std::size_t i = b; i < e && !std::isnan(eas); ++i) {
+        const std::size_t f = cf.faces[i];
+        const std::size_t n = mesh.face_offsets[f + 1] - mesh.face_offsets[f];
+        if (n != 3 && n != 4) {
+          eas = kNaN;
+          break;
+        }
+        const double theta_e = n == 3 ? 60.0 : 90.0;
+        corner_angles(mesh, f, angles);
+        const auto [lo, hi] = std::minmax_element(angles.begin(), angles.end());
+        eas = std::max({eas, (*hi - theta_e) / (180.0 - theta_e), (theta_e - *lo) / theta_e});
+      }
+      q.fluent_equiangle_skewness[c] = eas;
+
+      cell_nodes.clear();
+      for (std::size_t i = b; i < e; ++i) {
+        const std::size_t f = cf.faces[i];
+        cell_nodes.insert(cell_nodes.end(), mesh.face_nodes.begin() + mesh.face_offsets[f],
+                          mesh.face_nodes.begin() + mesh.face_offsets[f + 1]);
+      }
+      std::sort(cell_nodes.begin(), cell_nodes.end());
+      cell_nodes.erase(std::unique(cell_nodes.begin(), cell_nodes.end()), cell_nodes.end());
+
+      // §4.3.
+      double evs = kNaN;
+      if (mesh.cell_type[c] == CellType::Tet && cell_nodes.size() == 4) {
+        const double v_opt = equilateral_tet_volume(mesh.nodes[cell_nodes[0]], mesh.nodes[cell_nodes[1]],
+                                                    mesh.nodes[cell_nodes[2]], mesh.nodes[cell_nodes[3]]);
+        evs = std::isfinite(v_opt) ? (v_opt - cg.volume[c]) / v_opt : 1.0;
+      }
+      q.fluent_equivolume_skewness[c] = evs;
+
+      // §4.4.
+      double d_min = std::numeric_limits<double>::infinity(), d_max = 0;
+      for (std::size_t i = b; i < e; ++i) {
+        const std::size_t f = cf.faces[i];
+        const double m = q.face_area[f];
+        const double dist =
+            m > kFoamRootVSmall ? std::abs(dot(div(fg.area[f], m), sub(fg.centre[f], cc))) : 0.0;
+        d_min = std::min(d_min, dist);
+        d_max = std::max(d_max, dist);
+      }
+      for (const std::uint32_t k : cell_nodes) {
+        const double dist = mag(sub(mesh.nodes[k], cc));
+        d_min = std::min(d_min, dist);
+        d_max = std::max(d_max, dist);
+      }
+      q.fluent_aspect_ratio[c] = d_min > 0 ? d_max / d_min : std::numeric_limits<double>::infinity();
+    }
+  });
+
+  // Whole-mesh sums, serially in face order as checkMesh runs them.
+  V3 sum_closed{0, 0, 0};
+  double sum_mag_closed = 0;
+  double min_cos = kFoamGreat, sum_cos = 0;
+  const double severe_cos = std::cos(kNonOrthThresholdDeg * kPi / 180.0);  // degToRad: deg*pi/180
+  NonOrthogonalityStats& no = q.non_orthogonality;
+  for (std::size_t f = 0; f < nf; ++f) {
+    if (mesh.face_neighbour[f] < 0) {
+      add_to(sum_closed, fg.area[f]);
+      sum_mag_closed += q.face_area[f];
+      continue;
+    }
+    const double cosine = q.face_orthogonality[f];
+    if (cosine < severe_cos) {
+      if (cosine > kFoamSmall)
+        ++no.severe;
+      else
+        ++no.errors;
+    }
+    min_cos = std::min(min_cos, cosine);
+    sum_cos += cosine;
+    ++no.faces;
+  }
+  q.boundary_openness = div(sum_closed, sum_mag_closed + kFoamVSmall);
+  if (no.faces > 0) {
+    no.max_deg = rad_to_deg(std::acos(std::min(1.0, std::max(-1.0, min_cos))));
+    no.average_deg = rad_to_deg(std::acos(std::min(1.0, std::max(-1.0, sum_cos / double(no.faces)))));
+  } else {
+    no.max_deg = no.average_deg = kNaN;
+  }
+  for (std::size_t f = 0; f < nf; ++f) {
+    q.pyramid_error_count += q.pyramid_errors[f];
+    q.pyramid_error_faces += q.pyramid_errors[f] != 0;
+  }
+
+  q.face_centre = std::move(fg.centre);
+  q.face_area_vector = std::move(fg.area);
+  q.cell_centre = std::move(cg.centre);
+  q.volume = std::move(cg.volume);
+  return q;
+}
+
+}  // namespace lm
