@@ -402,6 +402,12 @@ Mesh read_lmsh(const std::string& path) {
   return read_lmsh_bytes(read_input_bytes(path), display_name(path));
 }
 
+Mesh read_lmsh(const std::string& path, Provenance& provenance) {
+  const std::string bytes = read_input_bytes(path);
+  provenance.add_input(path, bytes);
+  return read_lmsh_bytes(bytes, display_name(path));
+}
+
 namespace {
 
 // Streams one chunk: its header with the payload size (computed beforehand),

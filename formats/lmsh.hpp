@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "libcommon/morton.hpp"
+#include "libcommon/provenance.hpp"
 
 namespace lm {
 
@@ -106,6 +107,9 @@ Mesh read_lmsh_bytes(const std::string& bytes, const std::string& name);
 
 // Reads the LMSH file PATH ("-": stdin) via read_input_bytes; as read_lmsh_bytes.
 Mesh read_lmsh(const std::string& path);
+// The same, recording PATH and its bytes' digest as an input of PROVENANCE
+// (what every tool that reads a mesh does before it writes anything).
+Mesh read_lmsh(const std::string& path, Provenance& provenance);
 
 // Serialises MESH as LMSH 1.0. Throws InternalError (a levelmesh bug) when
 // mesh_problem(MESH) is not empty. Equal meshes give identical bytes.

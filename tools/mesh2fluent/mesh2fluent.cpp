@@ -23,12 +23,7 @@ int run_mesh2fluent(const Mesh2FluentOptions& o, RunContext& ctx) {
   AtomicOutput out(o.output, o.binary);
   log::Stopwatch clock;
   Provenance provenance = run_provenance(ctx);
-  Mesh mesh;
-  {
-    const std::string bytes = read_input_bytes(o.input);
-    provenance.add_input(o.input, bytes);
-    mesh = read_lmsh_bytes(bytes, display_name(o.input));
-  }
+  Mesh mesh = read_lmsh(o.input, provenance);
   const std::string name = display_name(o.input);
   if (mesh.cell_count() == 0) throw BadInputError(name + ": the mesh has no cells; there is nothing to export");
   const double read_seconds = clock.seconds();

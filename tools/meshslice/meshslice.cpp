@@ -361,12 +361,7 @@ int run_meshslice(const MeshSliceOptions& o, RunContext& ctx) {
   log::Stopwatch clock;
 
   Provenance provenance = run_provenance(ctx);
-  Mesh mesh;
-  {
-    const std::string bytes = read_input_bytes(o.input);
-    provenance.add_input(o.input, bytes);
-    mesh = read_lmsh_bytes(bytes, display_name(o.input));
-  }
+  Mesh mesh = read_lmsh(o.input, provenance);
   // The mesh's own record (which holds its history) is kept as it is, unparsed: a
   // picture must not fail on a provenance record some other writer left incomplete.
   if (!mesh.provenance.empty()) provenance.history.push_back(mesh.provenance);
