@@ -199,17 +199,40 @@ TopologyCheck check_topology(const Mesh& mesh, const QualityMetrics& q) {
     i = j;
   }
 
-  // Duplicate faces: the same node set twice.
-  std::vector<std::vector<std::uint32_t>> sorted(mesh.face_count());
-  std::vector<std::size_t> order(mesh.face_count());
-  for (std::size_t f = 0; f < mesh.face_count(); ++f) {
-    sorted[f].assign(mesh.face_nodes.begin() + std::ptrdiff_t(mesh.face_offsets[f]),
-                     mesh.face_nodes.begin() + std::ptrdiff_t(mesh.face_offsets[f + 1]));
-    std::sort(sorted[f].begin(), sorted[f].end());
-    order[f] = f;
+  // Duplicate faces: the same node set twice. Faces are sorted by a hash of
+  // their sorted nodes (one word each, not a list each) and only equal hashes
+  // are compared node by node.
+  const auto sorted_nodes = [&](std::size_t f, std::vector<std::uint32_t>& out) {
+    out.assign(mesh.face_nodes.begin() + std::ptrdiff_t(mesh.face_offsets[f]),
+               mesh.face_nodes.begin() + std::ptrdiff_t(mesh.face_offsets[f + 1]));
+    std::sort(out.begin(), out.end());
+  };
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> keyed(mesh.face_count());
+  {
+    std::vector<std::uint32_t> nodes_of;
+    for (std::size_t f = 0; f < mesh.face_count(); ++f) {
+      sorted_nodes(f, nodes_of);
+      std::uint64_t h = 1469598103934665603ull;  // FNV-1a over the sorted ids
+      for (std::uint32_t v : nodes_of) h = (h ^ v) * 1099511628211ull;
+      keyed[f] = {h, std::uint32_t(f)};
+    }
   }
-  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return sorted[a] < sorted[b]; });
-  for (std::size_t k = 1; k < order.size(); ++k) t.duplicate_faces += sorted[order[k]] == sorted[order[k - 1]];
+  std::sort(keyed.begin(), keyed.end());
+  {
+    std::vector<std::uint32_t> a, b;
+    for (std::size_t k = 1; k < keyed.size(); ++k) {
+      if (keyed[k].first != keyed[k - 1].first) continue;
+      sorted_nodes(keyed[k].second, a);
+      // Any earlier face with the same hash and the same nodes makes this one a duplicate.
+      for (std::size_t j = k; j-- > 0 && keyed[j].first == keyed[k].first;) {
+        sorted_nodes(keyed[j].second, b);
+        if (a == b) {
+          ++t.duplicate_faces;
+          break;
+        }
+      }
+    }
+  }
 
   // Duplicate and unused nodes.
   std::vector<std::uint32_t> nodes(mesh.nodes.size());
