@@ -98,6 +98,12 @@ class In {
     return s;
   }
   std::string str16(const char* what) { return raw(u16(what), what); }
+  // Copies N bytes (checked by the caller with need/need_array) to OUT.
+  void copy_to(void* out, std::size_t n) {
+    need(n, "an array");
+    std::memcpy(out, bytes_.data() + pos_, n);
+    pos_ += n;
+  }
 
   [[noreturn]] void fail(const std::string& message) const {
     throw BadInputError(name_ + ": " + message);
@@ -127,6 +133,22 @@ class In {
   std::string chunk_;
 };
 
+// Reads COUNT plain little-endian values of T after checking they fit (never
+// over-allocates): one copy on little-endian hosts (the file's byte order),
+// element by element elsewhere. The values are checked afterwards (mesh_problem).
+template <typename T>
+std::vector<T> read_plain(In& in, std::uint64_t count, const char* what) {
+  static_assert(std::is_trivially_copyable<T>::value, "plain values only");
+  in.need_array(count, sizeof(T), what);
+  std::vector<T> v(static_cast<std::size_t>(count));
+#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
+  in.copy_to(v.data(), static_cast<std::size_t>(count) * sizeof(T));
+#else
+  static_assert(sizeof(T) == 0, "LMSH is little-endian; a big-endian host needs a byte-swapping read here");
+#endif
+  return v;
+}
+
 // Reads COUNT elements with READ after checking they fit (never over-allocates).
 template <typename T, typename F>
 std::vector<T> read_array(In& in, std::uint64_t count, std::size_t size, const char* what, F read) {
@@ -139,11 +161,8 @@ std::vector<T> read_array(In& in, std::uint64_t count, std::size_t size, const c
 
 void read_node(In& in, Mesh& m) {
   const std::uint64_t n = in.u64("the node count");
-  m.nodes = read_array<std::array<double, 3>>(in, n, 24, "nodes", [&] {
-    std::array<double, 3> p{};
-    for (double& c : p) c = in.f64("a node");
-    return p;
-  });
+  static_assert(sizeof(std::array<double, 3>) == 24, "nodes are three packed doubles");
+  m.nodes = read_plain<std::array<double, 3>>(in, n, "nodes");
 }
 
 void read_face(In& in, Mesh& m) {
@@ -151,18 +170,15 @@ void read_face(In& in, Mesh& m) {
   const std::uint64_t ni = in.u64("the face index count");
   // All per-face arrays together take 28 bytes per face, plus 8 for the last offset.
   in.need_array(nf, 28, "faces");
-  m.face_offsets = read_array<std::uint64_t>(in, nf + 1, 8, "face offsets",
-                                             [&] { return in.u64("a face offset"); });
+  m.face_offsets = read_plain<std::uint64_t>(in, nf + 1, "face offsets");
   if (m.face_offsets.back() != ni)
     in.fail("chunk FACE: the last face offset is " + std::to_string(m.face_offsets.back()) +
             " but the chunk says " + std::to_string(ni) +
             " node indices; the file is corrupt, write it again");
-  m.face_nodes = read_array<std::uint32_t>(in, ni, 4, "face node indices",
-                                           [&] { return in.u32("a face node"); });
-  m.face_owner = read_array<std::int64_t>(in, nf, 8, "face owners", [&] { return in.i64("an owner"); });
-  m.face_neighbour =
-      read_array<std::int64_t>(in, nf, 8, "face neighbours", [&] { return in.i64("a neighbour"); });
-  m.face_zone = read_array<std::int32_t>(in, nf, 4, "face zones", [&] { return in.i32("a face zone"); });
+  m.face_nodes = read_plain<std::uint32_t>(in, ni, "face node indices");
+  m.face_owner = read_plain<std::int64_t>(in, nf, "face owners");
+  m.face_neighbour = read_plain<std::int64_t>(in, nf, "face neighbours");
+  m.face_zone = read_plain<std::int32_t>(in, nf, "face zones");
 }
 
 void read_cell(In& in, Mesh& m) {
@@ -174,7 +190,7 @@ void read_cell(In& in, Mesh& m) {
   for (OctKey& k : m.cell_key) k.tree = in.u32("a cell tree");
   for (OctKey& k : m.cell_key) k.morton = in.u64("a cell Morton code");
   for (OctKey& k : m.cell_key) k.level = in.u8("a cell level");
-  m.cell_zone = read_array<std::int32_t>(in, n, 4, "cell zones", [&] { return in.i32("a cell zone"); });
+  m.cell_zone = read_plain<std::int32_t>(in, n, "cell zones");
 }
 
 void read_zone(In& in, Mesh& m) {
@@ -201,7 +217,7 @@ void read_fild(In& in, Mesh& m) {
     f.location = static_cast<FieldLocation>(location);
     f.components = in.u8("a field component count");
     const std::uint64_t count = in.u64("a field value count");
-    f.values = read_array<double>(in, count, 8, "field values", [&] { return in.f64("a field value"); });
+    f.values = read_plain<double>(in, count, "field values");
     return f;
   });
 }

@@ -73,10 +73,17 @@ std::string read_input_bytes(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw BadInputError(path + ": cannot open: " + errno_text() + "; check permissions");
   std::string bytes;
-  // Block reads: a 70 MB field through istreambuf_iterator costs a second.
+  // Block reads: a 70 MB field through istreambuf_iterator costs a second. A
+  // regular file is read straight into a buffer of its size; the loop below
+  // then only confirms the end (or catches a file that grew).
   constexpr std::size_t kChunk = std::size_t{1} << 20;
-  if (S_ISREG(st.st_mode)) bytes.reserve(static_cast<std::size_t>(st.st_size) + kChunk);
   std::size_t used = 0;
+  if (S_ISREG(st.st_mode) && st.st_size > 0) {
+    bytes.resize(static_cast<std::size_t>(st.st_size));
+    in.read(&bytes[0], static_cast<std::streamsize>(bytes.size()));
+    used = static_cast<std::size_t>(in.gcount());
+    bytes.reserve(used + kChunk);
+  }
   while (in) {
     bytes.resize(used + kChunk);
     in.read(&bytes[used], static_cast<std::streamsize>(kChunk));

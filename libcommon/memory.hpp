@@ -18,6 +18,16 @@ namespace lm {
 // ranges under 4 MiB or where the advice is refused.
 void advise_huge_pages(void* data, std::size_t bytes);
 
+// Every big allocation on huge pages: glibc's malloc advises transparent huge
+// pages for the chunks it maps itself only when the tunable
+// glibc.malloc.hugetlb=1 is set at process start (GLIBC_TUNABLES), so the
+// process restarts itself once (exec of /proc/self/exe with the same
+// arguments) with it added. Reading a 1.3 GB mesh went from 18 to 8.6 s with
+// it. Called before main() by libcommon (tool.cpp), so before MPI starts; it
+// does nothing when the tunable is already there, when LM_NO_HUGE_PAGES is
+// set, or when the exec fails (the process then goes on with small pages).
+void restart_with_huge_page_malloc();
+
 // V.reserve(COUNT), then the advice on the new buffer (when it is fresh).
 template <typename T>
 void reserve_huge(std::vector<T>& v, std::size_t count) {

@@ -13,6 +13,7 @@
 #include "libcommon/errors.hpp"
 
 #if defined(__x86_64__)
+#include <cpuid.h>
 #include <immintrin.h>
 #endif
 
@@ -101,8 +102,15 @@ __attribute__((target("sha,sse4.1"))) void compress_sha_ni(std::uint32_t* state,
   _mm_storeu_si128(reinterpret_cast<__m128i*>(state + 4), _mm_alignr_epi8(dchg, feba, 8));     // HGFE
 }
 
+// CPUID: SSE4.1 is leaf 1 ECX bit 19, the SHA extensions leaf 7 EBX bit 29
+// (asked directly: not every compiler's __builtin_cpu_supports knows "sha").
 bool has_sha_ni() {
-  static const bool yes = __builtin_cpu_supports("sha") && __builtin_cpu_supports("sse4.1");
+  static const bool yes = [] {
+    unsigned a = 0, b = 0, c = 0, d = 0;
+    if (!__get_cpuid(1, &a, &b, &c, &d) || !((c >> 19) & 1u)) return false;
+    if (!__get_cpuid_count(7, 0, &a, &b, &c, &d)) return false;
+    return bool((b >> 29) & 1u);
+  }();
   return yes;
 }
 #endif

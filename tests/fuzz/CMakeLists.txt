@@ -33,9 +33,13 @@ set(edit_text_sources ${common} ${PROJECT_SOURCE_DIR}/libcommon/numbers.cpp
   ${PROJECT_SOURCE_DIR}/tools/ffd/lattice.cpp)
 
 set(lmsh_sources ${common} ${PROJECT_SOURCE_DIR}/formats/lmsh.cpp ${PROJECT_SOURCE_DIR}/formats/crc32.cpp ${PROJECT_SOURCE_DIR}/formats/zones.cpp
-  ${PROJECT_SOURCE_DIR}/libcommon/io.cpp)
+  ${PROJECT_SOURCE_DIR}/libcommon/io.cpp ${PROJECT_SOURCE_DIR}/libcommon/provenance.cpp ${PROJECT_SOURCE_DIR}/libcommon/sha256.cpp)
+
+set(fluent_msh_sources ${PROJECT_SOURCE_DIR}/formats/fluent_msh_read.cpp ${PROJECT_SOURCE_DIR}/formats/fluent_msh.cpp
+  ${lmsh_sources})
 
 lm_fuzz_test(surface "-lz" ${surface_sources})
+lm_fuzz_test(fluent_msh "" ${fluent_msh_sources})
 lm_fuzz_test(lmsh "" ${lmsh_sources})
 lm_fuzz_test(edit_text "-I/usr/include/eigen3" ${edit_text_sources})
 lm_fuzz_test(vdb "-lopenvdb -ltbb -lblosc -lz -lImath-3_1" ${vdb_sources})

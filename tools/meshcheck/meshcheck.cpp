@@ -8,6 +8,7 @@
 #include <limits>
 #include <numeric>
 
+#include "formats/fluent_msh_read.hpp"
 #include "formats/lmsh.hpp"
 #include "formats/vtk_mesh.hpp"
 #include "libcommon/errors.hpp"
@@ -399,7 +400,7 @@ std::string assessment_table(const Report& r) {
 }
 
 void declare_meshcheck_options(Tool& tool, MeshcheckOptions& o) {
-  tool.option("input", o.input, "Input mesh (.lmsh); none or '-' is stdin", "path");
+  tool.option("input", o.input, "Input mesh: LMSH, or FLUENT .msh (ASCII or binary); none or '-' is stdin", "path");
   tool.option("--vtk", o.vtk, "Write the worst cells and their neighbours, with the metrics as cell fields (.vtu)",
               "path");
   tool.option("--worst", o.worst, "How many worst cells (by orthogonal quality) to list and to write with --vtk");
@@ -416,8 +417,18 @@ int run_meshcheck(const MeshcheckOptions& o, RunContext& ctx) {
   if (o.vtk == "-") throw UsageError("--vtk needs a file name (VTK writes files, not stdout)");
   log::Stopwatch clock;
   Provenance provenance = run_provenance(ctx);
-  Mesh mesh = read_lmsh(o.input, provenance);
-  if (mesh.cell_count() == 0) throw BadInputError(display_name(o.input) + ": the mesh has no cells to check");
+  // LMSH by its magic, FLUENT .msh otherwise (meshes of other meshers, e.g.
+  // OpenFOAM's foamMeshToFluent, judged on the same scale).
+  const std::string name = display_name(o.input);
+  Mesh mesh;
+  bool lmsh = false;
+  {
+    const std::string bytes = read_input_bytes(o.input);
+    provenance.add_input(o.input, bytes);
+    lmsh = bytes.compare(0, 4, "LMSH") == 0;
+    mesh = lmsh ? read_lmsh_bytes(bytes, name) : read_fluent_msh_bytes(bytes, name);
+  }
+  if (mesh.cell_count() == 0) throw BadInputError(name + ": the mesh has no cells to check");
   const double read_seconds = clock.seconds();
   clock = log::Stopwatch();
   const Assessment a = assess(mesh, o.gates);
@@ -433,6 +444,7 @@ int run_meshcheck(const MeshcheckOptions& o, RunContext& ctx) {
   }
   auto& r = ctx.report;
   r["input"] = {{"path", o.input}, {"sha256", provenance.inputs.front().sha256}};
+  r["format"] = lmsh ? "lmsh" : "fluent";
   for (const auto& [key, value] : report.items()) r[key] = value;
   r["phase_seconds"] = {{"read", read_seconds}, {"check", check_seconds}};
   r["cells_per_second"] = double(mesh.cell_count()) / std::max(check_seconds, 1e-9);
