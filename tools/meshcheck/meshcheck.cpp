@@ -239,7 +239,33 @@ TopologyCheck check_topology(const Mesh& mesh, const QualityMetrics& q) {
   std::vector<std::uint32_t> nodes(mesh.nodes.size());
   std::iota(nodes.begin(), nodes.end(), 0u);
   std::sort(nodes.begin(), nodes.end(), [&](std::uint32_t a, std::uint32_t b) { return mesh.nodes[a] < mesh.nodes[b]; });
-  for (std::size_t k = 1; k < nodes.size(); ++k) t.duplicate_nodes += mesh.nodes[nodes[k]] == mesh.nodes[nodes[k - 1]];
+  // Each coincident node gets its group (the first node at that position).
+  std::vector<std::int64_t> group(mesh.nodes.size(), -1);
+  for (std::size_t k = 1; k < nodes.size(); ++k)
+    if (mesh.nodes[nodes[k]] == mesh.nodes[nodes[k - 1]]) {
+      ++t.duplicate_nodes;
+      const std::int64_t g = group[nodes[k - 1]] >= 0 ? group[nodes[k - 1]] : std::int64_t(nodes[k - 1]);
+      group[nodes[k - 1]] = group[nodes[k]] = g;
+    }
+  if (t.duplicate_nodes) {
+    // (group, cell, node) for every use of a coincident node: a cell that uses
+    // two different nodes of one group is collapsed.
+    std::vector<std::array<std::int64_t, 3>> uses;
+    for (std::size_t f = 0; f < mesh.face_count(); ++f)
+      for (std::uint64_t k = mesh.face_offsets[f]; k < mesh.face_offsets[f + 1]; ++k) {
+        const std::uint32_t v = mesh.face_nodes[k];
+        if (group[v] < 0) continue;
+        uses.push_back({group[v], mesh.face_owner[f], std::int64_t(v)});
+        if (mesh.face_neighbour[f] >= 0) uses.push_back({group[v], mesh.face_neighbour[f], std::int64_t(v)});
+      }
+    std::sort(uses.begin(), uses.end());
+    uses.erase(std::unique(uses.begin(), uses.end()), uses.end());
+    std::vector<std::int64_t> collapsed;
+    for (std::size_t k = 1; k < uses.size(); ++k)
+      if (uses[k][0] == uses[k - 1][0] && uses[k][1] == uses[k - 1][1]) collapsed.push_back(uses[k][1]);
+    std::sort(collapsed.begin(), collapsed.end());
+    t.collapsed_cells = std::uint64_t(std::unique(collapsed.begin(), collapsed.end()) - collapsed.begin());
+  }
   std::vector<bool> used(mesh.nodes.size(), false);
   for (std::uint32_t v : mesh.face_nodes) used[v] = true;
   t.unused_nodes = std::uint64_t(std::count(used.begin(), used.end(), false));
@@ -343,6 +369,7 @@ Report assessment_report(const Mesh& mesh, const Assessment& a, int worst) {
                    {"unmatched_boundary_edges", t.unmatched_boundary_edges},
                    {"duplicate_faces", t.duplicate_faces},
                    {"duplicate_nodes", t.duplicate_nodes},
+                   {"collapsed_cells", t.collapsed_cells},
                    {"unused_nodes", t.unused_nodes}};
   Report gates = Report::array();
   for (const GateResult& g : a.gates)
@@ -389,7 +416,8 @@ std::string assessment_table(const Report& r) {
   line(std::string("topology: ") + (t["ok"].get<bool>() ? "OK" : "FAILED") + " (open cells " + shown(t["open_cells"]) +
        ", boundary open " + (t["boundary_open"].get<bool>() ? "yes" : "no") + ", wrongly oriented faces " +
        shown(t["wrongly_oriented_faces"]) + ", unmatched boundary edges " + shown(t["unmatched_boundary_edges"]) +
-       ", duplicate faces " + shown(t["duplicate_faces"]) + ", duplicate nodes " + shown(t["duplicate_nodes"]) +
+       ", duplicate faces " + shown(t["duplicate_faces"]) + ", coincident nodes " + shown(t["duplicate_nodes"]) +
+       " (cells collapsed by them " + shown(t["collapsed_cells"]) + ")" +
        ", unused nodes " + shown(t["unused_nodes"]) + ")");
   for (const auto& g : r["gates"])
     line(std::string(g["passed"].get<bool>() ? "pass" : "FAIL") + "  " + g["gate"].get<std::string>() + ": worst " +

@@ -40,11 +40,16 @@ struct TopologyCheck {
   std::uint64_t wrongly_oriented_faces = 0;  // a face pyramid of the wrong sign (owner/neighbour vs orientation)
   std::uint64_t unmatched_boundary_edges = 0;  // a boundary edge not used once each way by two boundary faces
   std::uint64_t duplicate_faces = 0;       // faces with the same node set as an earlier one
-  std::uint64_t duplicate_nodes = 0;       // nodes at exactly the position of an earlier one
+  // Nodes at exactly the position of an earlier one. Reported, not a fault in
+  // itself: snappyHexMesh splits non-manifold points on purpose, and FLUENT
+  // meshes may hold baffles. It is a fault when one cell uses two of them (the
+  // cell is collapsed there): collapsed_cells.
+  std::uint64_t duplicate_nodes = 0;
+  std::uint64_t collapsed_cells = 0;
   std::uint64_t unused_nodes = 0;          // nodes no face uses
   bool ok() const {
     return open_cells == 0 && !boundary_open && wrongly_oriented_faces == 0 && unmatched_boundary_edges == 0 &&
-           duplicate_faces == 0 && duplicate_nodes == 0 && unused_nodes == 0;
+           duplicate_faces == 0 && collapsed_cells == 0 && unused_nodes == 0;
   }
 };
 TopologyCheck check_topology(const Mesh& mesh, const QualityMetrics& q);

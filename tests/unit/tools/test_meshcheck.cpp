@@ -92,7 +92,16 @@ TEST(Meshcheck, DuplicateAndUnusedNodesAndDuplicateFaces) {
   m.nodes.push_back(m.nodes[0]);  // same place as node 0, and used by no face
   Assessment a = assess(m, QualityGates{});
   EXPECT_EQ(a.topology.duplicate_nodes, 1u);
+  EXPECT_EQ(a.topology.collapsed_cells, 0u);  // no cell uses the copy
   EXPECT_EQ(a.topology.unused_nodes, 1u);
+  EXPECT_FALSE(a.passed());
+
+  // Two nodes of one cell at one place: the cell is collapsed there.
+  Mesh c = block(2);
+  c.nodes[1] = c.nodes[0];  // corner (1,0,0) of cell 0 moved onto (0,0,0)
+  a = assess(c, QualityGates{});
+  EXPECT_EQ(a.topology.duplicate_nodes, 1u);
+  EXPECT_EQ(a.topology.collapsed_cells, 1u);
   EXPECT_FALSE(a.passed());
 
   Mesh d = block(2);

@@ -4,7 +4,9 @@ Writes the dictionaries of one case directory (controlDict, fvSchemes, fvSolutio
 blockMeshDict as a single brick of hex cells over a given box, snappyHexMeshDict with
 castellation only: one surface refined to one level, no features, no curvature or gap
 refinement, no refinement regions), and reads the cell count back from snappyHexMesh's
-log or from checkMesh. Used by octmesh_vs_snappy.py; nothing here times anything.
+log or from checkMesh. Used by the benchmarks (bench/octmesh_vs_snappy.py) and by the
+tests that need a mesh OpenFOAM made (tests/tools/meshcheck.test); nothing here times
+anything.
 
 Every OpenFOAM tool of the Debian package stops with "Could not find mandatory etc
 entry 'controlDict'" unless WM_PROJECT_DIR is set: foam_env() sets it.
