@@ -45,10 +45,14 @@ import shutil
 import statistics
 import tempfile
 
+import sys
+
 import numpy as np
 
-import openfoam_case as foam
-from benchlib import BLADE, HERE, timed
+# The OpenFOAM case writer is shared with the tests (pipelines/).
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "pipelines"))
+import openfoam_case as foam  # noqa: E402
+from benchlib import BLADE, HERE, timed  # noqa: E402
 
 GEOMETRY_DIR = os.path.join(HERE, "..", "tests", "data", "geometry")
 GEOMETRIES = {
