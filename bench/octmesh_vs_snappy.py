@@ -45,8 +45,6 @@ import shutil
 import statistics
 import tempfile
 
-import sys
-
 import numpy as np
 
 # The OpenFOAM case writer is shared with the tests (pipelines/).
