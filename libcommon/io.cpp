@@ -79,10 +79,12 @@ std::string read_input_bytes(const std::string& path) {
   constexpr std::size_t kChunk = std::size_t{1} << 20;
   std::size_t used = 0;
   if (S_ISREG(st.st_mode) && st.st_size > 0) {
+    // One allocation, with room for the final probe read (a second,
+    // larger one cost octmesh 84 MB of peak memory later on).
+    bytes.reserve(static_cast<std::size_t>(st.st_size) + kChunk);
     bytes.resize(static_cast<std::size_t>(st.st_size));
     in.read(&bytes[0], static_cast<std::streamsize>(bytes.size()));
     used = static_cast<std::size_t>(in.gcount());
-    bytes.reserve(used + kChunk);
   }
   while (in) {
     bytes.resize(used + kChunk);

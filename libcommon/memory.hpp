@@ -22,10 +22,13 @@ void advise_huge_pages(void* data, std::size_t bytes);
 // pages for the chunks it maps itself only when the tunable
 // glibc.malloc.hugetlb=1 is set at process start (GLIBC_TUNABLES), so the
 // process restarts itself once (exec of /proc/self/exe with the same
-// arguments) with it added. Reading a 1.3 GB mesh went from 18 to 8.6 s with
-// it. Called before main() by libcommon (tool.cpp), so before MPI starts; it
-// does nothing when the tunable is already there, when LM_NO_HUGE_PAGES is
-// set, or when the exec fails (the process then goes on with small pages).
+// arguments) with it added. Reading a 1.3 GB mesh went from 18 to 7.6 s with
+// it. The tools that read whole meshes call it first thing in main() (before
+// MPI would start); octmesh does not: it advises its own big arrays
+// (reserve_huge), and the tunable's rounding of every large chunk to 2 MiB
+// pages raised its peak from 298 to 313 bytes per cell. It does nothing when
+// the tunable is already there, when LM_NO_HUGE_PAGES is set, or when the exec
+// fails (the process then goes on with small pages).
 void restart_with_huge_page_malloc();
 
 // V.reserve(COUNT), then the advice on the new buffer (when it is fresh).

@@ -10,14 +10,8 @@
 #include "libcommon/errors.hpp"
 #include "libcommon/io.hpp"
 #include "libcommon/log.hpp"
-#include "libcommon/memory.hpp"
 #include "libcommon/provenance.hpp"
 #include "libcommon/version.hpp"
-
-namespace {
-// Before main(): every tool gets huge-page malloc (memory.hpp says why).
-const bool g_huge_pages = (lm::restart_with_huge_page_malloc(), true);
-}  // namespace
 
 namespace lm {
 

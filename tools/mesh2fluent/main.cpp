@@ -3,9 +3,11 @@
 // Usage:  mesh2fluent [IN.lmsh|-] [-o OUT.msh|-] [--binary]
 // Exit status: 0 success, 2 usage, 3 bad input, 4 resource limit, 5 internal error.
 #include "formats/lmsh.hpp"
+#include "libcommon/memory.hpp"
 #include "tools/mesh2fluent/mesh2fluent.hpp"
 
 int main(int argc, char** argv) {
+  lm::restart_with_huge_page_malloc();  // it reads whole meshes: libcommon/memory.hpp
   lm::Mesh2FluentOptions options;
   lm::Tool tool("mesh2fluent", "An LMSH mesh as an ANSYS FLUENT mesh file (.msh)",
                 "mesh2fluent [IN.lmsh|-] [-o OUT.msh|-] [--binary]",

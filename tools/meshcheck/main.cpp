@@ -3,9 +3,11 @@
 // Usage:  meshcheck [IN.lmsh|IN.msh|-] [GATES] [--report R.json] [--vtk WORST.vtu]
 // Exit status: 0 every gate passes, 1 a gate fails, 2 usage, 3 bad input, 4 resource limit, 5 internal error.
 #include "formats/lmsh.hpp"
+#include "libcommon/memory.hpp"
 #include "tools/meshcheck/meshcheck.hpp"
 
 int main(int argc, char** argv) {
+  lm::restart_with_huge_page_malloc();  // it reads whole meshes: libcommon/memory.hpp
   lm::MeshcheckOptions options;
   lm::Tool tool("meshcheck", "The quality of a mesh by FLUENT's and OpenFOAM's metrics, with gates",
                 "meshcheck [IN.lmsh|IN.msh|-] [--min-orthogonal-quality Q] [--max-non-orthogonality DEG] "

@@ -7,9 +7,11 @@
 // Exit status: 0 success, 2 usage, 3 bad input, 4 resource limit, 5 internal error.
 #include <string>
 
+#include "libcommon/memory.hpp"
 #include "tools/meshslice/meshslice.hpp"
 
 int main(int argc, char** argv) {
+  lm::restart_with_huge_page_malloc();  // it reads whole meshes: libcommon/memory.hpp
   lm::MeshSliceOptions options;
   lm::Tool tool("meshslice", "A PNG of a cut plane through a levelmesh mesh (.lmsh)",
                 "meshslice [IN.lmsh|-] [--axis x|y|z] [--at POS] [--window U0,V0,U1,V1] [--width PX] "
