@@ -17,6 +17,9 @@
 
 #include <openvdb/openvdb.h>
 
+#include <cmath>
+#include <cstdint>
+#include <limits>
 #include <string>
 
 #include "formats/zones.hpp"
@@ -34,6 +37,26 @@ struct SdfFile {
 
   double voxel_size() const { return surface->voxelSize()[0]; }
 };
+
+// The zone of the surface near voxel IJK: IJK's own when it is a band voxel,
+// else that of the band voxel among its 26 neighbours with the smallest |phi|
+// (the first in z, y, x order on a tie); -1 when none of them is in the band.
+// ZONES and PHI are accessors of a file's zone and surface grids.
+template <typename ZoneAccessor, typename PhiAccessor>
+std::int32_t zone_near_voxel(const ZoneAccessor& zones, const PhiAccessor& phi, const openvdb::Coord& ijk) {
+  if (zones.isValueOn(ijk)) return zones.getValue(ijk);
+  std::int32_t zone = -1;
+  float best = std::numeric_limits<float>::max();
+  for (int dz = -1; dz <= 1; ++dz)
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx) {
+        const openvdb::Coord q = ijk.offsetBy(dx, dy, dz);
+        if (!zones.isValueOn(q)) continue;
+        const float distance = std::fabs(phi.getValue(q));
+        if (distance < best) best = distance, zone = zones.getValue(q);
+      }
+  return zone;
+}
 
 // Once per process (idempotent, thread-safe).
 void initialize_openvdb();

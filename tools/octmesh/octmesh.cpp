@@ -521,17 +521,9 @@ std::uint64_t assign_wall_zones(Mesh& mesh, const SdfFile& file, std::int32_t wa
         p -= gradient * (v / (length * length));
       }
       const openvdb::Coord centre = openvdb::Coord::round(grid.worldToIndex(p));
-      std::int32_t zone = zones.isValueOn(centre) ? zones.getValue(centre) : -1;
-      float best = std::numeric_limits<float>::max();
       auto& phi_access = access.local();
-      for (int dz = -1; dz <= 1 && zone < 0; ++dz)
-        for (int dy = -1; dy <= 1; ++dy)
-          for (int dx = -1; dx <= 1; ++dx) {
-            const openvdb::Coord q = centre.offsetBy(dx, dy, dz);
-            if (!zones.isValueOn(q)) continue;
-            const float distance = std::fabs(phi_access.getValue(q));
-            if (distance < best) best = distance, zone = zones.getValue(q);
-          }
+      std::int32_t zone = zone_near_voxel(zones, phi_access, centre);
+      float best = std::numeric_limits<float>::max();
       if (zone < 0) {
         // The cell that keeps this face holds the surface (it is cut): take
         // the zone of its voxel nearest to the surface.

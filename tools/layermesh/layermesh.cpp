@@ -1,0 +1,731 @@
+// layermesh.cpp — octmesh's mesh and its field to a body-conformal mesh with
+// viscous layers (layermesh.hpp has the steps, layers.hpp the mesh side).
+#include "tools/layermesh/layermesh.hpp"
+
+#include <openvdb/openvdb.h>
+#include <openvdb/tools/FastSweeping.h>
+#include <openvdb/tools/Interpolation.h>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/global_control.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include <algorithm>
+#include <cmath>
+#include <iostream>
+#include <limits>
+#include <map>
+#include <memory>
+
+#include "formats/lmsh.hpp"
+#include "formats/vdb_file.hpp"
+#include "libcommon/errors.hpp"
+#include "libcommon/io.hpp"
+#include "libcommon/log.hpp"
+#include "libcommon/numbers.hpp"
+#include "libcommon/provenance.hpp"
+#include "tools/layermesh/layers.hpp"
+#include "tools/meshcheck/meshcheck.hpp"
+#include "tools/meshcheck/metrics.hpp"
+
+namespace lm {
+
+void declare_layermesh_options(Tool& tool, LayermeshOptions& o) {
+  tool.option("input", o.input, "Input mesh (.lmsh from octmesh, cut cells flagged); none or '-' is stdin", "path");
+  tool.option("--sdf", o.sdf, "The distance field (.vdb) the mesh was made from (required)", "path");
+  tool.option("-o,--output", o.output, "Output mesh (.lmsh; '-' is stdout)", "path");
+  tool.option("--layers", o.layers, "Viscous layers on every wall (0: none, only the body-conformal mesh)");
+  tool.option("--first-height", o.first_height,
+              "Height of the first layer (0: from --yplus, else the layers' total is half the finest wall cell)",
+              "world units");
+  tool.option("--growth", o.growth, "Ratio of each layer's height to the one below it (1 to 3)");
+  tool.option("--yplus", o.yplus,
+              "Target y+ of the first cell: the first height from a flat plate's skin friction, with "
+              "--reynolds and --ref-length, or --velocity, --viscosity and --ref-length (0: not used)");
+  tool.option("--reynolds", o.reynolds, "Reynolds number on --ref-length (for --yplus)");
+  tool.option("--ref-length", o.ref_length, "Reference length of the Reynolds number (for --yplus)", "world units");
+  tool.option("--velocity", o.velocity, "Free-stream speed (for --yplus, with --viscosity)", "world units/s");
+  tool.option("--viscosity", o.viscosity, "Kinematic viscosity (for --yplus, with --velocity)", "world units^2/s");
+  tool.option("--relax", o.relax, "Tangential relaxation sweeps of the wall nodes on the surface (0: none)");
+  tool.option("--min-quality", o.min_quality,
+              "Orthogonal quality every cell must keep: layers are taken off where a cell would fall below it");
+  tool.option("--min-coverage", o.min_coverage,
+              "Percent of the wall area that must carry every layer; below it exit 1 (the mesh is still written)");
+  tool.option("--threads", o.threads, "Threads to use (0: all cores); the output is the same for any count");
+}
+
+double first_height_for_yplus(double yplus, double reynolds, double ref_length) {
+  if (!(reynolds > 1)) throw UsageError("--yplus needs a Reynolds number above 1 (--reynolds, or --velocity and --viscosity)");
+  if (!(ref_length > 0)) throw UsageError("--yplus needs --ref-length, the length the Reynolds number is based on");
+  const double cf = std::pow(2 * std::log10(reynolds) - 0.65, -2.3);
+  return yplus * ref_length / (reynolds * std::sqrt(cf / 2));
+}
+
+namespace {
+
+using Vec = std::array<double, 3>;
+using Sampler = openvdb::tools::GridSampler<openvdb::FloatGrid::ConstAccessor, openvdb::tools::BoxSampler>;
+
+Vec add(const Vec& a, const Vec& b, double s = 1) { return {a[0] + s * b[0], a[1] + s * b[1], a[2] + s * b[2]}; }
+double dot(const Vec& a, const Vec& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+double norm(const Vec& a) { return std::sqrt(dot(a, a)); }
+
+// The widened distance field: trilinear values, central-difference gradients,
+// and Newton's projection onto phi = 0. A value is known only where all eight
+// voxels around it are in the band.
+class Field {
+ public:
+  Field(openvdb::FloatGrid::Ptr grid, double side) : grid_(std::move(grid)), side_(side) {
+    voxel_ = grid_->voxelSize()[0];
+  }
+  double voxel() const { return voxel_; }
+  double side() const { return side_; }
+  const openvdb::FloatGrid& grid() const { return *grid_; }
+
+  struct Probe {
+    explicit Probe(const Field& field)
+        : access(field.grid_->getConstAccessor()), sample(access, field.grid_->transform()), field(field) {}
+    openvdb::FloatGrid::ConstAccessor access;
+    Sampler sample;
+    const Field& field;
+
+    bool known(const Vec& p) {
+      const openvdb::Vec3d x = field.grid_->worldToIndex(openvdb::Vec3d(p[0], p[1], p[2]));
+      const openvdb::Coord c = openvdb::Coord::floor(x);
+      for (int k = 0; k < 8; ++k)
+        if (!access.isValueOn(c.offsetBy(k & 1, (k >> 1) & 1, (k >> 2) & 1))) return false;
+      return true;
+    }
+    double value(const Vec& p) { return sample.wsSample(openvdb::Vec3d(p[0], p[1], p[2])); }
+    Vec gradient(const Vec& p) {
+      Vec g;
+      const double h = field.voxel_;
+      for (int a = 0; a < 3; ++a) {
+        Vec lo = p, hi = p;
+        lo[a] -= 0.5 * h;
+        hi[a] += 0.5 * h;
+        g[a] = (value(hi) - value(lo)) / h;
+      }
+      return g;
+    }
+    enum Outcome { Projected = 0, Unknown, Stuck };
+    // Moves P onto phi = 0 along the gradient (x - phi grad/|grad|^2,
+    // repeated); NORMAL gets the unit normal there toward the kept side.
+    // Unknown when the way leaves the band; Stuck when the gradient vanishes
+    // (a ridge of the field, such as the axis of a hole) or no step converges.
+    Outcome project(Vec& p, Vec& normal) {
+      const double tolerance = 1e-5 * field.voxel_;
+      for (int iteration = 0; iteration < 50; ++iteration) {
+        if (!known(p)) return Unknown;
+        const double v = value(p);
+        const Vec g = gradient(p);
+        const double g2 = dot(g, g);
+        if (!(g2 > 1e-12)) return Stuck;
+        if (std::fabs(v) <= tolerance) {
+          const double s = field.side_ / std::sqrt(g2);
+          normal = {g[0] * s, g[1] * s, g[2] * s};
+          return Projected;
+        }
+        // A Newton step on a distance field is the distance itself; more
+        // than two voxels at once is a step off a ridge of the field.
+        double step = v / g2;
+        const double length = std::fabs(step) * std::sqrt(g2);
+        if (length > 2 * field.voxel_ && iteration > 0) step *= 2 * field.voxel_ / length;
+        p = add(p, g, -step);
+      }
+      return Stuck;
+    }
+  };
+
+ private:
+  openvdb::FloatGrid::Ptr grid_;
+  double voxel_ = 1;
+  double side_ = 1;  // +1: the kept side is phi > 0
+};
+
+struct CellExtents {
+  std::vector<double> edge;      // largest extent of each cell's box
+  std::vector<double> min_side;  // per cell: least side * phi over its nodes
+};
+
+// The layered mesh's cells outside the gates: a flag per cell.
+std::vector<std::uint8_t> failing_cells(const Mesh& mesh, const QualityMetrics& q, const QualityGates& g) {
+  std::vector<std::uint8_t> bad(mesh.cell_count(), 0);
+  for (std::size_t c = 0; c < mesh.cell_count(); ++c)
+    if (!(q.volume[c] > g.min_volume) || !(q.fluent_orthogonal_quality[c] >= g.min_orthogonal_quality)) bad[c] = 1;
+  for (std::size_t f = 0; f < mesh.face_count(); ++f) {
+    const std::int64_t o = mesh.face_owner[f], n = mesh.face_neighbour[f];
+    if (n >= 0) {
+      if (!(q.non_orthogonality_deg[f] <= g.max_non_orthogonality) || !(q.skewness[f] <= g.max_skewness))
+        bad[o] = bad[n] = 1;
+    } else if (!(q.skewness[f] <= g.max_boundary_skewness)) {
+      bad[o] = 1;
+    }
+  }
+  return bad;
+}
+
+}  // namespace
+
+int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
+  log::Stopwatch total_clock, clock;
+  // ---- Options ----------------------------------------------------------
+  if (o.sdf.empty()) throw UsageError("--sdf is required: give the .vdb the mesh was made from (octmesh's input)");
+  if (o.sdf == "-" && o.input == "-") throw UsageError("the mesh and --sdf cannot both come from stdin; give the field a file");
+  if (o.layers < 0 || o.layers > 100) throw UsageError("--layers must be from 0 to 100 (got " + std::to_string(o.layers) + ")");
+  if (!(o.growth >= 1 && o.growth <= 3)) throw UsageError("--growth must be from 1 to 3 (got " + shown_number(o.growth) + ")");
+  if (!(o.first_height >= 0)) throw UsageError("--first-height must be positive (or 0: automatic)");
+  if (!(o.yplus >= 0)) throw UsageError("--yplus must be positive (or 0: not used)");
+  if (o.yplus > 0 && o.first_height > 0) throw UsageError("give --first-height or --yplus, not both");
+  if (o.relax < 0 || o.relax > 100) throw UsageError("--relax must be from 0 to 100 sweeps");
+  if (!(o.min_quality > 0 && o.min_quality < 1)) throw UsageError("--min-quality must lie between 0 and 1");
+  if (!(o.min_coverage >= 0 && o.min_coverage <= 100)) throw UsageError("--min-coverage is a percentage, 0 to 100");
+  if (o.threads < 0) throw UsageError("--threads must be 0 (all cores) or positive");
+  double reynolds = o.reynolds;
+  if (o.yplus > 0) {
+    if (o.velocity > 0 || o.viscosity > 0) {
+      if (!(o.velocity > 0 && o.viscosity > 0 && o.ref_length > 0))
+        throw UsageError("--yplus with --velocity needs --viscosity and --ref-length too");
+      if (o.reynolds > 0) throw UsageError("give --reynolds or --velocity and --viscosity, not both");
+      reynolds = o.velocity * o.ref_length / o.viscosity;
+    }
+  }
+  const double yplus_height = o.yplus > 0 ? first_height_for_yplus(o.yplus, reynolds, o.ref_length) : 0;
+  std::unique_ptr<tbb::global_control> thread_limit;
+  if (o.threads > 0)
+    thread_limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, o.threads);
+  AtomicOutput out(o.output, true);
+
+  // ---- Inputs, and whether they belong together --------------------------
+  auto& r = ctx.report;
+  Report seconds;
+  Provenance provenance = run_provenance(ctx);
+  Mesh mesh = read_lmsh(o.input, provenance);
+  const std::string mesh_name = display_name(o.input), sdf_name = display_name(o.sdf);
+  std::string bytes = read_input_bytes(o.sdf);
+  provenance.add_input(o.sdf, bytes);
+  SdfFile file = read_sdf_bytes(bytes, sdf_name);
+  std::string().swap(bytes);
+  const std::string& sdf_digest = provenance.inputs.back().sha256;
+  {
+    Provenance made;
+    try {
+      made = Provenance::from_json(mesh.provenance);
+    } catch (const BadInputError&) {
+      throw BadInputError(mesh_name + ": the mesh has no readable provenance, so it cannot be matched with " + sdf_name +
+                          "; mesh the field again with octmesh");
+    }
+    if (made.tool != "octmesh")
+      throw BadInputError(mesh_name + ": layermesh takes octmesh's meshes (cut cells flagged), and this one was written by " +
+                          (made.tool.empty() ? std::string("an unknown tool") : made.tool));
+    const bool same = std::any_of(made.inputs.begin(), made.inputs.end(),
+                                  [&](const InputRecord& i) { return i.sha256 == sdf_digest; });
+    if (!same) {
+      const std::string from = made.inputs.empty() ? std::string("another field")
+                                                   : made.inputs.front().path + " (sha256 " +
+                                                         made.inputs.front().sha256.substr(0, 12) + "...)";
+      throw BadInputError(mesh_name + " was made from " + from + ", not from " + sdf_name + " (sha256 " +
+                          sdf_digest.substr(0, 12) + "...); pass the .vdb that octmesh read, or mesh this field again");
+    }
+    provenance.history = made.history;
+    provenance.history.push_back(mesh.provenance);
+  }
+  if (mesh.cell_count() == 0) throw BadInputError(mesh_name + ": the mesh has no cells");
+  const MeshField* cut = nullptr;
+  for (const MeshField& f : mesh.fields)
+    if (f.name == "cut" && f.location == FieldLocation::Cell && f.components == 1) cut = &f;
+  if (!cut) throw BadInputError(mesh_name + ": no cell field 'cut' (octmesh flags its cut cells in it); mesh the field with octmesh");
+  double side = 1;
+  for (const MeshZone& z : mesh.zones)
+    if (z.kind == ZoneKind::Cell && z.id == mesh.cell_zone[0] && z.bc_type == "solid") side = -1;
+  r["input"] = {{"path", o.input}, {"sha256", provenance.inputs.front().sha256}};
+  r["sdf"] = {{"path", o.sdf}, {"sha256", sdf_digest}};
+  seconds["read"] = clock.seconds();
+
+  // ---- Cell sizes, heights ------------------------------------------------
+  clock = log::Stopwatch();
+  const std::size_t cells = mesh.cell_count(), faces = mesh.face_count();
+  std::vector<Vec> box_lo(cells, Vec{1e300, 1e300, 1e300}), box_hi(cells, Vec{-1e300, -1e300, -1e300});
+  for (std::size_t f = 0; f < faces; ++f)
+    for (std::uint64_t k = mesh.face_offsets[f]; k < mesh.face_offsets[f + 1]; ++k) {
+      const Vec& p = mesh.nodes[mesh.face_nodes[k]];
+      for (std::int64_t c : {mesh.face_owner[f], mesh.face_neighbour[f]})
+        if (c >= 0)
+          for (int a = 0; a < 3; ++a) box_lo[c][a] = std::min(box_lo[c][a], p[a]), box_hi[c][a] = std::max(box_hi[c][a], p[a]);
+    }
+  std::vector<double> edge(cells);
+  double finest_wall = std::numeric_limits<double>::infinity(), coarsest_wall = 0;
+  std::uint64_t cut_cells = 0;
+  for (std::size_t c = 0; c < cells; ++c) {
+    edge[c] = std::max({box_hi[c][0] - box_lo[c][0], box_hi[c][1] - box_lo[c][1], box_hi[c][2] - box_lo[c][2]});
+    if (cut->values[c] != 0) {
+      ++cut_cells;
+      finest_wall = std::min(finest_wall, edge[c]);
+      coarsest_wall = std::max(coarsest_wall, edge[c]);
+    }
+  }
+  if (cut_cells == 0)
+    throw BadInputError(mesh_name + ": no cut cells, so no wall to grow layers on (is the surface inside the domain?)");
+  const double growth_sum = o.growth == 1 ? o.layers : (std::pow(o.growth, o.layers) - 1) / (o.growth - 1);
+  double first = o.first_height > 0 ? o.first_height : yplus_height;
+  if (first == 0 && o.layers > 0) first = 0.5 * finest_wall / growth_sum;
+  if (o.layers > 0 && first >= finest_wall)
+    throw UsageError("first layer height " + shown_number(first) + " is not below the finest wall cell's edge (" +
+                     shown_number(finest_wall) + "); give a smaller --first-height or --yplus, or refine the wall (octmesh --level)");
+  const std::vector<double> heights = layer_heights(o.layers, first, o.growth);
+  const double thickness = heights.back();
+  if (thickness > 4 * coarsest_wall)
+    throw UsageError("the layers' total thickness " + shown_number(thickness) + " is more than four of the coarsest wall cells (" +
+                     shown_number(coarsest_wall) + "); give fewer layers, a smaller first height or growth");
+
+  // ---- The field, widened to reach the front ------------------------------
+  const double voxel = file.voxel_size();
+  const double band = file.surface->background() / voxel;
+  const double reach = thickness + 4 * coarsest_wall;  // the front lies within it (see the removal below)
+  int dilation = std::max(0, int(std::ceil(reach / voxel - band)) + 2);
+  const auto widen = [&](int voxels) {
+    if (voxels <= 0) return std::make_unique<Field>(file.surface, side);
+    // One thread: OpenVDB's parallel sweeps give values that depend on the
+    // number of threads, and the output must not.
+    openvdb::FloatGrid::Ptr grid;
+    tbb::task_arena(1).execute([&] {
+      grid = openvdb::tools::dilateSdf(*file.surface, voxels, openvdb::tools::NN_FACE_EDGE_VERTEX, 1,
+                                       side > 0 ? openvdb::tools::FastSweepingDomain::SWEEP_GREATER_THAN_ISOVALUE
+                                                : openvdb::tools::FastSweepingDomain::SWEEP_LESS_THAN_ISOVALUE);
+    });
+    return std::make_unique<Field>(grid, side);
+  };
+  std::unique_ptr<Field> field = widen(dilation);
+  seconds["widen"] = clock.seconds();
+
+  // ---- Remove the cut cells and those too near the wall; the front --------
+  clock = log::Stopwatch();
+  std::vector<double> node_distance(mesh.nodes.size());
+  tbb::enumerable_thread_specific<std::unique_ptr<Field::Probe>> probes;
+  const auto probe = [&]() -> Field::Probe& {
+    auto& p = probes.local();
+    if (!p) p = std::make_unique<Field::Probe>(*field);
+    return *p;
+  };
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mesh.nodes.size(), 4096), [&](const auto& range) {
+    Field::Probe& p = probe();
+    for (std::size_t v = range.begin(); v != range.end(); ++v)
+      node_distance[v] = p.known(mesh.nodes[v]) ? side * p.value(mesh.nodes[v]) : std::numeric_limits<double>::infinity();
+  });
+  std::vector<double> nearest(cells, std::numeric_limits<double>::infinity());
+  for (std::size_t f = 0; f < faces; ++f)
+    for (std::uint64_t k = mesh.face_offsets[f]; k < mesh.face_offsets[f + 1]; ++k)
+      for (std::int64_t c : {mesh.face_owner[f], mesh.face_neighbour[f]})
+        if (c >= 0) nearest[c] = std::min(nearest[c], node_distance[mesh.face_nodes[k]]);
+  std::vector<std::uint8_t> removed(cells, 0);
+  std::uint64_t near_cells = 0;
+  for (std::size_t c = 0; c < cells; ++c) {
+    // Half an edge above the layers: the transition cell between the top
+    // layer and the front is never thinner than that.
+    if (cut->values[c] != 0) removed[c] = 1;
+    else if (nearest[c] < thickness + 0.5 * edge[c]) removed[c] = 1, ++near_cells;
+  }
+  // Kept cells half wrapped by removed ones (three sides of a hexahedron, or
+  // as much area) stick into the layer region, and the front around them
+  // folds when it is projected: they go too, repeatedly.
+  std::uint64_t wrapped = 0;
+  {
+    std::vector<double> area(faces);
+    for (std::size_t f = 0; f < faces; ++f) {
+      Vec n{0, 0, 0};
+      const std::uint64_t b = mesh.face_offsets[f], e = mesh.face_offsets[f + 1];
+      for (std::uint64_t k = b; k < e; ++k) {
+        const Vec& p = mesh.nodes[mesh.face_nodes[k]];
+        const Vec& q = mesh.nodes[mesh.face_nodes[k + 1 < e ? k + 1 : b]];
+        n = add(n, Vec{(p[1] - q[1]) * (p[2] + q[2]), (p[2] - q[2]) * (p[0] + q[0]), (p[0] - q[0]) * (p[1] + q[1])});
+      }
+      area[f] = 0.5 * norm(n);
+    }
+    std::vector<double> total(cells, 0.0), toward(cells, 0.0);
+    for (std::size_t f = 0; f < faces; ++f) {
+      total[mesh.face_owner[f]] += area[f];
+      if (mesh.face_neighbour[f] >= 0) total[mesh.face_neighbour[f]] += area[f];
+    }
+    // A bounded number of passes: without a bound it could eat into slots
+    // cell by cell.
+    for (int pass = 0; pass < 20; ++pass) {
+      bool changed = false;
+      std::fill(toward.begin(), toward.end(), 0.0);
+      for (std::size_t f = 0; f < faces; ++f) {
+        const std::int64_t a = mesh.face_owner[f], b = mesh.face_neighbour[f];
+        if (b >= 0 && removed[a] != removed[b]) toward[removed[a] ? b : a] += area[f];
+      }
+      for (std::size_t c = 0; c < cells; ++c)
+        if (!removed[c] && toward[c] >= 0.499 * total[c]) removed[c] = 1, ++wrapped, changed = true;
+      if (!changed) break;
+    }
+  }
+  std::uint64_t repaired = 0;
+  FrontRefusal refusal;
+  const LayerFront front = extract_front(mesh, removed, repaired, refusal);
+  if (!refusal.reason.empty())
+    throw BadInputError(mesh_name + ": " + refusal.reason + " at " + shown_point(refusal.at) +
+                        "; layermesh grows layers on walls inside the domain: enlarge it (octmesh --grow or --domain)");
+  if (front.face_count() == 0) throw BadInputError(mesh_name + ": removing the cut cells leaves no front; nothing to layer");
+  seconds["front"] = clock.seconds();
+
+  // ---- Project the front onto the surface, relax, normals ------------------
+  clock = log::Stopwatch();
+  const std::size_t front_nodes = front.nodes.size(), front_faces = front.face_count();
+  ColumnSpec spec;
+  spec.surface.resize(front_nodes);
+  spec.normal.resize(front_nodes);
+  std::vector<std::uint8_t> outcome(front_nodes, 0);
+  const auto project_front = [&] {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, front_nodes, 1024), [&](const auto& range) {
+      Field::Probe& p = probe();
+      for (std::size_t v = range.begin(); v != range.end(); ++v) {
+        spec.surface[v] = mesh.nodes[front.nodes[v]];
+        outcome[v] = std::uint8_t(p.project(spec.surface[v], spec.normal[v]));
+      }
+    });
+  };
+  project_front();
+  // Removal may reach further than the first widening foresaw (cells wrapped
+  // around, repairs): widen more and project again.
+  for (int attempt = 0; attempt < 4 && std::count(outcome.begin(), outcome.end(), Field::Probe::Unknown) > 0; ++attempt) {
+    dilation = 2 * dilation + 4;
+    probes.clear();
+    field = widen(dilation);
+    project_front();
+  }
+  std::vector<std::uint32_t> nb_offsets, nb;
+  front_neighbours(front, nb_offsets, nb);
+  // A node on a ridge of the field (the gradient vanishes: the axis of a
+  // hole) starts again from the mean of its neighbours' wall points.
+  {
+    Field::Probe& p = probe();
+    for (std::size_t v = 0; v < front_nodes; ++v) {
+      if (outcome[v] == Field::Probe::Projected) continue;
+      Vec mean{0, 0, 0};
+      double count = 0;
+      for (std::uint32_t k = nb_offsets[v]; k < nb_offsets[v + 1]; ++k)
+        if (outcome[nb[k]] == Field::Probe::Projected) mean = add(mean, spec.surface[nb[k]]), ++count;
+      if (count > 0) {
+        spec.surface[v] = {mean[0] / count, mean[1] / count, mean[2] / count};
+        if (p.project(spec.surface[v], spec.normal[v]) == Field::Probe::Projected) continue;
+      }
+      throw InternalError("front node at " + shown_point(mesh.nodes[front.nodes[v]]) + " could not be projected onto "
+                          "the surface (" + (outcome[v] == Field::Probe::Unknown ? "beyond the widened band" : "on a ridge of the field") + ")");
+    }
+  }
+  // Relaxation: each node of MOVING moves WEIGHT of the way to the mean of its
+  // neighbours' wall points and is projected again (all at once per sweep, so
+  // the order of the nodes does not matter).
+  const auto relax = [&](const std::vector<std::uint8_t>& moving, int sweeps, double weight) {
+    for (int sweep = 0; sweep < sweeps; ++sweep) {
+      std::vector<Vec> next = spec.surface, next_normal = spec.normal;
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, front_nodes, 1024), [&](const auto& range) {
+        Field::Probe& p = probe();
+        for (std::size_t v = range.begin(); v != range.end(); ++v) {
+          if (!moving[v] || nb_offsets[v + 1] == nb_offsets[v]) continue;
+          Vec mean{0, 0, 0};
+          for (std::uint32_t k = nb_offsets[v]; k < nb_offsets[v + 1]; ++k) mean = add(mean, spec.surface[nb[k]]);
+          const double count = double(nb_offsets[v + 1] - nb_offsets[v]);
+          Vec x = add(spec.surface[v], add(Vec{mean[0] / count, mean[1] / count, mean[2] / count}, spec.surface[v], -1),
+                      weight);
+          if (p.project(x, next_normal[v]) == Field::Probe::Projected) next[v] = x;
+          else next_normal[v] = spec.normal[v];
+        }
+      });
+      spec.surface.swap(next);
+      spec.normal.swap(next_normal);
+    }
+  };
+  relax(std::vector<std::uint8_t>(front_nodes, 1), o.relax, 0.5);
+  // Untangling: where a wall face came out folded (its loop turns against
+  // the surface's normal, as where many front nodes land on one convex edge),
+  // its nodes and the ring around them are smoothed onto the surface until
+  // the loop opens (a mesh whose every node sits at its neighbours' mean is
+  // untangled on a plane: Tutte's theorem), growing the patch if need be.
+  const auto folded_faces = [&] {
+    std::vector<std::uint32_t> folded;
+    for (std::size_t f = 0; f < front_faces; ++f) {
+      const std::uint64_t b = front.face_offsets[f], e = front.face_offsets[f + 1];
+      Vec area{0, 0, 0}, normal{0, 0, 0};
+      for (std::uint64_t k = b; k < e; ++k) {
+        const Vec& p = spec.surface[front.face_nodes[k]];
+        const Vec& q = spec.surface[front.face_nodes[k + 1 < e ? k + 1 : b]];
+        area = add(area, Vec{(p[1] - q[1]) * (p[2] + q[2]), (p[2] - q[2]) * (p[0] + q[0]), (p[0] - q[0]) * (p[1] + q[1])});
+        normal = add(normal, spec.normal[front.face_nodes[k]]);
+      }
+      // The loop's normal points into the body, the nodes' normals out of it.
+      if (-dot(area, normal) <= 0.2 * norm(area) * norm(normal)) folded.push_back(std::uint32_t(f));
+    }
+    return folded;
+  };
+  std::uint64_t folded_first = 0, folded_left = 0;
+  {
+    std::vector<std::uint32_t> folded = folded_faces();
+    folded_first = folded.size();
+    std::vector<std::uint8_t> patch(front_nodes, 0);
+    for (int round = 0; round < 6 && !folded.empty(); ++round) {
+      for (std::uint32_t f : folded)
+        for (std::uint64_t k = front.face_offsets[f]; k < front.face_offsets[f + 1]; ++k) patch[front.face_nodes[k]] = 1;
+      for (int ring = 0; ring <= round; ++ring) {
+        std::vector<std::uint8_t> grown = patch;
+        for (std::size_t v = 0; v < front_nodes; ++v)
+          if (patch[v])
+            for (std::uint32_t k = nb_offsets[v]; k < nb_offsets[v + 1]; ++k) grown[nb[k]] = 1;
+        patch.swap(grown);
+      }
+      relax(patch, 20, 1.0);
+      folded = folded_faces();
+    }
+    folded_left = folded.size();
+  }
+  seconds["project"] = clock.seconds();
+
+  // ---- Wall zones of the surface faces -------------------------------------
+  clock = log::Stopwatch();
+  spec.wall_zone.assign(front_faces, -1);
+  std::int32_t fallback_zone = -1;
+  for (const Zone& z : file.zones.zones())
+    if (fallback_zone < 0) fallback_zone = z.id;
+  std::uint64_t zone_misses = 0;
+  {
+    tbb::enumerable_thread_specific<openvdb::Int32Grid::ConstAccessor> zone_access(
+        [&] { return file.zone->getConstAccessor(); });
+    tbb::enumerable_thread_specific<openvdb::FloatGrid::ConstAccessor> phi_access(
+        [&] { return file.surface->getConstAccessor(); });
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, front_faces, 1024), [&](const auto& range) {
+      Field::Probe& p = probe();
+      for (std::size_t f = range.begin(); f != range.end(); ++f) {
+        Vec c{0, 0, 0};
+        const std::uint64_t b = front.face_offsets[f], e = front.face_offsets[f + 1];
+        for (std::uint64_t k = b; k < e; ++k) c = add(c, spec.surface[front.face_nodes[k]]);
+        for (double& x : c) x /= double(e - b);
+        Vec normal;
+        p.project(c, normal);
+        const openvdb::Coord ijk = openvdb::Coord::round(file.surface->worldToIndex(openvdb::Vec3d(c[0], c[1], c[2])));
+        spec.wall_zone[f] = zone_near_voxel(zone_access.local(), phi_access.local(), ijk);
+      }
+    });
+  }
+  for (std::int32_t& z : spec.wall_zone)
+    if (z < 0) {
+      if (fallback_zone < 0) fallback_zone = 0;
+      z = fallback_zone, ++zone_misses;
+    }
+  std::vector<MeshZone> zones = mesh.zones;
+  {
+    std::int32_t next_id = 0;
+    for (const MeshZone& z : zones) next_id = std::max(next_id, z.id + 1);
+    for (const Zone& z : file.zones.zones())
+      if (std::none_of(zones.begin(), zones.end(), [&](const MeshZone& m) { return m.id == z.id; }))
+        zones.push_back(MeshZone{z.id, ZoneKind::Boundary, z.name, z.bc_type});
+    if (std::none_of(zones.begin(), zones.end(), [&](const MeshZone& m) { return m.id == fallback_zone; }))
+      zones.push_back(MeshZone{fallback_zone, ZoneKind::Boundary, "wall", "wall"});
+  }
+  seconds["zones"] = clock.seconds();
+
+  // ---- Layer counts: the gap above each node, then the gates ----------------
+  clock = log::Stopwatch();
+  std::vector<int> allowed(front_nodes, o.layers);
+  for (std::size_t v = 0; v < front_nodes; ++v) {
+    const Vec& top = mesh.nodes[front.nodes[v]];
+    double spacing = 0;
+    for (std::uint32_t k = nb_offsets[v]; k < nb_offsets[v + 1]; ++k)
+      spacing += norm(add(mesh.nodes[front.nodes[nb[k]]], top, -1));
+    spacing /= std::max<std::uint32_t>(1, nb_offsets[v + 1] - nb_offsets[v]);
+    const double gap = dot(add(top, spec.surface[v], -1), spec.normal[v]);
+    while (allowed[v] > 0 && heights[allowed[v]] > gap - 0.25 * spacing) --allowed[v];
+  }
+  spec.layers.assign(front_faces, o.layers);
+  for (std::size_t f = 0; f < front_faces; ++f)
+    for (std::uint64_t k = front.face_offsets[f]; k < front.face_offsets[f + 1]; ++k)
+      spec.layers[f] = std::min(spec.layers[f], allowed[front.face_nodes[k]]);
+  spec.heights = heights;
+  std::uint64_t limited_by_gap = 0;
+  for (int n : spec.layers) limited_by_gap += n < o.layers;
+
+  QualityGates gates;
+  gates.min_orthogonal_quality = o.min_quality;
+  Mesh layered;
+  LayeredCells info;
+  int iterations = 0;
+  std::uint64_t taken_off = 0, failing_left = 0;
+  for (;; ++iterations) {
+    build_layered_mesh(mesh, removed, front, spec, zones, layered, info);
+    const QualityMetrics q = compute_quality(layered);
+    const std::vector<std::uint8_t> bad = failing_cells(layered, q, gates);
+    // A failing column loses a layer; a kept octree cell that fails takes one
+    // off each column under its faces.
+    std::vector<std::uint8_t> reduce(front_faces, 0);
+    failing_left = 0;
+    for (std::size_t c = 0; c < layered.cell_count(); ++c) {
+      if (!bad[c]) continue;
+      ++failing_left;
+      if (info.column[c] >= 0) reduce[info.column[c]] = 1;
+    }
+    if (failing_left > 0)
+      for (std::size_t f = 0; f < layered.face_count(); ++f) {
+        const std::int64_t a = layered.face_owner[f], b = layered.face_neighbour[f];
+        if (b < 0) continue;
+        if (bad[a] && info.column[a] < 0 && info.column[b] >= 0) reduce[info.column[b]] = 1;
+        if (bad[b] && info.column[b] < 0 && info.column[a] >= 0) reduce[info.column[a]] = 1;
+      }
+    bool changed = false;
+    for (std::size_t f = 0; f < front_faces; ++f)
+      if (reduce[f] && spec.layers[f] > 0) --spec.layers[f], ++taken_off, changed = true;
+    if (!changed) break;
+  }
+  seconds["layers"] = clock.seconds();
+
+  // ---- The judgement, the report, the file --------------------------------
+  clock = log::Stopwatch();
+  const Assessment assessment = assess(layered, gates);
+  const QualityMetrics& q = assessment.metrics;
+  // Coverage per wall zone: the share of surface area under full and partial stacks.
+  struct Coverage {
+    double area = 0, full = 0, some = 0;
+  };
+  std::map<std::int32_t, Coverage> coverage;
+  Coverage all;
+  for (std::size_t f = 0; f < front_faces; ++f) {
+    const double a = q.face_area[info.wall_face[f]];
+    Coverage& c = coverage[spec.wall_zone[f]];
+    c.area += a, all.area += a;
+    if (spec.layers[f] == o.layers && o.layers > 0) c.full += a, all.full += a;
+    if (spec.layers[f] > 0) c.some += a, all.some += a;
+  }
+  const auto percent = [](double part, double whole) { return whole > 0 ? 100 * part / whole : 0.0; };
+  const auto zone_name = [&](std::int32_t id) {
+    for (const MeshZone& z : layered.zones)
+      if (z.id == id) return z.name;
+    return std::to_string(id);
+  };
+  Report coverage_report = Report::object();
+  for (const auto& [id, c] : coverage)
+    coverage_report[zone_name(id)] = {{"wall_area", c.area},
+                                      {"full_stack_percent", percent(c.full, c.area)},
+                                      {"some_layers_percent", percent(c.some, c.area)}};
+  // Heights as built, measured on the mesh: the distance along the wall
+  // face's normal between the centres of consecutive caps of full stacks.
+  std::vector<double> measured(std::size_t(o.layers), 0.0);
+  std::uint64_t full_columns = 0;
+  {
+    std::vector<std::uint64_t> cap_face(layered.cell_count(), ~std::uint64_t(0));  // the cap below each layer cell above 1
+    for (std::size_t f = 0; f < layered.face_count(); ++f) {
+      const std::int64_t a = layered.face_owner[f], b = layered.face_neighbour[f];
+      if (b >= 0 && info.column[a] >= 0 && info.column[a] == info.column[b] && info.layer[a] > 0) cap_face[b] = f;
+    }
+    for (std::size_t f = 0; f < front_faces; ++f) {
+      if (spec.layers[f] != o.layers || o.layers == 0) continue;
+      ++full_columns;
+      const std::uint64_t wall = info.wall_face[f];
+      const Vec n = q.face_area_vector[wall];
+      const double area = norm(n);
+      Vec below = q.face_centre[wall];
+      const std::int64_t first_cell = layered.face_owner[wall];
+      for (int k = 0; k < o.layers; ++k) {
+        const std::uint64_t cap = cap_face[first_cell + k + 1];
+        const Vec above = q.face_centre[cap];
+        measured[k] += -dot(add(above, below, -1), n) / area;  // the wall face's normal points into the body
+        below = above;
+      }
+    }
+    for (double& m : measured) m = full_columns ? m / double(full_columns) : 0.0;
+  }
+  Report heights_report = Report::array();
+  for (int k = 0; k < o.layers; ++k)
+    heights_report.push_back({{"layer", k + 1}, {"requested", heights[k + 1] - heights[k]}, {"measured_mean", measured[k]}});
+  std::map<std::string, std::uint64_t> by_type;
+  for (CellType t : layered.cell_type) {
+    const char* name = t == CellType::Hex ? "hex" : t == CellType::Prism ? "prism" : t == CellType::Pyramid ? "pyramid"
+                       : t == CellType::Tet ? "tet" : "polyhedron";
+    ++by_type[name];
+  }
+  // How far the wall nodes are from phi = 0, in voxels: the original field
+  // sampled at every node of a wall face of the result.
+  double wall_offset_voxels = 0;
+  {
+    std::vector<std::uint8_t> wall_node(layered.nodes.size(), 0);
+    for (std::size_t f = 0; f < front_faces; ++f)
+      for (std::uint64_t k = layered.face_offsets[info.wall_face[f]]; k < layered.face_offsets[info.wall_face[f] + 1]; ++k)
+        wall_node[layered.face_nodes[k]] = 1;
+    openvdb::FloatGrid::ConstAccessor access = file.surface->getConstAccessor();
+    Sampler sample(access, file.surface->transform());
+    for (std::size_t v = 0; v < layered.nodes.size(); ++v)
+      if (wall_node[v]) {
+        const Vec& p = layered.nodes[v];
+        wall_offset_voxels = std::max(wall_offset_voxels, std::fabs(sample.wsSample(openvdb::Vec3d(p[0], p[1], p[2]))) / voxel);
+      }
+  }
+  std::uint64_t layer_cells = 0;
+  for (int l : info.layer) layer_cells += l > 0;
+
+  r["cells"] = layered.cell_count();
+  r["faces"] = layered.face_count();
+  r["nodes"] = layered.nodes.size();
+  r["cells_by_type"] = by_type;
+  r["layer_cells"] = layer_cells;
+  r["octree_cells_kept"] = info.first_column_cell;
+  r["removed_cells"] = {{"cut", cut_cells}, {"near_wall", near_cells}, {"wrapped", wrapped}, {"front_repairs", repaired}};
+  r["front"] = {{"faces", front_faces}, {"nodes", front_nodes}};
+  r["layers_requested"] = o.layers;
+  r["first_height"] = {{"requested", first}, {"measured_mean", o.layers > 0 ? measured[0] : 0.0}};
+  if (o.yplus > 0) r["yplus"] = {{"target", o.yplus}, {"reynolds", reynolds}, {"ref_length", o.ref_length}};
+  r["growth"] = o.growth;
+  r["total_thickness"] = thickness;
+  r["layer_heights"] = heights_report;
+  r["coverage"] = {{"wall_area", all.area},
+                   {"full_stack_percent", percent(all.full, all.area)},
+                   {"some_layers_percent", percent(all.some, all.area)},
+                   {"by_zone", coverage_report}};
+  r["columns"] = {{"limited_by_gap", limited_by_gap}, {"layers_taken_off_for_quality", taken_off},
+                  {"quality_iterations", iterations}};
+  r["field_band_dilated_voxels"] = dilation;
+  r["wall_faces_folded"] = {{"after_projection", folded_first}, {"after_untangling", folded_left}};
+  r["wall_nodes_max_phi_voxels"] = wall_offset_voxels;
+  r["wall_faces_without_zone"] = zone_misses;
+  r["quality"] = assessment_report(layered, assessment, 5);
+
+  layered.provenance = provenance.to_json();
+  write_lmsh(layered, out.stream());
+  out.commit();
+  seconds["write"] = clock.seconds();
+  seconds["total"] = total_clock.seconds();
+  r["seconds"] = seconds;
+
+  // The summary: on stdout, unless the mesh is going there.
+  std::ostream& table = o.output == "-" ? std::cerr : std::cout;
+  if (log::level() != log::Level::Quiet) {
+    table << "layermesh: " << layered.cell_count() << " cells (" << layer_cells << " in layers), "
+          << layered.face_count() << " faces, " << layered.nodes.size() << " nodes\n";
+    table << "  layers " << o.layers << ", first height " << shown_number(first) << " (measured "
+          << shown_number(o.layers > 0 ? measured[0] : 0.0) << "), growth " << shown_number(o.growth)
+          << ", total " << shown_number(thickness) << "\n";
+    table << "  coverage: " << shown_number(percent(all.full, all.area)) << "% of the wall area with all "
+          << o.layers << " layers, " << shown_number(percent(all.some, all.area)) << "% with at least one\n";
+    for (const auto& [id, c] : coverage)
+      table << "    " << zone_name(id) << ": " << shown_number(percent(c.full, c.area)) << "% full, "
+            << shown_number(percent(c.some, c.area)) << "% some\n";
+    for (const GateResult& g : assessment.gates)
+      table << "  " << (g.failing == 0 ? "pass" : "FAIL") << "  " << g.name << ": worst " << shown_number(g.worst)
+            << (g.failing ? ", " + std::to_string(g.failing) + " failing" : std::string()) << "\n";
+    table.flush();
+  }
+  if (zone_misses > 0)
+    log::warning(std::to_string(zone_misses) + " wall faces found no zone in the field and were given '" +
+                 zone_name(fallback_zone) + "'");
+  bool failed = false;
+  if (!assessment.passed()) {
+    log::warning("the layered mesh fails a quality gate (" + std::to_string(failing_left) +
+                 " cells outside after taking layers off); see the report");
+    failed = true;
+  }
+  if (o.min_coverage > 0 && percent(all.full, all.area) < o.min_coverage) {
+    log::warning("coverage " + shown_number(percent(all.full, all.area)) + "% of the wall area with all layers is below --min-coverage " +
+                 shown_number(o.min_coverage) + "%");
+    failed = true;
+  }
+  return failed ? int(ExitCode::CheckFailed) : 0;
+}
+
+}  // namespace lm

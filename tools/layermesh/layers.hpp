@@ -1,0 +1,108 @@
+// layers.hpp — the mesh side of layermesh (light header: no OpenVDB): the front
+// left when cells are removed from an octree mesh, and the body-conformal mesh
+// of columns built between that front and the surface.
+//
+// The picture (the paper's Figure 7): removing the cut cells (and the kept
+// cells too close to the wall for the layers) exposes a front of faces. Each
+// front node v has a surface point S_v (its projection onto phi = 0, found by
+// the caller from the distance field) and a unit normal there. Each front face
+// f becomes a column: n_f layer cells stacked on the surface face (the front
+// face's loop through the S nodes), each layer's nodes at S_v + normal_v z_k
+// (z_k the cumulative layer heights), and one transition cell from the top
+// layer up to the front face itself, which stays as the octree left it. A
+// face with n_f = 0 is one cell from the surface to the front.
+//
+// Layer counts may differ from face to face: a node carries the layers of
+// its most layered face (n_v = max over its faces), and where two columns of
+// different counts meet, their side is split at every level either column has,
+// every face listing the layer nodes along its edges (as octmesh's coarse faces
+// list the nodes of finer neighbours). So the mesh stays conformal with no
+// hanging node wherever layers end: the cells there are polyhedra.
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "formats/lmsh.hpp"
+
+namespace lm {
+
+// The faces between kept and removed cells.
+struct LayerFront {
+  std::vector<std::uint32_t> nodes;           // front node i is mesh node nodes[i] (ascending)
+  std::vector<std::uint64_t> face_offsets{0};  // CSR over face_nodes
+  std::vector<std::uint32_t> face_nodes;      // front-node indices; right-hand normal toward the removed side
+  std::vector<std::uint64_t> mesh_face;       // the mesh face each front face is
+  std::vector<std::int64_t> kept_cell;        // the kept cell on its other side
+  // Each front edge once: its nodes (a, b) as they follow each other in
+  // face[0]'s loop, and the two faces that share it (face[1] has b before a).
+  struct Edge {
+    std::uint32_t a = 0, b = 0;
+    std::uint32_t face[2] = {0, 0};
+  };
+  std::vector<Edge> edges;
+
+  std::size_t face_count() const { return mesh_face.size(); }
+};
+
+// Why a front cannot carry columns (what extract_front() refuses).
+struct FrontRefusal {
+  std::string reason;            // empty: none
+  std::array<double, 3> at{0, 0, 0};  // where
+};
+
+// The front of MESH once the cells with REMOVED[c] != 0 are gone. Where the
+// front is not a closed 2-manifold (an edge with four front faces, a node
+// where two sheets of front touch), the kept cells at that place are removed
+// too, repeatedly, so that every front edge has exactly two faces and every
+// front node one fan of faces around it; REPAIRED counts those cells. A
+// removed cell with a face on the domain's boundary (a boundary face on the
+// mesh's bounding box: the wall region reaches the domain side) and a front
+// edge with one face are refused (REFUSAL says where); the front is then
+// empty. Deterministic.
+LayerFront extract_front(const Mesh& mesh, std::vector<std::uint8_t>& removed, std::uint64_t& repaired,
+                         FrontRefusal& refusal);
+
+// Cumulative layer heights z_0 = 0, z_k = z_{k-1} + first * growth^(k-1), k = 1..layers.
+std::vector<double> layer_heights(int layers, double first, double growth);
+
+// Where the columns stand: per front node its surface point and unit normal
+// (toward the kept side), per front face its wall zone and its layer count.
+struct ColumnSpec {
+  std::vector<std::array<double, 3>> surface, normal;  // per front node
+  std::vector<std::int32_t> wall_zone;                 // per front face: its surface face's zone
+  std::vector<int> layers;                             // per front face: n_f, 0..heights.size() - 1
+  std::vector<double> heights;                         // layer_heights()
+};
+
+// What each cell of the layered mesh is.
+struct LayeredCells {
+  std::vector<std::int64_t> column;      // per cell: its front face, -1 for the octree cells kept
+  std::vector<std::int32_t> layer;       // per cell: 1..n_f for layer cells, 0 transition and octree cells
+  std::vector<std::uint64_t> wall_face;  // per front face: its surface face in the mesh
+  std::int64_t first_column_cell = 0;    // cells before it are the octree's
+};
+
+// The layered mesh: MESH's kept cells (in order, faces unchanged) and the
+// columns of every front face (in front order). ZONES is the zone table to
+// choose from: every zone that a face or cell of the result uses is listed in
+// OUT.zones, in ZONES' order. Node order: the kept nodes in order, then per
+// front node its surface node and its layer nodes. Fields: cell "layer" (as
+// LayeredCells::layer) and "level" (octree level, -1 for column cells).
+// OUT.provenance is left to the caller. Throws InternalError when SPEC does not
+// fit FRONT.
+void build_layered_mesh(const Mesh& mesh, const std::vector<std::uint8_t>& removed, const LayerFront& front,
+                        const ColumnSpec& spec, const std::vector<MeshZone>& zones, Mesh& out,
+                        LayeredCells& cells);
+
+// The layer count each front node carries: the most of its faces'.
+std::vector<int> node_layers(const LayerFront& front, const std::vector<int>& face_layers);
+
+// The front's nodes' neighbours along front edges (CSR: offsets per front node).
+void front_neighbours(const LayerFront& front, std::vector<std::uint32_t>& offsets,
+                      std::vector<std::uint32_t>& neighbours);
+
+}  // namespace lm
