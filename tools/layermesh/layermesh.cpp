@@ -16,6 +16,7 @@
 #include <limits>
 #include <map>
 #include <memory>
+#include <numeric>
 
 #include "formats/lmsh.hpp"
 #include "formats/vdb_file.hpp"
@@ -46,6 +47,8 @@ void declare_layermesh_options(Tool& tool, LayermeshOptions& o) {
   tool.option("--ref-length", o.ref_length, "Reference length of the Reynolds number (for --yplus)", "world units");
   tool.option("--velocity", o.velocity, "Free-stream speed (for --yplus, with --viscosity)", "world units/s");
   tool.option("--viscosity", o.viscosity, "Kinematic viscosity (for --yplus, with --velocity)", "world units^2/s");
+  tool.option("--smooth-front", o.smooth_front,
+              "Smoothing sweeps of the front (the octree's faces toward the wall) before it is projected (0: none)");
   tool.option("--relax", o.relax, "Tangential relaxation sweeps of the wall nodes on the surface (0: none)");
   tool.option("--min-quality", o.min_quality,
               "Orthogonal quality every cell must keep: layers are taken off where a cell would fall below it");
@@ -115,7 +118,7 @@ class Field {
     // (a ridge of the field, such as the axis of a hole) or no step converges.
     Outcome project(Vec& p, Vec& normal) {
       const double tolerance = 1e-5 * field.voxel_;
-      for (int iteration = 0; iteration < 50; ++iteration) {
+      for (int iteration = 0; iteration < 100; ++iteration) {
         if (!known(p)) return Unknown;
         const double v = value(p);
         const Vec g = gradient(p);
@@ -126,11 +129,12 @@ class Field {
           normal = {g[0] * s, g[1] * s, g[2] * s};
           return Projected;
         }
-        // A Newton step on a distance field is the distance itself; more
-        // than two voxels at once is a step off a ridge of the field.
+        // A Newton step on a distance field is the distance itself, but
+        // near a ridge (a short gradient) it would overshoot the wall and
+        // the band: steps of at most two voxels.
         double step = v / g2;
         const double length = std::fabs(step) * std::sqrt(g2);
-        if (length > 2 * field.voxel_ && iteration > 0) step *= 2 * field.voxel_ / length;
+        if (length > 2 * field.voxel_) step *= 2 * field.voxel_ / length;
         p = add(p, g, -step);
       }
       return Stuck;
@@ -178,6 +182,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   if (!(o.yplus >= 0)) throw UsageError("--yplus must be positive (or 0: not used)");
   if (o.yplus > 0 && o.first_height > 0) throw UsageError("give --first-height or --yplus, not both");
   if (o.relax < 0 || o.relax > 100) throw UsageError("--relax must be from 0 to 100 sweeps");
+  if (o.smooth_front < 0 || o.smooth_front > 100) throw UsageError("--smooth-front must be from 0 to 100 sweeps");
   if (!(o.min_quality > 0 && o.min_quality < 1)) throw UsageError("--min-quality must lie between 0 and 1");
   if (!(o.min_coverage >= 0 && o.min_coverage <= 100)) throw UsageError("--min-coverage is a percentage, 0 to 100");
   if (o.threads < 0) throw UsageError("--threads must be 0 (all cores) or positive");
@@ -369,9 +374,41 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   if (front.face_count() == 0) throw BadInputError(mesh_name + ": removing the cut cells leaves no front; nothing to layer");
   seconds["front"] = clock.seconds();
 
-  // ---- Project the front onto the surface, relax, normals ------------------
+  // ---- Smooth the front, project it onto the surface, relax, normals -------
   clock = log::Stopwatch();
   const std::size_t front_nodes = front.nodes.size(), front_faces = front.face_count();
+  std::vector<std::uint32_t> nb_offsets, nb;
+  front_neighbours(front, nb_offsets, nb);
+  // The front is a staircase of octree faces; where the wall slopes across
+  // the steps, neighbouring treads project onto the wall out of order and
+  // the columns between fold. Smoothing the front first (each front node
+  // moved halfway to its neighbours' mean, at most a quarter of its shortest
+  // front edge per sweep, the octree cells around it following) turns the
+  // steps into a ramp that projects in order (the paper's "optimizer that
+  // minimises the distance of the front to the body").
+  for (int sweep = 0; sweep < o.smooth_front; ++sweep) {
+    std::vector<Vec> next(front_nodes);
+    for (std::size_t v = 0; v < front_nodes; ++v) {
+      const Vec& x = mesh.nodes[front.nodes[v]];
+      next[v] = x;
+      const std::uint32_t count = nb_offsets[v + 1] - nb_offsets[v];
+      if (count == 0) continue;
+      Vec mean{0, 0, 0};
+      double shortest = std::numeric_limits<double>::infinity();
+      for (std::uint32_t k = nb_offsets[v]; k < nb_offsets[v + 1]; ++k) {
+        const Vec& y = mesh.nodes[front.nodes[nb[k]]];
+        mean = add(mean, y);
+        shortest = std::min(shortest, norm(add(y, x, -1)));
+      }
+      Vec step = add(Vec{mean[0] / count, mean[1] / count, mean[2] / count}, x, -1);
+      for (double& c : step) c *= 0.5;
+      const double length = norm(step);
+      if (length > 0.25 * shortest)
+        for (double& c : step) c *= 0.25 * shortest / length;
+      next[v] = add(x, step);
+    }
+    for (std::size_t v = 0; v < front_nodes; ++v) mesh.nodes[front.nodes[v]] = next[v];
+  }
   ColumnSpec spec;
   spec.surface.resize(front_nodes);
   spec.normal.resize(front_nodes);
@@ -388,56 +425,78 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   project_front();
   // Removal may reach further than the first widening foresaw (cells wrapped
   // around, repairs): widen more and project again.
-  for (int attempt = 0; attempt < 4 && std::count(outcome.begin(), outcome.end(), Field::Probe::Unknown) > 0; ++attempt) {
+  seconds["project_first"] = clock.seconds();
+  int widenings = 0;
+  for (int attempt = 0; attempt < 1 && std::count(outcome.begin(), outcome.end(), Field::Probe::Unknown) > 0; ++attempt) {
+    log::debug(std::to_string(std::count(outcome.begin(), outcome.end(), Field::Probe::Unknown)) +
+               " front nodes beyond the widened band: widening it more");
+    ++widenings;
     dilation = 2 * dilation + 4;
     probes.clear();
     field = widen(dilation);
     project_front();
   }
-  std::vector<std::uint32_t> nb_offsets, nb;
-  front_neighbours(front, nb_offsets, nb);
-  // A node on a ridge of the field (the gradient vanishes: the axis of a
-  // hole) starts again from the mean of its neighbours' wall points.
+  // A node whose way leaves the band, or that sits on a ridge of the field
+  // (the gradient vanishes: the axis of a hole), starts again from the mean of
+  // its projected neighbours' wall points, round after round.
   {
     Field::Probe& p = probe();
-    for (std::size_t v = 0; v < front_nodes; ++v) {
-      if (outcome[v] == Field::Probe::Projected) continue;
-      Vec mean{0, 0, 0};
-      double count = 0;
-      for (std::uint32_t k = nb_offsets[v]; k < nb_offsets[v + 1]; ++k)
-        if (outcome[nb[k]] == Field::Probe::Projected) mean = add(mean, spec.surface[nb[k]]), ++count;
-      if (count > 0) {
-        spec.surface[v] = {mean[0] / count, mean[1] / count, mean[2] / count};
-        if (p.project(spec.surface[v], spec.normal[v]) == Field::Probe::Projected) continue;
+    for (int round = 0; round < 8; ++round) {
+      bool left = false, progress = false;
+      for (std::size_t v = 0; v < front_nodes; ++v) {
+        if (outcome[v] == Field::Probe::Projected) continue;
+        Vec mean{0, 0, 0};
+        double count = 0;
+        for (std::uint32_t k = nb_offsets[v]; k < nb_offsets[v + 1]; ++k)
+          if (outcome[nb[k]] == Field::Probe::Projected) mean = add(mean, spec.surface[nb[k]]), ++count;
+        if (count > 0) {
+          Vec x = {mean[0] / count, mean[1] / count, mean[2] / count};
+          const auto result = p.project(x, spec.normal[v]);
+          if (result == Field::Probe::Projected) {
+            spec.surface[v] = x, outcome[v] = std::uint8_t(result), progress = true;
+            continue;
+          }
+        }
+        left = true;
       }
-      throw InternalError("front node at " + shown_point(mesh.nodes[front.nodes[v]]) + " could not be projected onto "
-                          "the surface (" + (outcome[v] == Field::Probe::Unknown ? "beyond the widened band" : "on a ridge of the field") + ")");
+      if (!left || !progress) break;
     }
+    for (std::size_t v = 0; v < front_nodes; ++v)
+      if (outcome[v] != Field::Probe::Projected)
+        throw BadInputError(mesh_name + ": the front at " + shown_point(mesh.nodes[front.nodes[v]]) +
+                            " finds no wall to project onto (" +
+                            (outcome[v] == Field::Probe::Unknown ? "the way leaves the field's band" : "it sits between two walls") +
+                            "): the cells there are too coarse for the gap; refine it (octmesh --gap-cells or --region)");
   }
   // Relaxation: each node of MOVING moves WEIGHT of the way to the mean of its
   // neighbours' wall points and is projected again (all at once per sweep, so
   // the order of the nodes does not matter).
-  const auto relax = [&](const std::vector<std::uint8_t>& moving, int sweeps, double weight) {
+  const auto relax = [&](const std::vector<std::uint32_t>& moving, int sweeps, double weight) {
+    std::vector<Vec> next(moving.size()), next_normal(moving.size());
     for (int sweep = 0; sweep < sweeps; ++sweep) {
-      std::vector<Vec> next = spec.surface, next_normal = spec.normal;
-      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, front_nodes, 1024), [&](const auto& range) {
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, moving.size(), 512), [&](const auto& range) {
         Field::Probe& p = probe();
-        for (std::size_t v = range.begin(); v != range.end(); ++v) {
-          if (!moving[v] || nb_offsets[v + 1] == nb_offsets[v]) continue;
+        for (std::size_t i = range.begin(); i != range.end(); ++i) {
+          const std::uint32_t v = moving[i];
+          next[i] = spec.surface[v], next_normal[i] = spec.normal[v];
+          if (nb_offsets[v + 1] == nb_offsets[v]) continue;
           Vec mean{0, 0, 0};
           for (std::uint32_t k = nb_offsets[v]; k < nb_offsets[v + 1]; ++k) mean = add(mean, spec.surface[nb[k]]);
           const double count = double(nb_offsets[v + 1] - nb_offsets[v]);
           Vec x = add(spec.surface[v], add(Vec{mean[0] / count, mean[1] / count, mean[2] / count}, spec.surface[v], -1),
                       weight);
-          if (p.project(x, next_normal[v]) == Field::Probe::Projected) next[v] = x;
-          else next_normal[v] = spec.normal[v];
+          Vec n;
+          if (p.project(x, n) == Field::Probe::Projected) next[i] = x, next_normal[i] = n;
         }
       });
-      spec.surface.swap(next);
-      spec.normal.swap(next_normal);
+      for (std::size_t i = 0; i < moving.size(); ++i) spec.surface[moving[i]] = next[i], spec.normal[moving[i]] = next_normal[i];
     }
   };
-  relax(std::vector<std::uint8_t>(front_nodes, 1), o.relax, 0.5);
+  {
+    std::vector<std::uint32_t> every(front_nodes);
+    std::iota(every.begin(), every.end(), 0u);
+    relax(every, o.relax, 0.5);
+  }
   // Untangling: where a wall face came out folded (its loop turns against
   // the surface's normal, as where many front nodes land on one convex edge),
   // its nodes and the ring around them are smoothed onto the surface until
@@ -474,11 +533,64 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
             for (std::uint32_t k = nb_offsets[v]; k < nb_offsets[v + 1]; ++k) grown[nb[k]] = 1;
         patch.swap(grown);
       }
-      relax(patch, 20, 1.0);
+      std::vector<std::uint32_t> moving;
+      for (std::uint32_t v = 0; v < front_nodes; ++v)
+        if (patch[v]) moving.push_back(v);
+      relax(moving, 20, 1.0);
       folded = folded_faces();
     }
     folded_left = folded.size();
   }
+  // Joins: where the projection brought the two ends of a front edge within a
+  // tenth of the edge's length of each other (front faces in the wedge of a
+  // convex edge all land on the edge), they become one surface node, and the
+  // face between them collapses: its column's cell is a prism-like polyhedron
+  // standing on the edge instead of a sliver. Such nodes carry no layers:
+  // the layers give way at sharp edges. A join that would leave a loop with a
+  // repeated node is not made.
+  std::vector<std::uint32_t> same_as(front_nodes);
+  std::uint64_t joined_nodes = 0;
+  {
+    std::vector<std::uint8_t> no_join(front_nodes, 0);
+    const auto find = [&](std::uint32_t v) {
+      while (same_as[v] != v) v = same_as[v] = same_as[same_as[v]];
+      return v;
+    };
+    for (int round = 0; round < 20; ++round) {
+      std::iota(same_as.begin(), same_as.end(), 0u);
+      for (const auto& e : front.edges) {
+        if (no_join[e.a] || no_join[e.b]) continue;
+        const double front_length = norm(add(mesh.nodes[front.nodes[e.a]], mesh.nodes[front.nodes[e.b]], -1));
+        if (norm(add(spec.surface[e.a], spec.surface[e.b], -1)) < 0.1 * front_length) {
+          const std::uint32_t x = find(e.a), y = find(e.b);
+          if (x != y) same_as[std::max(x, y)] = std::min(x, y);
+        }
+      }
+      for (std::uint32_t v = 0; v < front_nodes; ++v) same_as[v] = find(v);
+      const std::vector<std::uint32_t> bad = faces_badly_joined(front, same_as);
+      if (bad.empty()) break;
+      for (std::uint32_t f : bad)
+        for (std::uint64_t k = front.face_offsets[f]; k < front.face_offsets[f + 1]; ++k) no_join[front.face_nodes[k]] = 1;
+      if (round == 19) std::iota(same_as.begin(), same_as.end(), 0u);
+    }
+    // Each group's node: the mean of its members, on the surface.
+    std::vector<Vec> sum(front_nodes, Vec{0, 0, 0});
+    std::vector<std::uint32_t> members(front_nodes, 0);
+    for (std::uint32_t v = 0; v < front_nodes; ++v) sum[same_as[v]] = add(sum[same_as[v]], spec.surface[v]), ++members[same_as[v]];
+    Field::Probe& p = probe();
+    for (std::uint32_t v = 0; v < front_nodes; ++v) {
+      if (members[v] < 2) continue;
+      Vec x{sum[v][0] / members[v], sum[v][1] / members[v], sum[v][2] / members[v]};
+      Vec n;
+      if (p.project(x, n) == Field::Probe::Projected) spec.surface[v] = x, spec.normal[v] = n;
+    }
+    for (std::uint32_t v = 0; v < front_nodes; ++v)
+      if (members[same_as[v]] > 1) {
+        ++joined_nodes;
+        spec.surface[v] = spec.surface[same_as[v]], spec.normal[v] = spec.normal[same_as[v]];
+      }
+  }
+  spec.same_as = same_as;
   seconds["project"] = clock.seconds();
 
   // ---- Wall zones of the surface faces -------------------------------------
@@ -527,7 +639,14 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   // ---- Layer counts: the gap above each node, then the gates ----------------
   clock = log::Stopwatch();
   std::vector<int> allowed(front_nodes, o.layers);
+  {
+    std::vector<std::uint32_t> members(front_nodes, 0);
+    for (std::uint32_t v = 0; v < front_nodes; ++v) ++members[same_as[v]];
+    for (std::uint32_t v = 0; v < front_nodes; ++v)
+      if (members[same_as[v]] > 1) allowed[v] = 0;
+  }
   for (std::size_t v = 0; v < front_nodes; ++v) {
+    if (allowed[v] == 0) continue;
     const Vec& top = mesh.nodes[front.nodes[v]];
     double spacing = 0;
     for (std::uint32_t k = nb_offsets[v]; k < nb_offsets[v + 1]; ++k)
@@ -588,7 +707,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   std::map<std::int32_t, Coverage> coverage;
   Coverage all;
   for (std::size_t f = 0; f < front_faces; ++f) {
-    const double a = q.face_area[info.wall_face[f]];
+    const double a = info.wall_face[f] == kNoWallFace ? 0.0 : q.face_area[info.wall_face[f]];
     Coverage& c = coverage[spec.wall_zone[f]];
     c.area += a, all.area += a;
     if (spec.layers[f] == o.layers && o.layers > 0) c.full += a, all.full += a;
@@ -646,9 +765,11 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   double wall_offset_voxels = 0;
   {
     std::vector<std::uint8_t> wall_node(layered.nodes.size(), 0);
-    for (std::size_t f = 0; f < front_faces; ++f)
+    for (std::size_t f = 0; f < front_faces; ++f) {
+      if (info.wall_face[f] == kNoWallFace) continue;
       for (std::uint64_t k = layered.face_offsets[info.wall_face[f]]; k < layered.face_offsets[info.wall_face[f] + 1]; ++k)
         wall_node[layered.face_nodes[k]] = 1;
+    }
     openvdb::FloatGrid::ConstAccessor access = file.surface->getConstAccessor();
     Sampler sample(access, file.surface->transform());
     for (std::size_t v = 0; v < layered.nodes.size(); ++v)
@@ -681,10 +802,21 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   r["columns"] = {{"limited_by_gap", limited_by_gap}, {"layers_taken_off_for_quality", taken_off},
                   {"quality_iterations", iterations}};
   r["field_band_dilated_voxels"] = dilation;
+  r["wall_nodes_joined_on_edges"] = joined_nodes;
+  r["field_band_widenings"] = widenings;
   r["wall_faces_folded"] = {{"after_projection", folded_first}, {"after_untangling", folded_left}};
   r["wall_nodes_max_phi_voxels"] = wall_offset_voxels;
   r["wall_faces_without_zone"] = zone_misses;
   r["quality"] = assessment_report(layered, assessment, 5);
+  // Where the cells outside the gates are: by the wall zone of their column
+  // (octree cells apart), so a user sees which surface the mesh cannot follow.
+  {
+    const std::vector<std::uint8_t> bad = failing_cells(layered, q, gates);
+    std::map<std::string, std::uint64_t> where;
+    for (std::size_t c = 0; c < layered.cell_count(); ++c)
+      if (bad[c]) ++where[info.column[c] >= 0 ? zone_name(spec.wall_zone[info.column[c]]) : std::string("(octree cells)")];
+    r["failing_cells_by_zone"] = where;
+  }
 
   layered.provenance = provenance.to_json();
   write_lmsh(layered, out.stream());

@@ -34,6 +34,7 @@ struct LayermeshOptions {
   double velocity = 0;        // free-stream speed (with --viscosity: the Reynolds number)
   double viscosity = 0;       // kinematic viscosity
   int relax = 3;              // tangential relaxation sweeps of the surface nodes
+  int smooth_front = 10;      // smoothing sweeps of the front before it is projected
   double min_quality = 0.15;  // orthogonal quality every cell keeps
   double min_coverage = 0;    // percent of wall area with every layer; below it exit 1
   int threads = 0;

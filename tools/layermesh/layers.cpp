@@ -233,6 +233,28 @@ void front_neighbours(const LayerFront& front, std::vector<std::uint32_t>& offse
     std::sort(neighbours.begin() + offsets[v], neighbours.begin() + offsets[v + 1]);
 }
 
+void drop_repeats(std::vector<std::uint32_t>& loop) {
+  std::vector<std::uint32_t> kept;
+  for (std::size_t k = 0; k < loop.size(); ++k)
+    if (kept.empty() || kept.back() != loop[k]) kept.push_back(loop[k]);
+  while (kept.size() > 1 && kept.back() == kept.front()) kept.pop_back();
+  loop.swap(kept);
+}
+
+std::vector<std::uint32_t> faces_badly_joined(const LayerFront& front, const std::vector<std::uint32_t>& same_as) {
+  std::vector<std::uint32_t> bad, loop;
+  for (std::size_t f = 0; f < front.face_count(); ++f) {
+    loop.clear();
+    for (std::uint64_t k = front.face_offsets[f]; k < front.face_offsets[f + 1]; ++k)
+      loop.push_back(same_as[front.face_nodes[k]]);
+    drop_repeats(loop);
+    std::vector<std::uint32_t> sorted = loop;
+    std::sort(sorted.begin(), sorted.end());
+    if (std::adjacent_find(sorted.begin(), sorted.end()) != sorted.end()) bad.push_back(std::uint32_t(f));
+  }
+  return bad;
+}
+
 void build_layered_mesh(const Mesh& mesh, const std::vector<std::uint8_t>& removed, const LayerFront& front,
                         const ColumnSpec& spec, const std::vector<MeshZone>& zones, Mesh& out,
                         LayeredCells& cells) {
@@ -243,6 +265,9 @@ void build_layered_mesh(const Mesh& mesh, const std::vector<std::uint8_t>& remov
     throw InternalError("build_layered_mesh: the column spec does not fit the front");
   for (int n : spec.layers)
     if (n < 0 || n > max_layers) throw InternalError("build_layered_mesh: a layer count outside 0..layers");
+  if (!spec.same_as.empty() && spec.same_as.size() != front_nodes)
+    throw InternalError("build_layered_mesh: one join per front node expected");
+  const auto same_as = [&](std::uint32_t v) { return spec.same_as.empty() ? v : spec.same_as[v]; };
   std::int32_t interior_zone = -1;
   for (const MeshZone& z : mesh.zones)
     if (z.kind == ZoneKind::Interior && interior_zone < 0) interior_zone = z.id;
@@ -265,6 +290,13 @@ void build_layered_mesh(const Mesh& mesh, const std::vector<std::uint8_t>& remov
   const std::vector<int> n_node = node_layers(front, spec.layers);
   std::vector<std::uint32_t> stack_base(front_nodes);  // surface node; layer k at base + k
   for (std::size_t v = 0; v < front_nodes; ++v) {
+    if (same_as(std::uint32_t(v)) != v) {
+      // Shares the surface node of a lower front node, and carries no layers.
+      if (same_as(std::uint32_t(v)) > v || n_node[v] != 0 || n_node[same_as(std::uint32_t(v))] != 0)
+        throw InternalError("build_layered_mesh: a joined node with layers, or joined to a higher one");
+      stack_base[v] = stack_base[same_as(std::uint32_t(v))];
+      continue;
+    }
     stack_base[v] = std::uint32_t(out.nodes.size());
     for (int k = 0; k <= n_node[v]; ++k) {
       const double z = spec.heights[k];
@@ -297,7 +329,14 @@ void build_layered_mesh(const Mesh& mesh, const std::vector<std::uint8_t>& remov
   std::vector<std::uint32_t> cell_faces(std::size_t(next_cell), 0);
   std::vector<std::uint8_t> cell_non_quad(std::size_t(next_cell), 0);
   std::vector<std::uint32_t> loop;
+  // Emits LOOP (joined surface nodes may repeat: they are dropped; a loop
+  // left with fewer than three nodes has no area and is no face). Returns
+  // whether a face was made.
   const auto emit = [&](std::int64_t owner, std::int64_t neighbour, std::int32_t zone) {
+    if (!spec.same_as.empty()) {
+      drop_repeats(loop);
+      if (loop.size() < 3) return false;
+    }
     if (neighbour >= 0 && neighbour < owner) {
       std::reverse(loop.begin(), loop.end());
       std::swap(owner, neighbour);
@@ -312,6 +351,7 @@ void build_layered_mesh(const Mesh& mesh, const std::vector<std::uint8_t>& remov
         ++cell_faces[c];
         if (loop.size() != 4) cell_non_quad[c] = 1;
       }
+    return true;
   };
 
   // The octree's faces that stay, the front faces now inside.
@@ -342,7 +382,7 @@ void build_layered_mesh(const Mesh& mesh, const std::vector<std::uint8_t>& remov
     loop.clear();
     for (std::uint64_t k = b; k < e; ++k) loop.push_back(level_node(front.face_nodes[k], 0));
     cells.wall_face[f] = out.face_count();
-    emit(column_cell(f, 1), -1, spec.wall_zone[f]);  // normal toward the body: out of the domain
+    if (!emit(column_cell(f, 1), -1, spec.wall_zone[f])) cells.wall_face[f] = kNoWallFace;  // normal toward the body: out of the domain
     for (int level = 1; level <= spec.layers[f]; ++level) {
       loop.clear();
       for (std::uint64_t k = e; k > b; --k) loop.push_back(level_node(front.face_nodes[k - 1], level));

@@ -76,13 +76,28 @@ struct ColumnSpec {
   std::vector<std::int32_t> wall_zone;                 // per front face: its surface face's zone
   std::vector<int> layers;                             // per front face: n_f, 0..heights.size() - 1
   std::vector<double> heights;                         // layer_heights()
+  // Optional, per front node: the front node whose surface node it shares
+  // (itself, or a lower index), where several front nodes land on one point
+  // of a convex edge or corner. Nodes that share carry no layers. Empty: none.
+  std::vector<std::uint32_t> same_as;
 };
+
+// The faces of FRONT whose surface loop, with the nodes SAME_AS joins, would
+// keep a repeated node after dropping consecutive repeats (a loop the join
+// cannot collapse cleanly); build_layered_mesh refuses those joins.
+std::vector<std::uint32_t> faces_badly_joined(const LayerFront& front, const std::vector<std::uint32_t>& same_as);
+
+// The loop LOOP with consecutive repeats dropped (cyclically).
+void drop_repeats(std::vector<std::uint32_t>& loop);
+
+// A front face whose surface loop collapsed (joined nodes) has no wall face.
+constexpr std::uint64_t kNoWallFace = ~std::uint64_t(0);
 
 // What each cell of the layered mesh is.
 struct LayeredCells {
   std::vector<std::int64_t> column;      // per cell: its front face, -1 for the octree cells kept
   std::vector<std::int32_t> layer;       // per cell: 1..n_f for layer cells, 0 transition and octree cells
-  std::vector<std::uint64_t> wall_face;  // per front face: its surface face in the mesh
+  std::vector<std::uint64_t> wall_face;  // per front face: its surface face in the mesh, kNoWallFace where it collapsed
   std::int64_t first_column_cell = 0;    // cells before it are the octree's
 };
 
