@@ -441,6 +441,19 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   // its projected neighbours' wall points, round after round.
   {
     Field::Probe& p = probe();
+    // First, from points a voxel off the node in each direction: off the
+    // ridge, the nearer wall wins.
+    for (std::size_t v = 0; v < front_nodes; ++v) {
+      if (outcome[v] != Field::Probe::Stuck) continue;
+      double best = std::numeric_limits<double>::infinity();
+      for (int a = 0; a < 6; ++a) {
+        Vec x = mesh.nodes[front.nodes[v]], n;
+        x[a / 2] += (a % 2 ? 1 : -1) * voxel;
+        if (p.project(x, n) != Field::Probe::Projected) continue;
+        const double d = norm(add(x, mesh.nodes[front.nodes[v]], -1));
+        if (d < best) best = d, spec.surface[v] = x, spec.normal[v] = n, outcome[v] = Field::Probe::Projected;
+      }
+    }
     for (int round = 0; round < 8; ++round) {
       bool left = false, progress = false;
       for (std::size_t v = 0; v < front_nodes; ++v) {
@@ -689,9 +702,15 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
         if (bad[a] && info.column[a] < 0 && info.column[b] >= 0) reduce[info.column[b]] = 1;
         if (bad[b] && info.column[b] < 0 && info.column[a] >= 0) reduce[info.column[a]] = 1;
       }
+    // One layer at a time at first; after as many rounds as there are
+    // layers, a column still failing loses all it has left, which bounds the
+    // rounds (each builds and judges the whole mesh).
     bool changed = false;
     for (std::size_t f = 0; f < front_faces; ++f)
-      if (reduce[f] && spec.layers[f] > 0) --spec.layers[f], ++taken_off, changed = true;
+      if (reduce[f] && spec.layers[f] > 0) {
+        const int take = iterations < o.layers ? 1 : spec.layers[f];
+        spec.layers[f] -= take, taken_off += std::uint64_t(take), changed = true;
+      }
     if (!changed) break;
   }
   seconds["layers"] = clock.seconds();
