@@ -569,8 +569,20 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
       while (same_as[v] != v) v = same_as[v] = same_as[same_as[v]];
       return v;
     };
+    // Wall faces the untangling could not open are folded over an edge:
+    // all their nodes become one, and the column's cell a pyramid on it.
+    const std::vector<std::uint32_t> still_folded = folded_faces();
     for (int round = 0; round < 20; ++round) {
       std::iota(same_as.begin(), same_as.end(), 0u);
+      for (std::uint32_t f : still_folded) {
+        const std::uint32_t first = front.face_nodes[front.face_offsets[f]];
+        for (std::uint64_t k = front.face_offsets[f] + 1; k < front.face_offsets[f + 1]; ++k) {
+          const std::uint32_t v = front.face_nodes[k];
+          if (no_join[v] || no_join[first]) continue;
+          const std::uint32_t x = find(first), y = find(v);
+          if (x != y) same_as[std::max(x, y)] = std::min(x, y);
+        }
+      }
       for (const auto& e : front.edges) {
         if (no_join[e.a] || no_join[e.b]) continue;
         const double front_length = norm(add(mesh.nodes[front.nodes[e.a]], mesh.nodes[front.nodes[e.b]], -1));
@@ -580,8 +592,28 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
         }
       }
       for (std::uint32_t v = 0; v < front_nodes; ++v) same_as[v] = find(v);
+      // A group whose members lie far apart on the wall (chained along a hole
+      // thinner than the cells, say) would put its node far from most of them:
+      // such groups are not joined.
+      bool spread = false;
+      {
+        std::vector<Vec> centre(front_nodes, Vec{0, 0, 0});
+        std::vector<double> count(front_nodes, 0), reach(front_nodes, 0), length(front_nodes, 0);
+        for (std::uint32_t v = 0; v < front_nodes; ++v) centre[same_as[v]] = add(centre[same_as[v]], spec.surface[v]), ++count[same_as[v]];
+        for (const auto& e : front.edges)
+          if (same_as[e.a] == same_as[e.b])
+            length[same_as[e.a]] = std::max(length[same_as[e.a]], norm(add(mesh.nodes[front.nodes[e.a]], mesh.nodes[front.nodes[e.b]], -1)));
+        for (std::uint32_t v = 0; v < front_nodes; ++v) {
+          const std::uint32_t g = same_as[v];
+          if (count[g] < 2) continue;
+          const Vec c{centre[g][0] / count[g], centre[g][1] / count[g], centre[g][2] / count[g]};
+          reach[g] = std::max(reach[g], norm(add(spec.surface[v], c, -1)));
+        }
+        for (std::uint32_t v = 0; v < front_nodes; ++v)
+          if (count[same_as[v]] > 1 && reach[same_as[v]] > 0.5 * length[same_as[v]]) no_join[v] = 1, spread = true;
+      }
       const std::vector<std::uint32_t> bad = faces_badly_joined(front, same_as);
-      if (bad.empty()) break;
+      if (bad.empty() && !spread) break;
       for (std::uint32_t f : bad)
         for (std::uint64_t k = front.face_offsets[f]; k < front.face_offsets[f + 1]; ++k) no_join[front.face_nodes[k]] = 1;
       if (round == 19) std::iota(same_as.begin(), same_as.end(), 0u);
