@@ -5,6 +5,7 @@
 #include <openvdb/openvdb.h>
 #include <openvdb/tools/FastSweeping.h>
 #include <openvdb/tools/Interpolation.h>
+#include <openvdb/tools/LevelSetMeasure.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
@@ -322,13 +323,43 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     for (std::uint64_t k = mesh.face_offsets[f]; k < mesh.face_offsets[f + 1]; ++k)
       for (std::int64_t c : {mesh.face_owner[f], mesh.face_neighbour[f]})
         if (c >= 0) nearest[c] = std::min(nearest[c], node_distance[mesh.face_nodes[k]]);
+  // Room: how far the wall is on the far side of a gap. From a candidate
+  // cell's centre march up the gradient until phi stops growing (the middle
+  // of a hole, slot or gap, where walls meet) or the layers plus three of its
+  // edges are passed (room enough). In a hole the stack gets at most the room
+  // less one and a half edges, so a core of cells stays and the hole stays
+  // open; removal and wrapping both keep to that.
+  std::vector<double> room(cells, std::numeric_limits<double>::infinity());
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, cells, 256), [&](const auto& range) {
+    Field::Probe& p = probe();
+    for (std::size_t c = range.begin(); c != range.end(); ++c) {
+      if (cut->values[c] != 0 || !(nearest[c] < thickness + 3 * edge[c])) continue;
+      Vec x{0.5 * (box_lo[c][0] + box_hi[c][0]), 0.5 * (box_lo[c][1] + box_hi[c][1]), 0.5 * (box_lo[c][2] + box_hi[c][2])};
+      if (!p.known(x)) continue;
+      double best = side * p.value(x);
+      const double enough = thickness + 3 * edge[c];
+      for (int step = 0; step < 200 && best < enough; ++step) {
+        const Vec g = p.gradient(x);
+        const double length = norm(g);
+        if (!(length > 1e-6)) break;
+        const Vec next = add(x, g, side * 0.5 * voxel / length);
+        if (!p.known(next)) break;
+        const double value = side * p.value(next);
+        if (value <= best) break;
+        best = value, x = next;
+      }
+      room[c] = best < enough ? best : std::numeric_limits<double>::infinity();
+    }
+  });
+  const auto stack_room = [&](std::size_t c) { return std::min(thickness, std::max(0.0, room[c] - 1.5 * edge[c])); };
   std::vector<std::uint8_t> removed(cells, 0);
-  std::uint64_t near_cells = 0;
+  std::uint64_t near_cells = 0, narrow_cells = 0;
   for (std::size_t c = 0; c < cells; ++c) {
     // Half an edge above the layers: the transition cell between the top
     // layer and the front is never thinner than that.
     if (cut->values[c] != 0) removed[c] = 1;
-    else if (nearest[c] < thickness + 0.5 * edge[c]) removed[c] = 1, ++near_cells;
+    else if (nearest[c] < stack_room(c) + 0.5 * edge[c]) removed[c] = 1, ++near_cells;
+    else if (nearest[c] < thickness + 0.5 * edge[c]) ++narrow_cells;
   }
   // Kept cells half wrapped by removed ones (three sides of a hexahedron, or
   // as much area) stick into the layer region, and the front around them
@@ -361,7 +392,8 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
         if (b >= 0 && removed[a] != removed[b]) toward[removed[a] ? b : a] += area[f];
       }
       for (std::size_t c = 0; c < cells; ++c)
-        if (!removed[c] && toward[c] >= 0.499 * total[c]) removed[c] = 1, ++wrapped, changed = true;
+        if (!removed[c] && toward[c] >= 0.499 * total[c] && stack_room(c) >= thickness)
+          removed[c] = 1, ++wrapped, changed = true;
       if (!changed) break;
     }
   }
@@ -839,6 +871,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   r["layer_cells"] = layer_cells;
   r["octree_cells_kept"] = info.first_column_cell;
   r["removed_cells"] = {{"cut", cut_cells}, {"near_wall", near_cells}, {"wrapped", wrapped}, {"front_repairs", repaired}};
+  r["kept_in_narrow_gaps"] = narrow_cells;
   r["front"] = {{"faces", front_faces}, {"nodes", front_nodes}};
   r["layers_requested"] = o.layers;
   r["first_height"] = {{"requested", first}, {"measured_mean", o.layers > 0 ? measured[0] : 0.0}};
@@ -846,6 +879,12 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   r["growth"] = o.growth;
   r["total_thickness"] = thickness;
   r["layer_heights"] = heights_report;
+  // The wall the mesh has against the surface the field holds: features
+  // thinner than the cells (holes, slots) have no fluid cells, hence no wall.
+  double surface_area = 0;
+  tbb::task_arena(1).execute([&] { surface_area = openvdb::tools::levelSetArea(*file.surface); });
+  r["surface_area"] = surface_area;
+  r["wall_area_share_percent"] = percent(all.area, surface_area);
   r["coverage"] = {{"wall_area", all.area},
                    {"full_stack_percent", percent(all.full, all.area)},
                    {"some_layers_percent", percent(all.some, all.area)},
@@ -884,6 +923,8 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     table << "  layers " << o.layers << ", first height " << shown_number(first) << " (measured "
           << shown_number(o.layers > 0 ? measured[0] : 0.0) << "), growth " << shown_number(o.growth)
           << ", total " << shown_number(thickness) << "\n";
+    table << "  wall area " << shown_number(all.area) << " (" << shown_number(percent(all.area, surface_area))
+          << "% of the field's surface)\n";
     table << "  coverage: " << shown_number(percent(all.full, all.area)) << "% of the wall area with all "
           << o.layers << " layers, " << shown_number(percent(all.some, all.area)) << "% with at least one\n";
     for (const auto& [id, c] : coverage)
@@ -894,6 +935,10 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
             << (g.failing ? ", " + std::to_string(g.failing) + " failing" : std::string()) << "\n";
     table.flush();
   }
+  if (percent(all.area, surface_area) < 98)
+    log::warning("the mesh's wall is " + shown_number(percent(all.area, surface_area)) +
+                 "% of the field's surface area: features thinner than the cells (holes, slots) have no cells and "
+                 "are missing; refine them (octmesh --gap-cells, --region, --level)");
   if (zone_misses > 0)
     log::warning(std::to_string(zone_misses) + " wall faces found no zone in the field and were given '" +
                  zone_name(fallback_zone) + "'");
