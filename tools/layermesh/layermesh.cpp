@@ -323,12 +323,9 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     for (std::uint64_t k = mesh.face_offsets[f]; k < mesh.face_offsets[f + 1]; ++k)
       for (std::int64_t c : {mesh.face_owner[f], mesh.face_neighbour[f]})
         if (c >= 0) nearest[c] = std::min(nearest[c], node_distance[mesh.face_nodes[k]]);
-  // Room: how far the wall is on the far side of a gap. From a candidate
-  // cell's centre march up the gradient until phi stops growing (the middle
-  // of a hole, slot or gap, where walls meet) or the layers plus three of its
-  // edges are passed (room enough). In a hole the stack gets at most the room
-  // less one and a half edges, so a core of cells stays and the hole stays
-  // open; removal and wrapping both keep to that.
+  // Room: from a candidate cell's centre march up the gradient until phi
+  // stops growing (the middle of a hole, slot or gap, where walls meet) or
+  // the layers plus three of its edges are passed (room enough: infinite).
   std::vector<double> room(cells, std::numeric_limits<double>::infinity());
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, cells, 256), [&](const auto& range) {
     Field::Probe& p = probe();
@@ -351,14 +348,19 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
       room[c] = best < enough ? best : std::numeric_limits<double>::infinity();
     }
   });
-  const auto stack_room = [&](std::size_t c) { return std::min(thickness, std::max(0.0, room[c] - 1.5 * edge[c])); };
   std::vector<std::uint8_t> removed(cells, 0);
+  // A kept cell with a wall face of its own (octmesh's wall zones are the
+  // field's) touches the surface whatever its classification: it goes too.
+  for (std::size_t f = 0; f < faces; ++f)
+    if (mesh.face_neighbour[f] < 0 && file.zones.find(mesh.face_zone[f])) removed[mesh.face_owner[f]] = 1;
   std::uint64_t near_cells = 0, narrow_cells = 0;
   for (std::size_t c = 0; c < cells; ++c) {
     // Half an edge above the layers: the transition cell between the top
     // layer and the front is never thinner than that.
+    // In a gap narrower than the layers and three cells no cell goes but the
+    // cut ones: the gap must stay open, and its columns get what layers fit.
     if (cut->values[c] != 0) removed[c] = 1;
-    else if (nearest[c] < stack_room(c) + 0.5 * edge[c]) removed[c] = 1, ++near_cells;
+    else if (nearest[c] < thickness + 0.5 * edge[c] && std::isinf(room[c])) removed[c] = 1, ++near_cells;
     else if (nearest[c] < thickness + 0.5 * edge[c]) ++narrow_cells;
   }
   // Kept cells half wrapped by removed ones (three sides of a hexahedron, or
@@ -392,7 +394,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
         if (b >= 0 && removed[a] != removed[b]) toward[removed[a] ? b : a] += area[f];
       }
       for (std::size_t c = 0; c < cells; ++c)
-        if (!removed[c] && toward[c] >= 0.499 * total[c] && stack_room(c) >= thickness)
+        if (!removed[c] && toward[c] >= 0.499 * total[c] && std::isinf(room[c]))
           removed[c] = 1, ++wrapped, changed = true;
       if (!changed) break;
     }
