@@ -1,5 +1,6 @@
 """Helpers shared by the benchmarks: timing a command, the blade's extent."""
 import gzip
+import json
 import os
 import shutil
 import re
@@ -47,3 +48,20 @@ def unpack_blade(work):
         shutil.copyfileobj(src, dst)
     extent, triangles = largest_extent(stl)
     return stl, extent, triangles
+
+
+def publish(text, rows, args, work):
+    """Prints TEXT (the result tables), writes it to args.markdown and ROWS to
+    args.json when given, and removes the scratch folder WORK unless args.workdir
+    or args.keep asked to keep it."""
+    print(text)
+    if args.markdown:
+        with open(args.markdown, "w") as f:
+            f.write(text + "\n")
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(rows, f, indent=1, default=float)
+    if args.workdir or getattr(args, "keep", False):
+        print("cases kept in %s" % work, file=sys.stderr)
+    else:
+        shutil.rmtree(work)

@@ -50,7 +50,7 @@ import numpy as np
 # The OpenFOAM case writer is shared with the tests (pipelines/).
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "pipelines"))
 import openfoam_case as foam  # noqa: E402
-from benchlib import BLADE, HERE, timed  # noqa: E402
+from benchlib import BLADE, HERE, publish, timed  # noqa: E402
 
 GEOMETRY_DIR = os.path.join(HERE, "..", "tests", "data", "geometry")
 GEOMETRIES = {
@@ -330,18 +330,20 @@ def tables(rows):
     return main, setup
 
 
-def main():
+def common_arguments(tools, geometry, level):
+    """The options every snappy benchmark takes; TOOLS names the binaries --bin
+    holds, GEOMETRY and LEVEL are the defaults of --geometry and --level."""
     ap = argparse.ArgumentParser(
-        description=__doc__.splitlines()[0],
+        description=sys.modules["__main__"].__doc__.splitlines()[0],
         epilog="Runs every command in per-case directories under --workdir (default: a "
                "temporary directory, removed afterwards unless --keep). OpenFOAM tools get "
                "WM_PROJECT_DIR=%s unless it is set." % foam.FOAM_DIR)
     ap.add_argument("--bin", default=os.path.join(HERE, "..", "build", "bin"),
-                    help="directory holding stl2sdf and octmesh (default: build/bin)")
-    ap.add_argument("--geometry", default="blade,flange",
-                    help="comma-separated, of: %s (default: blade,flange)" % ", ".join(GEOMETRIES))
-    ap.add_argument("--level", default="6,7",
-                    help="comma-separated surface refinement levels (default: 6,7)")
+                    help="directory holding %s (default: build/bin)" % tools)
+    ap.add_argument("--geometry", default=geometry,
+                    help="comma-separated, of: %s (default: %s)" % (", ".join(GEOMETRIES), geometry))
+    ap.add_argument("--level", default=level,
+                    help="comma-separated surface refinement levels (default: %s)" % level)
     ap.add_argument("--roots", type=int, default=2,
                     help="root cells along the domain's longest axis (default: 2)")
     ap.add_argument("--grow", type=float, default=1.5,
@@ -350,6 +352,11 @@ def main():
                     help="buffer cells between refinement levels, both tools (default: 1)")
     ap.add_argument("--repeats", type=int, default=1,
                     help="alternating runs of each tool; medians are reported (default: 1)")
+    return ap
+
+
+def main():
+    ap = common_arguments("stl2sdf and octmesh", "blade,flange", "6,7")
     ap.add_argument("--workdir", help="keep the cases here (default: a temporary directory)")
     ap.add_argument("--keep", action="store_true", help="do not remove the temporary workdir")
     ap.add_argument("--markdown", help="write the result tables (Markdown) here too")
@@ -408,17 +415,7 @@ def main():
                  " (snappy only)" if args.snappy_only else ""))
     text = "\n".join([title, ""] + ["- " + g for g in geometry_info] + [""] + main_table
                      + [""] + setup_table)
-    print(text)
-    if args.markdown:
-        with open(args.markdown, "w") as f:
-            f.write(text + "\n")
-    if args.json:
-        with open(args.json, "w") as f:
-            json.dump(rows, f, indent=1, default=float)
-    if args.workdir or args.keep:
-        print("cases kept in %s" % work, file=sys.stderr)
-    else:
-        shutil.rmtree(work)
+    publish(text, rows, args, work)
 
 
 if __name__ == "__main__":

@@ -132,8 +132,11 @@ mergePatchPairs ();
 
 
 def write_snappy_dict(case, surface_file, surface, level, cells_between, location,
-                      handle_snap_problems=False):
-    """system/snappyHexMeshDict for castellation only.
+                      handle_snap_problems=False, snap=False, layers=None):
+    """system/snappyHexMeshDict: castellation, and with SNAP the snap, and with LAYERS
+    (a dict: "patches", a regex of the patches to grow on; "n" layers; "expansion",
+    "final" and "min": expansionRatio, finalLayerThickness and minThickness, sizes
+    relative to the local cell) the layers too.
 
     SURFACE_FILE (in constant/triSurface) is registered as surface SURFACE; every cell
     it cuts is refined to LEVEL (min = max, so curvature refinement cannot add any:
@@ -142,11 +145,18 @@ def write_snappy_dict(case, surface_file, surface, level, cells_between, locatio
     default is true) also removes or baffles cells that would be hard to snap; off,
     snappy does only refinement and region selection, like a pure castellation.
     snapControls, addLayersControls and meshQualityControls are read by v1912 even
-    with snap and addLayers false, so they are written too, with ordinary values."""
+    with snap and addLayers false, so they are written too, with ordinary values;
+    meshQualityControls' minVol and minTetQuality are v1912's meshQualityDict values
+    when snapping (they judge the snapped and layered cells), negligible otherwise.
+    With LAYERS snappy also writes its layer fields (nSurfaceLayers per wall face)."""
+    grow = layers or {"patches": None, "n": 0, "expansion": 1.0, "final": 0.3, "min": 0.1}
+    layer_block = ("{}" if not layers else
+                   '\n    {\n        "%s"\n        {\n            nSurfaceLayers %d;\n        }\n    }'
+                   % (grow["patches"], grow["n"]))
     _write(case, "system/snappyHexMeshDict", "dictionary", "snappyHexMeshDict", """
 castellatedMesh true;
-snap            false;
-addLayers       false;
+snap            %(snap)s;
+addLayers       %(add_layers)s;
 
 geometry
 {
@@ -200,10 +210,10 @@ snapControls
 addLayersControls
 {
     relativeSizes       true;
-    layers              {}
-    expansionRatio      1.0;
-    finalLayerThickness 0.3;
-    minThickness        0.1;
+    layers              %(layers)s
+    expansionRatio      %(expansion)r;
+    finalLayerThickness %(final)r;
+    minThickness        %(min)r;
     nGrow               0;
     featureAngle        60;
     nRelaxIter          3;
@@ -223,8 +233,8 @@ meshQualityControls
     maxBoundarySkewness 20;
     maxInternalSkewness 4;
     maxConcave 80;
-    minVol 1e-30;
-    minTetQuality 1e-30;
+    minVol %(min_vol)s;
+    minTetQuality %(min_tet)s;
     minArea -1;
     minTwist 0.02;
     minDeterminant 0.001;
@@ -237,16 +247,28 @@ meshQualityControls
 }
 
 mergeTolerance 1e-6;
-""" % {"file": surface_file, "name": surface, "limit": CELL_LIMIT, "between": cells_between,
+%(write_flags)s""" % {"file": surface_file, "name": surface, "limit": CELL_LIMIT, "between": cells_between,
        "level": level, "location": _vec(location),
-       "handle": "true" if handle_snap_problems else "false"})
+       "handle": "true" if handle_snap_problems else "false",
+       "snap": "true" if snap or layers else "false", "add_layers": "true" if layers else "false",
+       "layers": layer_block, "expansion": float(grow["expansion"]), "final": float(grow["final"]),
+       "min": float(grow["min"]), "min_vol": "1e-13" if snap or layers else "1e-30",
+       "min_tet": "1e-15" if snap or layers else "1e-30",
+       # with layers, the per-face layer count (0/nSurfaceLayers) that coverage is read from
+       "write_flags": "writeFlags (layerFields);\n" if layers else ""})
+
+
+def surface_name(stl):
+    """The name a case gives surface file STL (and snappy its patches: NAME, or
+    NAME_REGION for each solid of the STL)."""
+    return re.sub(r"[^A-Za-z0-9_]", "_", os.path.splitext(os.path.basename(stl))[0])
 
 
 def make_case(case, stl, lo, hi, brick, level, cells_between, location,
-              handle_snap_problems=False):
+              handle_snap_problems=False, snap=False, layers=None):
     """Creates (or refreshes) case directory CASE meshing surface file STL: copies it to
     constant/triSurface and writes all dictionaries. Returns the surface's name."""
-    name = re.sub(r"[^A-Za-z0-9_]", "_", os.path.splitext(os.path.basename(stl))[0])
+    name = surface_name(stl)
     tri = os.path.join(case, "constant", "triSurface")
     os.makedirs(tri, exist_ok=True)
     surface_file = name + ".stl"
@@ -255,7 +277,7 @@ def make_case(case, stl, lo, hi, brick, level, cells_between, location,
     write_fv_files(case)
     write_block_mesh_dict(case, lo, hi, brick)
     write_snappy_dict(case, surface_file, name, level, cells_between, location,
-                      handle_snap_problems)
+                      handle_snap_problems, snap, layers)
     return name
 
 
