@@ -902,9 +902,9 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   r["quality"] = assessment_report(layered, assessment, 5);
   // Where the cells outside the gates are: by the wall zone of their column
   // (octree cells apart), so a user sees which surface the mesh cannot follow.
+  std::map<std::string, std::uint64_t> where;
   {
     const std::vector<std::uint8_t> bad = failing_cells(layered, q, gates);
-    std::map<std::string, std::uint64_t> where;
     for (std::size_t c = 0; c < layered.cell_count(); ++c)
       if (bad[c]) ++where[info.column[c] >= 0 ? zone_name(spec.wall_zone[info.column[c]]) : std::string("(octree cells)")];
     r["failing_cells_by_zone"] = where;
@@ -935,6 +935,11 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     for (const GateResult& g : assessment.gates)
       table << "  " << (g.failing == 0 ? "pass" : "FAIL") << "  " << g.name << ": worst " << shown_number(g.worst)
             << (g.failing ? ", " + std::to_string(g.failing) + " failing" : std::string()) << "\n";
+    if (!where.empty()) {
+      table << "  cells outside the gates, by the wall zone of their column:";
+      for (const auto& [zone, count] : where) table << " " << zone << " " << count;
+      table << "\n";
+    }
     table.flush();
   }
   if (percent(all.area, surface_area) < 98)
@@ -946,8 +951,15 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
                  zone_name(fallback_zone) + "'");
   bool failed = false;
   if (!assessment.passed()) {
-    log::warning("the layered mesh fails a quality gate (" + std::to_string(failing_left) +
-                 " cells outside after taking layers off); see the report");
+    std::string places;
+    for (const auto& [zone, count] : where) places += (places.empty() ? "" : ", ") + zone + " " + std::to_string(count);
+    log::warning("the layered mesh fails a quality gate: " + std::to_string(failing_left) +
+                 " cells outside after taking layers off (" + places + ")" +
+                 (narrow_cells > 0 ? "; " + std::to_string(narrow_cells) +
+                                         " cells stand in gaps narrower than the layers and three cells, which "
+                                         "usually fail: refine them (octmesh --gap-cells, --region) or give fewer "
+                                         "or thinner layers"
+                                   : std::string()));
     failed = true;
   }
   if (o.min_coverage > 0 && percent(all.full, all.area) < o.min_coverage) {
