@@ -73,6 +73,19 @@ using Sampler = openvdb::tools::GridSampler<openvdb::FloatGrid::ConstAccessor, o
 Vec add(const Vec& a, const Vec& b, double s = 1) { return {a[0] + s * b[0], a[1] + s * b[1], a[2] + s * b[2]}; }
 double dot(const Vec& a, const Vec& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
 double norm(const Vec& a) { return std::sqrt(dot(a, a)); }
+Vec scaled(const Vec& a, double s) { return {a[0] * s, a[1] * s, a[2] * s}; }
+
+// The area vector of the polygon whose K-th of N corners is CORNER(k) (Newell).
+template <typename Corner>
+Vec loop_area(std::uint64_t n, const Corner& corner) {
+  Vec sum{0, 0, 0};
+  for (std::uint64_t k = 0; k < n; ++k) {
+    const Vec& p = corner(k);
+    const Vec& q = corner(k + 1 < n ? k + 1 : 0);
+    sum = add(sum, Vec{(p[1] - q[1]) * (p[2] + q[2]), (p[2] - q[2]) * (p[0] + q[0]), (p[0] - q[0]) * (p[1] + q[1])});
+  }
+  return scaled(sum, 0.5);
+}
 
 // The widened distance field: trilinear values, central-difference gradients,
 // and Newton's projection onto phi = 0. A value is known only where all eight
@@ -82,10 +95,6 @@ class Field {
   Field(openvdb::FloatGrid::Ptr grid, double side) : grid_(std::move(grid)), side_(side) {
     voxel_ = grid_->voxelSize()[0];
   }
-  double voxel() const { return voxel_; }
-  double side() const { return side_; }
-  const openvdb::FloatGrid& grid() const { return *grid_; }
-
   struct Probe {
     explicit Probe(const Field& field)
         : access(field.grid_->getConstAccessor()), sample(access, field.grid_->transform()), field(field) {}
@@ -147,28 +156,6 @@ class Field {
   double voxel_ = 1;
   double side_ = 1;  // +1: the kept side is phi > 0
 };
-
-struct CellExtents {
-  std::vector<double> edge;      // largest extent of each cell's box
-  std::vector<double> min_side;  // per cell: least side * phi over its nodes
-};
-
-// The layered mesh's cells outside the gates: a flag per cell.
-std::vector<std::uint8_t> failing_cells(const Mesh& mesh, const QualityMetrics& q, const QualityGates& g) {
-  std::vector<std::uint8_t> bad(mesh.cell_count(), 0);
-  for (std::size_t c = 0; c < mesh.cell_count(); ++c)
-    if (!(q.volume[c] > g.min_volume) || !(q.fluent_orthogonal_quality[c] >= g.min_orthogonal_quality)) bad[c] = 1;
-  for (std::size_t f = 0; f < mesh.face_count(); ++f) {
-    const std::int64_t o = mesh.face_owner[f], n = mesh.face_neighbour[f];
-    if (n >= 0) {
-      if (!(q.non_orthogonality_deg[f] <= g.max_non_orthogonality) || !(q.skewness[f] <= g.max_skewness))
-        bad[o] = bad[n] = 1;
-    } else if (!(q.skewness[f] <= g.max_boundary_skewness)) {
-      bad[o] = 1;
-    }
-  }
-  return bad;
-}
 
 }  // namespace
 
@@ -370,14 +357,9 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   {
     std::vector<double> area(faces);
     for (std::size_t f = 0; f < faces; ++f) {
-      Vec n{0, 0, 0};
-      const std::uint64_t b = mesh.face_offsets[f], e = mesh.face_offsets[f + 1];
-      for (std::uint64_t k = b; k < e; ++k) {
-        const Vec& p = mesh.nodes[mesh.face_nodes[k]];
-        const Vec& q = mesh.nodes[mesh.face_nodes[k + 1 < e ? k + 1 : b]];
-        n = add(n, Vec{(p[1] - q[1]) * (p[2] + q[2]), (p[2] - q[2]) * (p[0] + q[0]), (p[0] - q[0]) * (p[1] + q[1])});
-      }
-      area[f] = 0.5 * norm(n);
+      const std::uint64_t b = mesh.face_offsets[f];
+      area[f] = norm(loop_area(mesh.face_offsets[f + 1] - b,
+                               [&](std::uint64_t k) -> const Vec& { return mesh.nodes[mesh.face_nodes[b + k]]; }));
     }
     std::vector<double> total(cells, 0.0), toward(cells, 0.0);
     for (std::size_t f = 0; f < faces; ++f) {
@@ -413,6 +395,13 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   const std::size_t front_nodes = front.nodes.size(), front_faces = front.face_count();
   std::vector<std::uint32_t> nb_offsets, nb;
   front_neighbours(front, nb_offsets, nb);
+  // The mean of POSITION over front node V's neighbours (V has at least one).
+  const auto neighbour_mean = [&](std::uint32_t v, const auto& position) {
+    Vec mean{0, 0, 0};
+    for (std::uint32_t k = nb_offsets[v]; k < nb_offsets[v + 1]; ++k) mean = add(mean, position(nb[k]));
+    const double count = double(nb_offsets[v + 1] - nb_offsets[v]);
+    return Vec{mean[0] / count, mean[1] / count, mean[2] / count};
+  };
   // The front is a staircase of octree faces; where the wall slopes across
   // the steps, neighbouring treads project onto the wall out of order and
   // the columns between fold. Smoothing the front first (each front node
@@ -427,15 +416,10 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
       next[v] = x;
       const std::uint32_t count = nb_offsets[v + 1] - nb_offsets[v];
       if (count == 0) continue;
-      Vec mean{0, 0, 0};
       double shortest = std::numeric_limits<double>::infinity();
-      for (std::uint32_t k = nb_offsets[v]; k < nb_offsets[v + 1]; ++k) {
-        const Vec& y = mesh.nodes[front.nodes[nb[k]]];
-        mean = add(mean, y);
-        shortest = std::min(shortest, norm(add(y, x, -1)));
-      }
-      Vec step = add(Vec{mean[0] / count, mean[1] / count, mean[2] / count}, x, -1);
-      for (double& c : step) c *= 0.5;
+      for (std::uint32_t k = nb_offsets[v]; k < nb_offsets[v + 1]; ++k)
+        shortest = std::min(shortest, norm(add(mesh.nodes[front.nodes[nb[k]]], x, -1)));
+      Vec step = scaled(add(neighbour_mean(std::uint32_t(v), [&](std::uint32_t u) -> const Vec& { return mesh.nodes[front.nodes[u]]; }), x, -1), 0.5);
       const double length = norm(step);
       if (length > 0.25 * shortest)
         for (double& c : step) c *= 0.25 * shortest / length;
@@ -527,11 +511,8 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
           const std::uint32_t v = moving[i];
           next[i] = spec.surface[v], next_normal[i] = spec.normal[v];
           if (nb_offsets[v + 1] == nb_offsets[v]) continue;
-          Vec mean{0, 0, 0};
-          for (std::uint32_t k = nb_offsets[v]; k < nb_offsets[v + 1]; ++k) mean = add(mean, spec.surface[nb[k]]);
-          const double count = double(nb_offsets[v + 1] - nb_offsets[v]);
-          Vec x = add(spec.surface[v], add(Vec{mean[0] / count, mean[1] / count, mean[2] / count}, spec.surface[v], -1),
-                      weight);
+          const Vec mean = neighbour_mean(v, [&](std::uint32_t u) -> const Vec& { return spec.surface[u]; });
+          Vec x = add(spec.surface[v], add(mean, spec.surface[v], -1), weight);
           Vec n;
           if (p.project(x, n) == Field::Probe::Projected) next[i] = x, next_normal[i] = n;
         }
@@ -553,13 +534,9 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     std::vector<std::uint32_t> folded;
     for (std::size_t f = 0; f < front_faces; ++f) {
       const std::uint64_t b = front.face_offsets[f], e = front.face_offsets[f + 1];
-      Vec area{0, 0, 0}, normal{0, 0, 0};
-      for (std::uint64_t k = b; k < e; ++k) {
-        const Vec& p = spec.surface[front.face_nodes[k]];
-        const Vec& q = spec.surface[front.face_nodes[k + 1 < e ? k + 1 : b]];
-        area = add(area, Vec{(p[1] - q[1]) * (p[2] + q[2]), (p[2] - q[2]) * (p[0] + q[0]), (p[0] - q[0]) * (p[1] + q[1])});
-        normal = add(normal, spec.normal[front.face_nodes[k]]);
-      }
+      const Vec area = loop_area(e - b, [&](std::uint64_t k) -> const Vec& { return spec.surface[front.face_nodes[b + k]]; });
+      Vec normal{0, 0, 0};
+      for (std::uint64_t k = b; k < e; ++k) normal = add(normal, spec.normal[front.face_nodes[k]]);
       // The loop's normal points into the body, the nodes' normals out of it.
       if (-dot(area, normal) <= 0.2 * norm(area) * norm(normal)) folded.push_back(std::uint32_t(f));
     }
@@ -751,7 +728,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   for (;; ++iterations) {
     build_layered_mesh(mesh, removed, front, spec, zones, layered, info);
     const QualityMetrics q = compute_quality(layered);
-    const std::vector<std::uint8_t> bad = failing_cells(layered, q, gates);
+    const std::vector<std::uint8_t> bad = cells_outside_gates(layered, q, gates);
     // A failing column loses a layer; a kept octree cell that fails takes one
     // off each column under its faces.
     std::vector<std::uint8_t> reduce(front_faces, 0);
@@ -904,7 +881,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   // (octree cells apart), so a user sees which surface the mesh cannot follow.
   std::map<std::string, std::uint64_t> where;
   {
-    const std::vector<std::uint8_t> bad = failing_cells(layered, q, gates);
+    const std::vector<std::uint8_t> bad = cells_outside_gates(layered, q, gates);
     for (std::size_t c = 0; c < layered.cell_count(); ++c)
       if (bad[c]) ++where[info.column[c] >= 0 ? zone_name(spec.wall_zone[info.column[c]]) : std::string("(octree cells)")];
     r["failing_cells_by_zone"] = where;

@@ -297,6 +297,22 @@ Assessment assess(const Mesh& mesh, const QualityGates& g) {
   return a;
 }
 
+std::vector<std::uint8_t> cells_outside_gates(const Mesh& mesh, const QualityMetrics& q, const QualityGates& g) {
+  std::vector<std::uint8_t> bad(mesh.cell_count(), 0);
+  for (std::size_t c = 0; c < mesh.cell_count(); ++c)
+    if (!(q.volume[c] > g.min_volume) || !(q.fluent_orthogonal_quality[c] >= g.min_orthogonal_quality)) bad[c] = 1;
+  for (std::size_t f = 0; f < mesh.face_count(); ++f) {
+    const std::int64_t o = mesh.face_owner[f], n = mesh.face_neighbour[f];
+    if (n >= 0) {
+      if (!(q.non_orthogonality_deg[f] <= g.max_non_orthogonality) || !(q.skewness[f] <= g.max_skewness))
+        bad[o] = bad[n] = 1;
+    } else if (!(q.skewness[f] <= g.max_boundary_skewness)) {
+      bad[o] = 1;
+    }
+  }
+  return bad;
+}
+
 Report assessment_report(const Mesh& mesh, const Assessment& a, int worst) {
   const QualityMetrics& q = a.metrics;
   Report r;

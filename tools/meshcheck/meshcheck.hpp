@@ -71,6 +71,12 @@ struct Assessment {
 // Computes the metrics, the topology and the gates.
 Assessment assess(const Mesh& mesh, const QualityGates& gates);
 
+// Per cell, 1 when the cell is outside GATES by the same tests assess()
+// applies: its volume or orthogonal quality, or one of its internal faces'
+// non-orthogonality or skewness (both cells of the face), or one of its
+// boundary faces' skewness. Q must be compute_quality(MESH).
+std::vector<std::uint8_t> cells_outside_gates(const Mesh& mesh, const QualityMetrics& q, const QualityGates& gates);
+
 // The report's data (the JSON of --report and the table print the same).
 Report assessment_report(const Mesh& mesh, const Assessment& a, int worst);
 // The plain table for stdout.

@@ -181,16 +181,14 @@ void expect_sound(const Mesh& out, double body_volume, int n) {
 TEST(LayeredMesh, FullStacksOnACubeAreClosedAndFillTheGap) {
   const CubeCase c;
   const Mesh& m = c.mesh;
-  const std::vector<std::uint8_t>& removed = c.removed;
   const LayerFront& front = c.front;
-  const int n = c.n;
   const ColumnSpec spec = cube_columns(m, front, 3.0, 0.5, 3);
   Mesh out;
   LayeredCells cells;
-  build_layered_mesh(m, removed, front, spec, zones_with_wall(m), out, cells);
+  build_layered_mesh(m, c.removed, front, spec, zones_with_wall(m), out, cells);
   EXPECT_EQ(out.cell_count(), m.cell_count() - 8 + 24 * 4);
   EXPECT_EQ(cells.first_column_cell, std::int64_t(m.cell_count() - 8));
-  expect_sound(out, 1.0, n);  // the body is the cube of half-width 0.5
+  expect_sound(out, 1.0, c.n);  // the body is the cube of half-width 0.5
   std::size_t hexes = 0;
   for (CellType t : out.cell_type) hexes += t == CellType::Hex;
   EXPECT_EQ(hexes, out.cell_count());  // full stacks of quadrilaterals: every cell a hexahedron
@@ -202,16 +200,14 @@ TEST(LayeredMesh, FullStacksOnACubeAreClosedAndFillTheGap) {
 TEST(LayeredMesh, LayersThatEndStayConformal) {
   const CubeCase c;
   const Mesh& m = c.mesh;
-  const std::vector<std::uint8_t>& removed = c.removed;
   const LayerFront& front = c.front;
-  const int n = c.n;
   ColumnSpec spec = cube_columns(m, front, 3.0, 0.5, 3);
   // Every count from 0 to 3 side by side, in a pattern no symmetry repeats.
   for (std::size_t f = 0; f < front.face_count(); ++f) spec.layers[f] = int((f * 7 + f / 5) % 4);
   Mesh out;
   LayeredCells cells;
-  build_layered_mesh(m, removed, front, spec, zones_with_wall(m), out, cells);
-  expect_sound(out, 1.0, n);
+  build_layered_mesh(m, c.removed, front, spec, zones_with_wall(m), out, cells);
+  expect_sound(out, 1.0, c.n);
   std::size_t layer_cells = 0, polyhedra = 0;
   for (int l : cells.layer) layer_cells += l > 0;
   for (CellType t : out.cell_type) polyhedra += t == CellType::Polyhedron;
