@@ -101,6 +101,9 @@ class In {
   // Copies N bytes (checked by the caller with need/need_array) to OUT.
   void copy_to(void* out, std::size_t n) {
     need(n, "an array");
+    // An empty array's destination may be null (vector::data() of an empty vector),
+    // and memcpy's arguments must never be null, even for zero bytes.
+    if (n == 0) return;
     std::memcpy(out, bytes_.data() + pos_, n);
     pos_ += n;
   }
