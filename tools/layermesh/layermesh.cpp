@@ -26,7 +26,9 @@
 #include "libcommon/log.hpp"
 #include "libcommon/numbers.hpp"
 #include "libcommon/provenance.hpp"
+#include "tools/layermesh/cell_merging.hpp"
 #include "tools/layermesh/layers.hpp"
+#include "tools/layermesh/node_optimiser.hpp"
 #include "tools/meshcheck/meshcheck.hpp"
 #include "tools/meshcheck/metrics.hpp"
 
@@ -50,6 +52,10 @@ void declare_layermesh_options(Tool& tool, LayermeshOptions& o) {
   tool.option("--viscosity", o.viscosity, "Kinematic viscosity (for --yplus, with --velocity)", "world units^2/s");
   tool.option("--smooth-front", o.smooth_front,
               "Smoothing sweeps of the front (the octree's faces toward the wall) before it is projected (0: none)");
+  tool.option("--optimise", o.optimise,
+              "Sweeps of node optimisation on the cells still outside the gates once layers are set (0: none)");
+  tool.option("--merge", o.merge,
+              "Rounds of merging cells still outside the gates into a neighbour, as polyhedra (0: none)");
   tool.option("--relax", o.relax, "Tangential relaxation sweeps of the wall nodes on the surface (0: none)");
   tool.option("--min-quality", o.min_quality,
               "Orthogonal quality every cell must keep: layers are taken off where a cell would fall below it");
@@ -721,6 +727,10 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
 
   QualityGates gates;
   gates.min_orthogonal_quality = o.min_quality;
+  // checkMesh fails boundary faces above the same skewness as internal ones
+  // (meshcheck's default allows 20, as snappyHexMesh does); layermesh keeps
+  // to checkMesh's 4 so that the export is "Mesh OK." there too.
+  gates.max_boundary_skewness = kSkewThreshold;
   Mesh layered;
   LayeredCells info;
   int iterations = 0;
@@ -757,6 +767,110 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     if (!changed) break;
   }
   seconds["layers"] = clock.seconds();
+  // The caps of every full stack, bottom up (the face above layer k, k = 1..N),
+  // found while each column's cells still follow each other; the heights are
+  // measured on them once cells have merged or gone.
+  const std::size_t stack = std::size_t(std::max(o.layers, 0));
+  std::vector<std::uint64_t> caps(front_faces * stack, kNoWallFace);
+  {
+    std::vector<std::uint64_t> cap_face(layered.cell_count(), kNoWallFace);  // the face below each cell above layer 1
+    for (std::size_t f = 0; f < layered.face_count(); ++f) {
+      const std::int64_t a = layered.face_owner[f], b = layered.face_neighbour[f];
+      if (b >= 0 && info.column[a] >= 0 && info.column[a] == info.column[b] && info.layer[a] > 0) cap_face[b] = f;
+    }
+    for (std::size_t f = 0; f < front_faces; ++f) {
+      if (spec.layers[f] != o.layers || o.layers == 0 || info.wall_face[f] == kNoWallFace) continue;
+      const std::int64_t first_cell = layered.face_owner[info.wall_face[f]];
+      for (std::size_t k = 0; k < stack; ++k) caps[f * stack + k] = cap_face[std::size_t(first_cell) + k + 1];
+    }
+  }
+
+  // ---- Node optimisation on the cells still outside the gates ---------------
+  // Nodes of layer cells stay (their heights are what was asked for), and so
+  // do nodes on the domain's sides; wall nodes move on the surface.
+  clock = log::Stopwatch();
+  NodeOptimisation optimised;
+  if (o.optimise > 0 && failing_left > 0) {
+    std::vector<NodeFreedom> freedom(layered.nodes.size(), NodeFreedom::Free);
+    std::vector<std::uint8_t> wall_zone_ids;
+    for (const MeshZone& z : layered.zones)
+      if (z.bc_type == "wall") {
+        if (std::size_t(z.id) >= wall_zone_ids.size()) wall_zone_ids.resize(std::size_t(z.id) + 1, 0);
+        wall_zone_ids[std::size_t(z.id)] = 1;
+      }
+    const auto is_wall = [&](std::int32_t zone) {
+      return zone >= 0 && std::size_t(zone) < wall_zone_ids.size() && wall_zone_ids[std::size_t(zone)];
+    };
+    const auto set_face = [&](std::size_t f, NodeFreedom to) {
+      for (std::uint64_t k = layered.face_offsets[f]; k < layered.face_offsets[f + 1]; ++k) {
+        NodeFreedom& n = freedom[layered.face_nodes[k]];
+        if (n != NodeFreedom::Fixed) n = to;
+      }
+    };
+    for (std::size_t f = 0; f < layered.face_count(); ++f)
+      if (layered.face_neighbour[f] < 0) set_face(f, is_wall(layered.face_zone[f]) ? NodeFreedom::OnWall : NodeFreedom::Fixed);
+    for (std::size_t f = 0; f < layered.face_count(); ++f) {
+      const std::int64_t a = layered.face_owner[f], b = layered.face_neighbour[f];
+      if (info.layer[std::size_t(a)] > 0 || (b >= 0 && info.layer[std::size_t(b)] > 0)) set_face(f, NodeFreedom::Fixed);
+    }
+    Field::Probe wall_probe(*field);
+    const auto onto_wall = [&](Vec& p) {
+      Vec normal;
+      return wall_probe.project(p, normal) == Field::Probe::Projected;
+    };
+    optimised = optimise_nodes(layered, freedom, onto_wall, gates, o.optimise);
+    log::debug("node optimisation: " + std::to_string(optimised.sweeps) + " sweeps, " +
+                 std::to_string(optimised.moves) + " moves, cells outside the gates " +
+                 std::to_string(optimised.outside_before) + " -> " + std::to_string(optimised.outside_after));
+    failing_left = optimised.outside_after;
+  }
+  seconds["optimise"] = clock.seconds();
+
+  // ---- Merging what no node position saves -----------------------------------
+  // Layer cells keep their shape (their heights are promised); the others
+  // (octree cells, transition cells, columns without layers) may merge.
+  clock = log::Stopwatch();
+  // What each cell and wall face is, after cells went (SURVIVOR: new cell ->
+  // old, FACE_TO: old face -> new or -1).
+  const auto follow = [&](const std::vector<std::int64_t>& survivor, const std::vector<std::int64_t>& face_to) {
+    LayeredCells kept;
+    kept.first_column_cell = 0;
+    for (std::int64_t c : survivor) {
+      kept.column.push_back(info.column[std::size_t(c)]);
+      kept.layer.push_back(info.layer[std::size_t(c)]);
+      kept.first_column_cell += info.column[std::size_t(c)] < 0;
+    }
+    const auto moved = [&](std::uint64_t f) {
+      return f == kNoWallFace || face_to[f] < 0 ? kNoWallFace : std::uint64_t(face_to[f]);
+    };
+    for (std::uint64_t f : info.wall_face) kept.wall_face.push_back(moved(f));
+    info = std::move(kept);
+    for (std::uint64_t& f : caps) f = moved(f);
+  };
+  CellMerging merging;
+  if (o.merge > 0 && failing_left > 0) {
+    std::vector<std::uint8_t> may_merge(layered.cell_count());
+    for (std::size_t c = 0; c < layered.cell_count(); ++c) may_merge[c] = info.layer[c] == 0;
+    std::vector<std::int64_t> survivor, face_to;
+    merging = merge_outside_cells(layered, may_merge, gates, o.merge, survivor, face_to);
+    follow(survivor, face_to);
+    log::debug("merging: " + std::to_string(merging.rounds) + " rounds, " + std::to_string(merging.merges) +
+               " cells merged, cells outside the gates " + std::to_string(merging.outside_before) + " -> " +
+               std::to_string(merging.outside_after));
+    failing_left = merging.outside_after;
+  }
+  // Parts cut off from the rest that still fail go whole.
+  DroppedParts dropped;
+  if (failing_left > 0) {
+    std::vector<std::int64_t> survivor, face_to;
+    dropped = drop_failing_detached_parts(layered, gates, survivor, face_to);
+    if (dropped.parts > 0) {
+      follow(survivor, face_to);
+      log::debug("dropped " + std::to_string(dropped.parts) + " detached parts of " + std::to_string(dropped.cells) +
+                 " cells that failed the gates");
+    }
+  }
+  seconds["merge"] = clock.seconds();
 
   // ---- The judgement, the report, the file --------------------------------
   clock = log::Stopwatch();
@@ -791,22 +905,15 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   std::vector<double> measured(std::size_t(o.layers), 0.0);
   std::uint64_t full_columns = 0;
   {
-    std::vector<std::uint64_t> cap_face(layered.cell_count(), ~std::uint64_t(0));  // the cap below each layer cell above 1
-    for (std::size_t f = 0; f < layered.face_count(); ++f) {
-      const std::int64_t a = layered.face_owner[f], b = layered.face_neighbour[f];
-      if (b >= 0 && info.column[a] >= 0 && info.column[a] == info.column[b] && info.layer[a] > 0) cap_face[b] = f;
-    }
     for (std::size_t f = 0; f < front_faces; ++f) {
-      if (spec.layers[f] != o.layers || o.layers == 0) continue;
+      if (spec.layers[f] != o.layers || o.layers == 0 || info.wall_face[f] == kNoWallFace) continue;
       ++full_columns;
       const std::uint64_t wall = info.wall_face[f];
       const Vec n = q.face_area_vector[wall];
       const double area = norm(n);
       Vec below = q.face_centre[wall];
-      const std::int64_t first_cell = layered.face_owner[wall];
-      for (int k = 0; k < o.layers; ++k) {
-        const std::uint64_t cap = cap_face[first_cell + k + 1];
-        const Vec above = q.face_centre[cap];
+      for (std::size_t k = 0; k < stack; ++k) {
+        const Vec above = q.face_centre[caps[f * stack + k]];
         measured[k] += -dot(add(above, below, -1), n) / area;  // the wall face's normal points into the body
         below = above;
       }
@@ -870,6 +977,15 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
                    {"by_zone", coverage_report}};
   r["columns"] = {{"limited_by_gap", limited_by_gap}, {"layers_taken_off_for_quality", taken_off},
                   {"quality_iterations", iterations}};
+  r["node_optimisation"] = {{"sweeps", optimised.sweeps},
+                            {"moves", optimised.moves},
+                            {"cells_outside_before", optimised.outside_before},
+                            {"cells_outside_after", optimised.outside_after}};
+  r["detached_parts_dropped"] = {{"parts", dropped.parts}, {"cells", dropped.cells}};
+  r["cell_merging"] = {{"rounds", merging.rounds},
+                       {"cells_merged", merging.merges},
+                       {"cells_outside_before", merging.outside_before},
+                       {"cells_outside_after", merging.outside_after}};
   r["field_band_dilated_voxels"] = dilation;
   r["wall_nodes_joined_on_edges"] = joined_nodes;
   r["field_band_widenings"] = widenings;
@@ -930,8 +1046,10 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   if (!assessment.passed()) {
     std::string places;
     for (const auto& [zone, count] : where) places += (places.empty() ? "" : ", ") + zone + " " + std::to_string(count);
-    log::warning("the layered mesh fails a quality gate: " + std::to_string(failing_left) +
-                 " cells outside after taking layers off (" + places + ")" +
+    std::uint64_t outside = 0;
+    for (const auto& [zone, count] : where) outside += count;
+    log::warning("the layered mesh fails a quality gate: " + std::to_string(outside) +
+                 " cells outside after taking layers off, moving nodes and merging cells (" + places + ")" +
                  (narrow_cells > 0 ? "; " + std::to_string(narrow_cells) +
                                          " cells stand in gaps narrower than the layers and three cells, which "
                                          "usually fail: refine them (octmesh --gap-cells, --region) or give fewer "

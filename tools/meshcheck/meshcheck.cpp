@@ -297,20 +297,58 @@ Assessment assess(const Mesh& mesh, const QualityGates& g) {
   return a;
 }
 
+double orthogonal_quality_margin(double oq, const QualityGates& g) {
+  return (oq - g.min_orthogonal_quality) / (1 - g.min_orthogonal_quality);
+}
+double non_orthogonality_margin(double degrees, const QualityGates& g) {
+  return (g.max_non_orthogonality - degrees) / g.max_non_orthogonality;
+}
+double skewness_margin(double skewness, bool internal_face, const QualityGates& g) {
+  const double gate = internal_face ? g.max_skewness : g.max_boundary_skewness;
+  return (gate - skewness) / gate;
+}
+
+namespace {
+// The one test every gate shares (NaN fails): margins are >= 0 exactly when
+// the value is on the gate's good side, since x - y >= 0 iff x >= y in IEEE
+// arithmetic and the scales are positive.
+bool inside(double margin) { return margin >= 0; }
+}  // namespace
+
 std::vector<std::uint8_t> cells_outside_gates(const Mesh& mesh, const QualityMetrics& q, const QualityGates& g) {
   std::vector<std::uint8_t> bad(mesh.cell_count(), 0);
   for (std::size_t c = 0; c < mesh.cell_count(); ++c)
-    if (!(q.volume[c] > g.min_volume) || !(q.fluent_orthogonal_quality[c] >= g.min_orthogonal_quality)) bad[c] = 1;
+    if (!(q.volume[c] > g.min_volume) || !inside(orthogonal_quality_margin(q.fluent_orthogonal_quality[c], g)))
+      bad[c] = 1;
   for (std::size_t f = 0; f < mesh.face_count(); ++f) {
     const std::int64_t o = mesh.face_owner[f], n = mesh.face_neighbour[f];
     if (n >= 0) {
-      if (!(q.non_orthogonality_deg[f] <= g.max_non_orthogonality) || !(q.skewness[f] <= g.max_skewness))
+      if (!inside(non_orthogonality_margin(q.non_orthogonality_deg[f], g)) ||
+          !inside(skewness_margin(q.skewness[f], true, g)))
         bad[o] = bad[n] = 1;
-    } else if (!(q.skewness[f] <= g.max_boundary_skewness)) {
+    } else if (!inside(skewness_margin(q.skewness[f], false, g))) {
       bad[o] = 1;
     }
   }
   return bad;
+}
+
+GateStanding cell_standing(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t c,
+                           FaceList faces, const QualityGates& g) {
+  GateStanding s;
+  const auto take = [&](double margin) {
+    if (!inside(margin)) ++s.outside;
+    // NaN is the worst there is: it must never look like an improvement.
+    s.worst = std::isnan(margin) ? -std::numeric_limits<double>::infinity() : std::min(s.worst, margin);
+  };
+  if (!(cg.volume[c] > g.min_volume)) take(-1);
+  take(orthogonal_quality_margin(orthogonal_quality(mesh, fg, cg, c, faces), g));
+  for (const std::size_t f : faces) {
+    const bool internal = mesh.face_neighbour[f] >= 0;
+    if (internal) take(non_orthogonality_margin(non_orthogonality_deg(face_orthogonality(mesh, fg, cg, f)), g));
+    take(skewness_margin(face_skewness(mesh, fg, cg, f), internal, g));
+  }
+  return s;
 }
 
 Report assessment_report(const Mesh& mesh, const Assessment& a, int worst) {

@@ -77,6 +77,25 @@ Assessment assess(const Mesh& mesh, const QualityGates& gates);
 // boundary faces' skewness. Q must be compute_quality(MESH).
 std::vector<std::uint8_t> cells_outside_gates(const Mesh& mesh, const QualityMetrics& q, const QualityGates& gates);
 
+// How far a value is inside its gate, scaled so that 0 is the gate and 1 the
+// ideal (a right angle, no skewness, orthogonal quality 1); negative outside,
+// NaN when the value is. A value passes its gate exactly when its margin is >= 0.
+double orthogonal_quality_margin(double orthogonal_quality, const QualityGates& gates);
+double non_orthogonality_margin(double degrees, const QualityGates& gates);
+double skewness_margin(double skewness, bool internal_face, const QualityGates& gates);
+
+// Cell C's standing against GATES, from the geometry in FG and CG (metrics.hpp's
+// one-entity functions) and its faces FACES: the tests cells_outside_gates()
+// applies to C and its faces, each failing test counted, and the smallest margin. A volume not above
+// the gate counts as a failing test of margin -1. For optimisers, which compare
+// these before and after moving a node.
+struct GateStanding {
+  std::uint32_t outside = 0;
+  double worst = 1;
+};
+GateStanding cell_standing(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t c,
+                           FaceList faces, const QualityGates& gates);
+
 // The report's data (the JSON of --report and the table print the same).
 Report assessment_report(const Mesh& mesh, const Assessment& a, int worst);
 // The plain table for stdout.

@@ -47,14 +47,9 @@ void for_blocks(std::size_t n, std::size_t grain, const Body& body) {
 }
 constexpr std::size_t kFaceGrain = 4096, kCellGrain = 2048;
 
-// A cell's faces in OpenFOAM's accumulation order: those it owns in face
-// order, then those it neighbours in face order (the two global loops of
-// primitiveMeshCellCentresAndVols.C and cellClosedness, seen from one cell).
-struct CellFaces {
-  std::vector<std::size_t> offsets, faces;
-};
+}  // namespace
 
-CellFaces build_cell_faces(const Mesh& mesh) {
+CellFaces cell_faces(const Mesh& mesh) {
   const std::size_t nc = mesh.cell_count(), nf = mesh.face_count();
   CellFaces cf;
   cf.offsets.assign(nc + 1, 0);
@@ -70,6 +65,8 @@ CellFaces build_cell_faces(const Mesh& mesh) {
     if (mesh.face_neighbour[f] >= 0) cf.faces[next[std::size_t(mesh.face_neighbour[f])]++] = f;
   return cf;
 }
+
+namespace {
 
 inline const V3& node(const Mesh& mesh, std::size_t k) { return mesh.nodes[mesh.face_nodes[k]]; }
 
@@ -144,31 +141,32 @@ CellGeometry cell_geometry_from(const Mesh& mesh, const FaceGeometry& fg, const 
   cg.centre.resize(nc);
   cg.volume.resize(nc);
   for_blocks(nc, kCellGrain, [&](std::size_t begin, std::size_t end) {
-    for (std::size_t c = begin; c < end; ++c) {
-      const std::size_t b = cf.offsets[c], e = cf.offsets[c + 1];
-      V3 est{0, 0, 0};
-      for (std::size_t i = b; i < e; ++i) add_to(est, fg.centre[cf.faces[i]]);
-      est = div(est, double(e - b));
-      double sum3v = 0;
-      V3 sum_vc{0, 0, 0};
-      for (std::size_t i = b; i < e; ++i) {
-        const std::size_t f = cf.faces[i];
-        const V3& fc = fg.centre[f];
-        // Owner and neighbour written as v1912 writes them, not as ±one formula.
-        const double pyr3 = std::size_t(mesh.face_owner[f]) == c ? dot(fg.area[f], sub(fc, est))
-                                                                  : dot(fg.area[f], sub(est, fc));
-        const V3 pc = add(mul(3.0 / 4.0, fc), mul(1.0 / 4.0, est));
-        add_to(sum_vc, mul(pyr3, pc));
-        sum3v += pyr3;
-      }
-      cg.centre[c] = std::abs(sum3v) > kFoamVSmall ? div(sum_vc, sum3v) : est;
-      cg.volume[c] = sum3v * (1.0 / 3.0);
-    }
+    for (std::size_t c = begin; c < end; ++c) update_cell_geometry(mesh, fg, c, cf.of(c), cg);
   });
   return cg;
 }
 
 }  // namespace
+
+void update_cell_geometry(const Mesh& mesh, const FaceGeometry& fg, std::size_t c, FaceList faces,
+                          CellGeometry& cg) {
+  V3 est{0, 0, 0};
+  for (const std::size_t f : faces) add_to(est, fg.centre[f]);
+  est = div(est, double(faces.count));
+  double sum3v = 0;
+  V3 sum_vc{0, 0, 0};
+  for (const std::size_t f : faces) {
+    const V3& fc = fg.centre[f];
+    // Owner and neighbour written as v1912 writes them, not as ±one formula.
+    const double pyr3 = std::size_t(mesh.face_owner[f]) == c ? dot(fg.area[f], sub(fc, est))
+                                                              : dot(fg.area[f], sub(est, fc));
+    const V3 pc = add(mul(3.0 / 4.0, fc), mul(1.0 / 4.0, est));
+    add_to(sum_vc, mul(pyr3, pc));
+    sum3v += pyr3;
+  }
+  cg.centre[c] = std::abs(sum3v) > kFoamVSmall ? div(sum_vc, sum3v) : est;
+  cg.volume[c] = sum3v * (1.0 / 3.0);
+}
 
 FaceGeometry face_geometry(const Mesh& mesh) {
   const std::size_t nf = mesh.face_count();
@@ -176,49 +174,93 @@ FaceGeometry face_geometry(const Mesh& mesh) {
   fg.centre.resize(nf);
   fg.area.resize(nf);
   for_blocks(nf, kFaceGrain, [&](std::size_t begin, std::size_t end) {
-    for (std::size_t f = begin; f < end; ++f) {
-      const std::size_t b = mesh.face_offsets[f], e = mesh.face_offsets[f + 1], n = e - b;
-      if (n == 3) {
-        const V3 &p0 = node(mesh, b), &p1 = node(mesh, b + 1), &p2 = node(mesh, b + 2);
-        fg.centre[f] = mul(1.0 / 3.0, add(add(p0, p1), p2));
-        fg.area[f] = mul(0.5, cross(sub(p1, p0), sub(p2, p0)));
-        continue;
-      }
-      V3 xm = node(mesh, b);
-      for (std::size_t k = b + 1; k < e; ++k) add_to(xm, node(mesh, k));
-      xm = div(xm, double(n));
-      V3 sum_n{0, 0, 0}, sum_ac{0, 0, 0};
-      double sum_a = 0;
-      for (std::size_t k = b; k < e; ++k) {
-        const V3& p = node(mesh, k);
-        const V3& q = node(mesh, k + 1 < e ? k + 1 : b);
-        const V3 c = add(add(p, q), xm);
-        const V3 t = cross(sub(q, p), sub(xm, p));
-        const double a = mag(t);
-        add_to(sum_n, t);
-        sum_a += a;
-        add_to(sum_ac, mul(a, c));
-      }
-      if (sum_a < kFoamRootVSmall) {
-        fg.centre[f] = xm;
-        fg.area[f] = {0, 0, 0};
-      } else {
-        fg.centre[f] = div(mul(1.0 / 3.0, sum_ac), sum_a);
-        fg.area[f] = mul(0.5, sum_n);
-      }
-    }
+    for (std::size_t f = begin; f < end; ++f) update_face_geometry(mesh, f, fg);
   });
   return fg;
 }
 
+void update_face_geometry(const Mesh& mesh, std::size_t f, FaceGeometry& fg) {
+  const std::size_t b = mesh.face_offsets[f], e = mesh.face_offsets[f + 1], n = e - b;
+  if (n == 3) {
+    const V3 &p0 = node(mesh, b), &p1 = node(mesh, b + 1), &p2 = node(mesh, b + 2);
+    fg.centre[f] = mul(1.0 / 3.0, add(add(p0, p1), p2));
+    fg.area[f] = mul(0.5, cross(sub(p1, p0), sub(p2, p0)));
+    return;
+  }
+  V3 xm = node(mesh, b);
+  for (std::size_t k = b + 1; k < e; ++k) add_to(xm, node(mesh, k));
+  xm = div(xm, double(n));
+  V3 sum_n{0, 0, 0}, sum_ac{0, 0, 0};
+  double sum_a = 0;
+  for (std::size_t k = b; k < e; ++k) {
+    const V3& p = node(mesh, k);
+    const V3& q = node(mesh, k + 1 < e ? k + 1 : b);
+    const V3 c = add(add(p, q), xm);
+    const V3 t = cross(sub(q, p), sub(xm, p));
+    const double a = mag(t);
+    add_to(sum_n, t);
+    sum_a += a;
+    add_to(sum_ac, mul(a, c));
+  }
+  if (sum_a < kFoamRootVSmall) {
+    fg.centre[f] = xm;
+    fg.area[f] = {0, 0, 0};
+  } else {
+    fg.centre[f] = div(mul(1.0 / 3.0, sum_ac), sum_a);
+    fg.area[f] = mul(0.5, sum_n);
+  }
+}
+
 CellGeometry cell_geometry(const Mesh& mesh, const FaceGeometry& faces) {
-  return cell_geometry_from(mesh, faces, build_cell_faces(mesh));
+  return cell_geometry_from(mesh, faces, cell_faces(mesh));
+}
+
+double face_orthogonality(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t f) {
+  // §2.1 (primitiveMeshTools::faceOrthogonality).
+  if (mesh.face_neighbour[f] < 0) return 1;
+  const V3 d = sub(cg.centre[std::size_t(mesh.face_neighbour[f])], cg.centre[std::size_t(mesh.face_owner[f])]);
+  return dot(d, fg.area[f]) / (mag(d) * mag(fg.area[f]) + kFoamRootVSmall);
+}
+
+double non_orthogonality_deg(double cosine) {
+  return rad_to_deg(std::acos(std::min(1.0, std::max(-1.0, cosine))));
+}
+
+double face_skewness(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t f) {
+  // §2.2.
+  const V3& fc = fg.centre[f];
+  const V3& area = fg.area[f];
+  const V3& co = cg.centre[std::size_t(mesh.face_owner[f])];
+  const V3 cpf = sub(fc, co);
+  if (mesh.face_neighbour[f] >= 0)
+    return skewness_of(mesh, f, fc, area, cpf, sub(cg.centre[std::size_t(mesh.face_neighbour[f])], co), 0.2);
+  // normalised(): zero for a vector shorter than ROOTVSMALL.
+  const double mag_area = mag(area);
+  const V3 nhat = mag_area < kFoamRootVSmall ? V3{0, 0, 0} : div(area, mag_area);
+  const double along = dot(nhat, cpf);
+  const V3 d{nhat[0] * along, nhat[1] * along, nhat[2] * along};  // n̂*(n̂&Cpf)
+  return skewness_of(mesh, f, fc, area, cpf, d, 0.4);
+}
+
+double orthogonal_quality(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t c,
+                          FaceList faces) {
+  // §4.1.
+  const V3& cc = cg.centre[c];
+  double oq = 1;
+  for (const std::size_t f : faces) {
+    const bool owned = std::size_t(mesh.face_owner[f]) == c;
+    const V3 a_out = owned ? fg.area[f] : mul(-1.0, fg.area[f]);
+    const V3 to_face = sub(fg.centre[f], cc);
+    oq = std::min(oq, dot(a_out, to_face) / (mag(fg.area[f]) * mag(to_face) + kFoamRootVSmall));
+    if (mesh.face_neighbour[f] >= 0) oq = std::min(oq, face_orthogonality(mesh, fg, cg, f));
+  }
+  return oq;
 }
 
 QualityMetrics compute_quality(const Mesh& mesh) {
   const std::size_t nf = mesh.face_count(), nc = mesh.cell_count();
   FaceGeometry fg = face_geometry(mesh);
-  const CellFaces cf = build_cell_faces(mesh);
+  const CellFaces cf = cell_faces(mesh);
   CellGeometry cg = cell_geometry_from(mesh, fg, cf);
 
   QualityMetrics q;
@@ -243,28 +285,10 @@ QualityMetrics compute_quality(const Mesh& mesh) {
       const double mag_area = mag(area);
       q.face_area[f] = mag_area;
 
-      // §2.1 (primitiveMeshTools::faceOrthogonality).
-      if (internal) {
-        const V3 d = sub(cg.centre[nei], co);
-        const double cosine = dot(d, area) / (mag(d) * mag_area + kFoamRootVSmall);
-        q.face_orthogonality[f] = cosine;
-        q.non_orthogonality_deg[f] = rad_to_deg(std::acos(std::min(1.0, std::max(-1.0, cosine))));
-      } else {
-        q.face_orthogonality[f] = 1;
-        q.non_orthogonality_deg[f] = 0;
-      }
-
-      // §2.2.
-      const V3 cpf = sub(fc, co);
-      if (internal) {
-        q.skewness[f] = skewness_of(mesh, f, fc, area, cpf, sub(cg.centre[nei], co), 0.2);
-      } else {
-        // normalised(): zero for a vector shorter than ROOTVSMALL.
-        const V3 nhat = mag_area < kFoamRootVSmall ? V3{0, 0, 0} : div(area, mag_area);
-        const double along = dot(nhat, cpf);
-        const V3 d{nhat[0] * along, nhat[1] * along, nhat[2] * along};  // n̂*(n̂&Cpf)
-        q.skewness[f] = skewness_of(mesh, f, fc, area, cpf, d, 0.4);
-      }
+      const double cosine = face_orthogonality(mesh, fg, cg, f);
+      q.face_orthogonality[f] = cosine;
+      q.non_orthogonality_deg[f] = internal ? non_orthogonality_deg(cosine) : 0;
+      q.skewness[f] = face_skewness(mesh, fg, cg, f);
 
       // §2.8.
       const std::size_t b = mesh.face_offsets[f], e = mesh.face_offsets[f + 1];
@@ -360,17 +384,7 @@ QualityMetrics compute_quality(const Mesh& mesh) {
         continue;
       }
 
-      // §4.1.
-      double oq = 1;
-      for (std::size_t i = b; i < e; ++i) {
-        const std::size_t f = cf.faces[i];
-        const bool owned = std::size_t(mesh.face_owner[f]) == c;
-        const V3 a_out = owned ? fg.area[f] : mul(-1.0, fg.area[f]);
-        const V3 to_face = sub(fg.centre[f], cc);
-        oq = std::min(oq, dot(a_out, to_face) / (q.face_area[f] * mag(to_face) + kFoamRootVSmall));
-        if (mesh.face_neighbour[f] >= 0) oq = std::min(oq, q.face_orthogonality[f]);
-      }
-      q.fluent_orthogonal_quality[c] = oq;
+      q.fluent_orthogonal_quality[c] = orthogonal_quality(mesh, fg, cg, c, cf.of(c));
 
       // §4.2.
       double eas = 0;

@@ -64,6 +64,45 @@ struct CellGeometry {
 };
 CellGeometry cell_geometry(const Mesh& mesh, const FaceGeometry& faces);
 
+// A cell's faces in OpenFOAM's accumulation order: those it owns in face
+// order, then those it neighbours in face order (the two global loops of
+// primitiveMeshCellCentresAndVols.C and cellClosedness, seen from one cell).
+// CSR: cell c's faces are faces[offsets[c] .. offsets[c + 1]).
+// A list of faces of one cell (a view into a CellFaces, or any list a caller
+// holds, such as the faces of two cells about to be merged).
+struct FaceList {
+  const std::size_t* first = nullptr;
+  std::size_t count = 0;
+  const std::size_t* begin() const { return first; }
+  const std::size_t* end() const { return first + count; }
+};
+struct CellFaces {
+  std::vector<std::size_t> offsets, faces;
+  FaceList of(std::size_t c) const { return {faces.data() + offsets[c], offsets[c + 1] - offsets[c]}; }
+};
+CellFaces cell_faces(const Mesh& mesh);
+
+// One entity at a time, for callers that move a few nodes and re-measure only
+// what they touch (node optimisation). Each is the very code the whole-mesh
+// functions run, so a value agrees with compute_quality()'s to the last bit
+// once every face and cell it depends on is up to date.
+// FG.centre[F] and FG.area[F] from MESH's nodes (face_geometry(), one face).
+void update_face_geometry(const Mesh& mesh, std::size_t f, FaceGeometry& fg);
+// CG.centre[C] and CG.volume[C] from FG's values of C's faces FACES, in
+// OpenFOAM's order (cell_geometry(), one cell). A face counts as C's own when
+// MESH.face_owner is C, else as neighboured.
+void update_cell_geometry(const Mesh& mesh, const FaceGeometry& fg, std::size_t c, FaceList faces,
+                          CellGeometry& cg);
+// QualityMetrics::face_orthogonality[F] (1 on a boundary face).
+double face_orthogonality(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t f);
+// The angle of a face orthogonality, degrees (QualityMetrics::non_orthogonality_deg on internal faces).
+double non_orthogonality_deg(double cosine);
+// QualityMetrics::skewness[F]: internal or boundary by F's neighbour.
+double face_skewness(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t f);
+// QualityMetrics::fluent_orthogonal_quality[C] from its faces FACES (at least one).
+double orthogonal_quality(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t c,
+                          FaceList faces);
+
 // checkMesh's non-orthogonality statistics (METRICS.md §2.1), over internal
 // faces only (a single-process lm::Mesh has no coupled faces).
 struct NonOrthogonalityStats {

@@ -1,0 +1,216 @@
+// layermesh's last steps on cells outside the gates (node_optimiser.hpp,
+// cell_merging.hpp), and the one-cell gate standing they share with meshcheck:
+// a displaced node comes back inside the gates (a wall node staying on its
+// wall), a cell too small for the gate merges into a neighbour, and a failing
+// part cut off from the rest goes whole — each leaving a valid, closed mesh.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "tests/unit/tools/block_mesh.hpp"
+#include "tests/unit/tools/mesh_checks.hpp"
+#include "tools/layermesh/cell_merging.hpp"
+#include "tools/layermesh/node_optimiser.hpp"
+#include "tools/meshcheck/meshcheck.hpp"
+#include "tools/meshcheck/metrics.hpp"
+
+namespace lm {
+namespace {
+
+using Vec = std::array<double, 3>;
+
+std::size_t outside(const Mesh& m, const QualityGates& gates) {
+  const std::vector<std::uint8_t> bad = cells_outside_gates(m, compute_quality(m), gates);
+  return std::size_t(std::count(bad.begin(), bad.end(), 1));
+}
+
+std::uint32_t node_at(const Mesh& m, const Vec& p) {
+  for (std::uint32_t v = 0; v < m.nodes.size(); ++v)
+    if (m.nodes[v] == p) return v;
+  ADD_FAILURE() << "no node at " << p[0] << " " << p[1] << " " << p[2];
+  return 0;
+}
+
+// Nodes on the block's sides are fixed, the others free.
+std::vector<NodeFreedom> interior_free(const Mesh& m) {
+  std::vector<NodeFreedom> freedom(m.nodes.size(), NodeFreedom::Free);
+  for (std::size_t f = 0; f < m.face_count(); ++f)
+    if (m.face_neighbour[f] < 0)
+      for (std::uint64_t k = m.face_offsets[f]; k < m.face_offsets[f + 1]; ++k)
+        freedom[m.face_nodes[k]] = NodeFreedom::Fixed;
+  return freedom;
+}
+
+TEST(LayermeshRepair, StandingOfOneCellIsMeshchecksVerdict) {
+  // A block shaken hard enough that some cells fail: the one-cell functions
+  // give compute_quality()'s numbers to the bit and cells_outside_gates()'s verdict.
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-0.6, 0.6);
+  const Mesh m = test::block(6, 6, 6, [&](const Vec& p) {
+    Vec q = p;
+    if (p[0] > 0 && p[0] < 6 && p[1] > 0 && p[1] < 6 && p[2] > 0 && p[2] < 6)
+      for (double& x : q) x += u(rng);
+    return q;
+  });
+  const QualityMetrics q = compute_quality(m);
+  const CellFaces cf = cell_faces(m);
+  FaceGeometry fg;
+  fg.centre.resize(m.face_count());
+  fg.area.resize(m.face_count());
+  for (std::size_t f = 0; f < m.face_count(); ++f) update_face_geometry(m, f, fg);
+  CellGeometry cg;
+  cg.centre.resize(m.cell_count());
+  cg.volume.resize(m.cell_count());
+  for (std::size_t c = 0; c < m.cell_count(); ++c) update_cell_geometry(m, fg, c, cf.of(c), cg);
+  for (std::size_t f = 0; f < m.face_count(); ++f) {
+    ASSERT_EQ(fg.centre[f], q.face_centre[f]);
+    ASSERT_EQ(fg.area[f], q.face_area_vector[f]);
+    ASSERT_EQ(face_skewness(m, fg, cg, f), q.skewness[f]);
+    ASSERT_EQ(face_orthogonality(m, fg, cg, f), q.face_orthogonality[f]);
+  }
+  QualityGates gates;
+  gates.min_orthogonal_quality = 0.5;
+  const std::vector<std::uint8_t> bad = cells_outside_gates(m, q, gates);
+  std::size_t failing = 0;
+  for (std::size_t c = 0; c < m.cell_count(); ++c) {
+    ASSERT_EQ(cg.centre[c], q.cell_centre[c]);
+    ASSERT_EQ(cg.volume[c], q.volume[c]);
+    ASSERT_EQ(orthogonal_quality(m, fg, cg, c, cf.of(c)), q.fluent_orthogonal_quality[c]);
+    const GateStanding s = cell_standing(m, fg, cg, c, cf.of(c), gates);
+    ASSERT_EQ(s.outside > 0, bad[c] != 0) << "cell " << c;
+    ASSERT_EQ(s.outside > 0, s.worst < 0) << "cell " << c;
+    failing += bad[c];
+  }
+  EXPECT_GT(failing, 5u);  // the test means something only if some fail
+  EXPECT_LT(failing, m.cell_count());
+}
+
+TEST(LayermeshRepair, DisplacedNodeComesBackInsideTheGates) {
+  // The middle node of a 4^3 block pushed almost onto a corner of its cells.
+  Mesh m = test::block(4, 4, 4);
+  const std::uint32_t middle = node_at(m, {2, 2, 2});
+  m.nodes[middle] = {2.92, 2.9, 2.95};
+  const QualityGates gates;
+  ASSERT_GT(outside(m, gates), 0u);
+  const Mesh before = m;
+  const NodeOptimisation r = optimise_nodes(m, interior_free(m), [](Vec&) { return true; }, gates, 10);
+  EXPECT_EQ(r.outside_after, 0u);
+  EXPECT_GT(r.outside_before, 0u);
+  EXPECT_GT(r.moves, 0u);
+  EXPECT_EQ(outside(m, gates), 0u);
+  for (std::uint32_t v = 0; v < m.nodes.size(); ++v)
+    if (interior_free(before)[v] == NodeFreedom::Fixed) EXPECT_EQ(m.nodes[v], before.nodes[v]) << "a fixed node moved";
+  const test::MeshCheck check = test::check_mesh(m);
+  EXPECT_EQ(check.non_positive_cells, 0u);
+  EXPECT_NEAR(check.total_volume, 64, 1e-9);
+}
+
+TEST(LayermeshRepair, WallNodeMovesOnlyOnItsWall) {
+  // A node of the z = 0 side pushed sideways along it: it may move, but only
+  // to points the wall accepts (here: the plane z = 0).
+  Mesh m = test::block(4, 4, 4);
+  const std::uint32_t wall_node = node_at(m, {2, 2, 0});
+  m.nodes[wall_node] = {2.97, 2.96, 0};
+  QualityGates gates;
+  gates.min_orthogonal_quality = 0.6;
+  gates.max_boundary_skewness = 1;
+  ASSERT_GT(outside(m, gates), 0u);
+  std::vector<NodeFreedom> freedom = interior_free(m);
+  freedom[wall_node] = NodeFreedom::OnWall;
+  std::size_t wall_calls = 0;
+  const auto onto_plane = [&](Vec& p) {
+    ++wall_calls;
+    p[2] = 0;
+    return true;
+  };
+  const NodeOptimisation r = optimise_nodes(m, freedom, onto_plane, gates, 10);
+  EXPECT_EQ(r.outside_after, 0u);
+  EXPECT_EQ(outside(m, gates), 0u);
+  EXPECT_GT(wall_calls, 0u);
+  EXPECT_EQ(m.nodes[wall_node][2], 0.0);
+  EXPECT_NE(m.nodes[wall_node], (Vec{2.97, 2.96, 0}));
+}
+
+TEST(LayermeshRepair, CellBelowTheGateMergesIntoANeighbour) {
+  // Three cells in a row; the middle one thinned to 0.1 by moving the plane
+  // x = 1 to x = 1.9, under a volume gate of 0.5: it merges, the result is two
+  // closed positive cells, the merged one a polyhedron holding both volumes.
+  Mesh m = test::block(3, 1, 1, [](const Vec& p) { return Vec{p[0] == 1 ? 1.9 : p[0], p[1], p[2]}; });
+  QualityGates gates;
+  gates.min_volume = 0.5;
+  ASSERT_EQ(outside(m, gates), 1u);
+  std::vector<std::int64_t> survivor, face_to;
+  const std::size_t faces_before = m.face_count();
+  const CellMerging r = merge_outside_cells(m, std::vector<std::uint8_t>(3, 1), gates, 4, survivor, face_to);
+  EXPECT_EQ(r.merges, 1u);
+  EXPECT_EQ(r.outside_before, 1u);
+  EXPECT_EQ(r.outside_after, 0u);
+  ASSERT_EQ(m.cell_count(), 2u);
+  EXPECT_EQ(mesh_problem(m), "");
+  EXPECT_EQ(outside(m, gates), 0u);
+  // Into the third: merged with the first, the split sides' faces beyond the
+  // long cell's middle would be more skewed (boundary skewness 4.75 against 2.5).
+  EXPECT_EQ(survivor, (std::vector<std::int64_t>{0, 2}));
+  EXPECT_EQ(m.cell_type[0], CellType::Hex);
+  EXPECT_EQ(m.cell_type[1], CellType::Polyhedron);
+  ASSERT_EQ(face_to.size(), faces_before);
+  EXPECT_EQ(std::count(face_to.begin(), face_to.end(), -1), 1);  // the face between them
+  const test::MeshCheck check = test::check_mesh(m);
+  EXPECT_EQ(check.open_cells, 0u);
+  EXPECT_EQ(check.non_manifold_cells, 0u);
+  EXPECT_EQ(check.non_positive_cells, 0u);
+  EXPECT_NEAR(check.volume[1], 1.1, 1e-12);
+  EXPECT_NEAR(check.total_volume, 3.0, 1e-12);
+  // A cell that may not merge stays as it was.
+  Mesh kept = test::block(3, 1, 1, [](const Vec& p) { return Vec{p[0] == 1 ? 1.9 : p[0], p[1], p[2]}; });
+  const CellMerging none = merge_outside_cells(kept, {1, 0, 1}, gates, 4, survivor, face_to);
+  EXPECT_EQ(none.merges, 0u);
+  EXPECT_EQ(kept.cell_count(), 3u);
+}
+
+// A and B in one mesh, B's cells and nodes after A's, no face between them.
+Mesh side_by_side(const Mesh& a, const Mesh& b) {
+  Mesh m = a;
+  const auto nodes = std::uint32_t(a.nodes.size());
+  const auto cells = std::int64_t(a.cell_count());
+  m.nodes.insert(m.nodes.end(), b.nodes.begin(), b.nodes.end());
+  for (std::size_t f = 0; f < b.face_count(); ++f) {
+    for (std::uint64_t k = b.face_offsets[f]; k < b.face_offsets[f + 1]; ++k) m.face_nodes.push_back(b.face_nodes[k] + nodes);
+    m.face_offsets.push_back(m.face_nodes.size());
+    m.face_owner.push_back(b.face_owner[f] + cells);
+    m.face_neighbour.push_back(b.face_neighbour[f] < 0 ? -1 : b.face_neighbour[f] + cells);
+    m.face_zone.push_back(b.face_zone[f]);
+  }
+  m.cell_type.insert(m.cell_type.end(), b.cell_type.begin(), b.cell_type.end());
+  m.cell_key.insert(m.cell_key.end(), b.cell_key.begin(), b.cell_key.end());
+  m.cell_zone.insert(m.cell_zone.end(), b.cell_zone.begin(), b.cell_zone.end());
+  return m;
+}
+
+TEST(LayermeshRepair, FailingDetachedPartGoesWhole) {
+  const Mesh big = test::block(2, 2, 2);
+  const Mesh small = test::block(1, 1, 1, [](const Vec& p) { return Vec{5 + 0.4 * p[0], p[1], p[2]}; });
+  Mesh m = side_by_side(big, small);
+  ASSERT_EQ(mesh_problem(m), "");
+  QualityGates gates;
+  std::vector<std::int64_t> survivor, face_to;
+  // Inside the gates: nothing goes.
+  Mesh passing = m;
+  EXPECT_EQ(drop_failing_detached_parts(passing, gates, survivor, face_to).parts, 0u);
+  EXPECT_EQ(passing.cell_count(), 9u);
+  // The small part under a volume gate of 0.5 goes, with its nodes; the big one stays as it was.
+  gates.min_volume = 0.5;
+  const DroppedParts d = drop_failing_detached_parts(m, gates, survivor, face_to);
+  EXPECT_EQ(d.parts, 1u);
+  EXPECT_EQ(d.cells, 1u);
+  EXPECT_EQ(mesh_problem(m), "");
+  EXPECT_EQ(m.cell_count(), 8u);
+  EXPECT_EQ(m.nodes, big.nodes);
+  EXPECT_EQ(m.face_nodes, big.face_nodes);
+  EXPECT_EQ(survivor.size(), 8u);
+  EXPECT_EQ(outside(m, gates), 0u);
+}
+
+}  // namespace
+}  // namespace lm

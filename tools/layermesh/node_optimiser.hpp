@@ -1,0 +1,50 @@
+// node_optimiser.hpp — moves the nodes of a finished mesh so that cells outside
+// meshcheck's gates come inside them: the issue's "node positions optimised
+// against orthogonal quality and skewness, constrained to the surface for wall
+// nodes". Light header: no OpenVDB (the wall is a callback).
+//
+// The method is a local pattern search on each node of a failing cell, judged
+// by meshcheck's own gate tests on every cell that uses the node
+// (cell_standing(): the number of tests failing, then the smallest margin), so
+// a move is taken only when it brings cells inside the gates or, with as many
+// outside, lifts the worst of them. Derivative-free on purpose: the metrics are
+// minima over faces and have no useful gradient where they fail. Measuring
+// with the judge's code, not a proxy, means a move the optimiser takes cannot
+// make meshcheck's verdict worse around that node.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include "formats/lmsh.hpp"
+#include "tools/meshcheck/meshcheck.hpp"
+
+namespace lm {
+
+// What a node may do.
+enum class NodeFreedom : std::uint8_t {
+  Fixed = 0,  // stays (domain sides, nodes of layer cells whose heights are promised)
+  Free,       // anywhere
+  OnWall,     // only to points the wall callback accepts (on the surface)
+};
+
+struct NodeOptimisation {
+  int sweeps = 0;                   // sweeps run
+  std::uint64_t moves = 0;          // node moves taken
+  std::uint64_t outside_before = 0; // cells outside the gates before
+  std::uint64_t outside_after = 0;  // and after
+};
+
+// Moves, sweep after sweep (at most MAX_SWEEPS), the non-fixed nodes of the
+// cells of MESH outside GATES, one node at a time in node order (serial, so
+// the result does not depend on threads). ONTO_WALL(p) moves p onto the wall
+// and returns false when it cannot; an OnWall node only goes to points it
+// returned. Stops early when no cell is outside or a sweep moves nothing.
+// FREEDOM has one entry per node. Topology is untouched.
+NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& freedom,
+                                const std::function<bool(std::array<double, 3>&)>& onto_wall,
+                                const QualityGates& gates, int max_sweeps);
+
+}  // namespace lm
