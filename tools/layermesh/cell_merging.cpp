@@ -82,7 +82,8 @@ void compact(Mesh& mesh, const std::vector<std::uint8_t>& cell_alive, const std:
 
 }  // namespace
 
-DroppedParts drop_failing_detached_parts(Mesh& mesh, const QualityGates& gates, std::vector<std::int64_t>& survivor,
+DroppedParts drop_failing_detached_parts(Mesh& mesh, const std::vector<std::uint8_t>& may_drop,
+                                         const QualityGates& gates, std::vector<std::int64_t>& survivor,
                                          std::vector<std::int64_t>& face_to) {
   const std::size_t nc = mesh.cell_count(), nf = mesh.face_count();
   const CellFaces cf = cell_faces(mesh);
@@ -115,9 +116,11 @@ DroppedParts drop_failing_detached_parts(Mesh& mesh, const QualityGates& gates, 
   const std::int64_t main_part = std::int64_t(std::max_element(part_size.begin(), part_size.end()) - part_size.begin());
   const FaceGeometry fg = face_geometry(mesh);
   const CellGeometry cg = cell_geometry(mesh, fg);
-  std::vector<std::uint8_t> failing_part(part_size.size(), 0);
+  std::vector<std::uint8_t> failing_part(part_size.size(), 0), kept_part(part_size.size(), 0);
   for (std::size_t c = 0; c < nc; ++c)
-    if (part[c] != main_part && !failing_part[std::size_t(part[c])] &&
+    if (!may_drop[c]) kept_part[std::size_t(part[c])] = 1;
+  for (std::size_t c = 0; c < nc; ++c)
+    if (part[c] != main_part && !failing_part[std::size_t(part[c])] && !kept_part[std::size_t(part[c])] &&
         cell_standing(mesh, fg, cg, c, cf.of(c), gates).outside > 0)
       failing_part[std::size_t(part[c])] = 1;
   std::vector<std::uint8_t> cell_alive(nc, 1), face_alive(nf, 1);

@@ -34,12 +34,16 @@ struct CellMerging {
 // and in cell order: the same mesh gives the same result.
 // A part of MESH that is not joined to the largest one by any face (a film
 // of cells in a slot thinner than the cells, the neck of a hole: removal cut
-// it off) and that has a cell outside GATES is dropped whole, so what stays
-// is untouched and its boundary unchanged. SURVIVOR and FACE_TO as below.
+// it off), that has a cell outside GATES and whose every cell has
+// MAY_DROP[c] != 0 (the caller's "thin": no room for a cell anywhere in it) is
+// dropped whole, so what stays is untouched and its boundary unchanged. A
+// large cavity cut off by holes too thin to mesh is not thin and stays.
+// SURVIVOR and FACE_TO as below.
 struct DroppedParts {
   std::uint64_t parts = 0, cells = 0;
 };
-DroppedParts drop_failing_detached_parts(Mesh& mesh, const QualityGates& gates, std::vector<std::int64_t>& survivor,
+DroppedParts drop_failing_detached_parts(Mesh& mesh, const std::vector<std::uint8_t>& may_drop,
+                                         const QualityGates& gates, std::vector<std::int64_t>& survivor,
                                          std::vector<std::int64_t>& face_to);
 
 CellMerging merge_outside_cells(Mesh& mesh, const std::vector<std::uint8_t>& may_merge, const QualityGates& gates,

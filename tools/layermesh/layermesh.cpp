@@ -830,9 +830,17 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   // Layer cells keep their shape (their heights are promised); the others
   // (octree cells, transition cells, columns without layers) may merge.
   clock = log::Stopwatch();
+  // The cell of the octree mesh each kept octree cell is (the layered mesh
+  // lists them first, in order), -1 for column cells.
+  std::vector<std::int64_t> octree_source(layered.cell_count(), -1);
+  for (std::size_t c = 0, k = 0; c < cells; ++c)
+    if (!removed[c]) octree_source[k++] = std::int64_t(c);
   // What each cell and wall face is, after cells went (SURVIVOR: new cell ->
   // old, FACE_TO: old face -> new or -1).
   const auto follow = [&](const std::vector<std::int64_t>& survivor, const std::vector<std::int64_t>& face_to) {
+    std::vector<std::int64_t> source;
+    for (std::int64_t c : survivor) source.push_back(octree_source[std::size_t(c)]);
+    octree_source = std::move(source);
     LayeredCells kept;
     kept.first_column_cell = 0;
     for (std::int64_t c : survivor) {
@@ -863,7 +871,12 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   DroppedParts dropped;
   if (failing_left > 0) {
     std::vector<std::int64_t> survivor, face_to;
-    dropped = drop_failing_detached_parts(layered, gates, survivor, face_to);
+    // Thin: an octree cell with room for the layers and three cells (or
+    // far from the wall) makes its part worth keeping; columns are thin.
+    std::vector<std::uint8_t> thin(layered.cell_count(), 1);
+    for (std::size_t c = 0; c < layered.cell_count(); ++c)
+      if (octree_source[c] >= 0 && std::isinf(room[std::size_t(octree_source[c])])) thin[c] = 0;
+    dropped = drop_failing_detached_parts(layered, thin, gates, survivor, face_to);
     if (dropped.parts > 0) {
       follow(survivor, face_to);
       log::debug("dropped " + std::to_string(dropped.parts) + " detached parts of " + std::to_string(dropped.cells) +

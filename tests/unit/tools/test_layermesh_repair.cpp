@@ -100,7 +100,9 @@ TEST(LayermeshRepair, DisplacedNodeComesBackInsideTheGates) {
   EXPECT_GT(r.moves, 0u);
   EXPECT_EQ(outside(m, gates), 0u);
   for (std::uint32_t v = 0; v < m.nodes.size(); ++v)
-    if (interior_free(before)[v] == NodeFreedom::Fixed) EXPECT_EQ(m.nodes[v], before.nodes[v]) << "a fixed node moved";
+    if (interior_free(before)[v] == NodeFreedom::Fixed) {
+      EXPECT_EQ(m.nodes[v], before.nodes[v]) << "a fixed node moved";
+    }
   const test::MeshCheck check = test::check_mesh(m);
   EXPECT_EQ(check.non_positive_cells, 0u);
   EXPECT_NEAR(check.total_volume, 64, 1e-9);
@@ -195,13 +197,20 @@ TEST(LayermeshRepair, FailingDetachedPartGoesWhole) {
   ASSERT_EQ(mesh_problem(m), "");
   QualityGates gates;
   std::vector<std::int64_t> survivor, face_to;
+  const std::vector<std::uint8_t> thin(9, 1);
   // Inside the gates: nothing goes.
   Mesh passing = m;
-  EXPECT_EQ(drop_failing_detached_parts(passing, gates, survivor, face_to).parts, 0u);
+  EXPECT_EQ(drop_failing_detached_parts(passing, thin, gates, survivor, face_to).parts, 0u);
   EXPECT_EQ(passing.cell_count(), 9u);
-  // The small part under a volume gate of 0.5 goes, with its nodes; the big one stays as it was.
+  // Failing but not thin (a cavity with room in it): it stays.
   gates.min_volume = 0.5;
-  const DroppedParts d = drop_failing_detached_parts(m, gates, survivor, face_to);
+  Mesh roomy = m;
+  std::vector<std::uint8_t> not_thin = thin;
+  not_thin[8] = 0;
+  EXPECT_EQ(drop_failing_detached_parts(roomy, not_thin, gates, survivor, face_to).parts, 0u);
+  EXPECT_EQ(roomy.cell_count(), 9u);
+  // The thin small part under a volume gate of 0.5 goes, with its nodes; the big one stays as it was.
+  const DroppedParts d = drop_failing_detached_parts(m, thin, gates, survivor, face_to);
   EXPECT_EQ(d.parts, 1u);
   EXPECT_EQ(d.cells, 1u);
   EXPECT_EQ(mesh_problem(m), "");
