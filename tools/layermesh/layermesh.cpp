@@ -820,7 +820,8 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     };
     optimised = optimise_nodes(layered, freedom, onto_wall, gates, o.optimise);
     log::debug("node optimisation: " + std::to_string(optimised.sweeps) + " sweeps, " +
-                 std::to_string(optimised.moves) + " moves, cells outside the gates " +
+                 std::to_string(optimised.moves) + " moves, " + std::to_string(optimised.patches) +
+                 " patches smoothed, cells outside the gates " +
                  std::to_string(optimised.outside_before) + " -> " + std::to_string(optimised.outside_after));
     failing_left = optimised.outside_after;
   }
@@ -992,6 +993,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
                   {"quality_iterations", iterations}};
   r["node_optimisation"] = {{"sweeps", optimised.sweeps},
                             {"moves", optimised.moves},
+                            {"patches_smoothed", optimised.patches},
                             {"cells_outside_before", optimised.outside_before},
                             {"cells_outside_after", optimised.outside_after}};
   r["detached_parts_dropped"] = {{"parts", dropped.parts}, {"cells", dropped.cells}};

@@ -4,8 +4,6 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <cstdio>
-#include <cstdlib>
 
 #include "tools/meshcheck/metrics.hpp"
 
@@ -96,42 +94,65 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
     return s;
   };
 
+  // The mean of node V's edge neighbours (V has at least one).
+  const auto neighbour_mean = [&](std::uint32_t v) {
+    Vec mean{0, 0, 0};
+    const std::uint64_t nb = use.neighbour_offsets[v], ne = use.neighbour_offsets[v + 1];
+    for (std::uint64_t i = nb; i < ne; ++i)
+      for (int a = 0; a < 3; ++a) mean[a] += mesh.nodes[use.neighbours[i]][a];
+    for (double& m : mean) m /= double(ne - nb);
+    return mean;
+  };
+
+  // Which cells are outside, kept up to date as nodes move: a move changes
+  // the cells around the node and, through their centres, the tests of the
+  // faces they share with their neighbours.
+  // A node whose search found nothing is not searched again until a cell of
+  // its changes (STUCK), which is what makes later sweeps cheap.
+  std::vector<std::uint8_t> out(nc, 0), stuck(mesh.nodes.size(), 0);
+  std::uint64_t outside = 0;
+  const auto rejudge = [&](std::size_t c) {
+    const std::uint8_t now = cell_standing(mesh, fg, cg, c, cf.of(c), gates).outside > 0;
+    outside += now, outside -= out[c];
+    out[c] = now;
+    for (std::size_t f : cf.of(c))
+      for (std::uint64_t k = mesh.face_offsets[f]; k < mesh.face_offsets[f + 1]; ++k) stuck[mesh.face_nodes[k]] = 0;
+  };
+  const auto rejudge_around = [&](std::size_t c) {
+    rejudge(c);
+    for (std::size_t f : cf.of(c))
+      if (mesh.face_neighbour[f] >= 0)
+        rejudge(std::size_t(mesh.face_owner[f]) == c ? std::size_t(mesh.face_neighbour[f])
+                                                     : std::size_t(mesh.face_owner[f]));
+  };
+  for (std::size_t c = 0; c < nc; ++c) rejudge(c);
+
+  // One compass sweep over the movable nodes of the cells outside the
+  // gates; the number of nodes moved.
   std::vector<std::uint8_t> active(mesh.nodes.size());
-  for (int sweep = 0; sweep < max_sweeps; ++sweep) {
-    std::uint64_t outside = 0;
+  const auto compass_sweep = [&] {
     std::fill(active.begin(), active.end(), 0);
     for (std::size_t c = 0; c < nc; ++c) {
-      if (cell_standing(mesh, fg, cg, c, cf.of(c), gates).outside == 0) continue;
-      ++outside;
-      for (std::size_t i = cf.offsets[c]; i < cf.offsets[c + 1]; ++i) {
-        const std::size_t f = cf.faces[i];
+      if (!out[c]) continue;
+      for (std::size_t f : cf.of(c))
         for (std::uint64_t k = mesh.face_offsets[f]; k < mesh.face_offsets[f + 1]; ++k)
           if (freedom[mesh.face_nodes[k]] != NodeFreedom::Fixed) active[mesh.face_nodes[k]] = 1;
-      }
     }
-    if (sweep == 0) result.outside_before = outside;
-    if (outside == 0) break;
-    ++result.sweeps;
-
     std::uint64_t moves = 0;
     for (std::uint32_t v = 0; v < mesh.nodes.size(); ++v) {
-      if (!active[v]) continue;
+      if (!active[v] || stuck[v]) continue;
       const Vec start = mesh.nodes[v];
       Standing best = judge(v);
       if (best.outside == 0) continue;  // an earlier move fixed this one's cells
       Vec best_at = start;
-      double shortest = std::numeric_limits<double>::infinity(), average = 0;
-      Vec mean{0, 0, 0};
+      double average = 0;
       const std::uint64_t nb = use.neighbour_offsets[v], ne = use.neighbour_offsets[v + 1];
       for (std::uint64_t i = nb; i < ne; ++i) {
         const Vec& p = mesh.nodes[use.neighbours[i]];
-        double d2 = 0;
-        for (int a = 0; a < 3; ++a) mean[a] += p[a], d2 += (p[a] - start[a]) * (p[a] - start[a]);
-        shortest = std::min(shortest, std::sqrt(d2));
-        average += std::sqrt(d2);
+        average += std::sqrt((p[0] - start[0]) * (p[0] - start[0]) + (p[1] - start[1]) * (p[1] - start[1]) +
+                             (p[2] - start[2]) * (p[2] - start[2]));
       }
       if (ne == nb || !(average > 0)) continue;
-      for (double& m : mean) m /= double(ne - nb);
       average /= double(ne - nb);
 
       // Tries P (moved onto the wall for a wall node); keeps it if better.
@@ -144,44 +165,144 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
         return true;
       };
       // The neighbours' mean first (Laplace's smoothing, what most meshes
-      // want), then steps along the axes from the best point so far, halved
-      // when none helps: a compass search down to 1/32 of the shortest edge.
-      attempt(mean);
+      // want), then steps along the axes and the diagonals from the best
+      // point so far, halved when none helps: a compass search down to 1/64
+      // of the mean edge.
+      attempt(neighbour_mean(v));
       double step = 0.25 * average;
       for (int round = 0; round < 16 && step > average / 64 && best.outside > 0; ++round) {
         bool improved = false;
-        for (int d = 0; d < 6; ++d) {
+        for (int d = 0; d < 14; ++d) {
           Vec p = best_at;
-          p[d / 2] += d % 2 ? -step : step;
+          if (d < 6) {
+            p[d / 2] += d % 2 ? -step : step;
+          } else {
+            const double s = step / std::sqrt(3.0);
+            for (int a = 0; a < 3; ++a) p[a] += ((d - 6) >> a) & 1 ? -s : s;
+          }
           improved |= attempt(p);
         }
         if (!improved) step *= 0.5;
       }
       mesh.nodes[v] = best_at;
       judge(v);  // the geometry of the position kept
-      if (best_at != start) ++moves;
+      if (best_at == start) {
+        stuck[v] = 1;
+        continue;
+      }
+      ++moves;
+      for (std::uint64_t i = use.cell_offsets[v]; i < use.cell_offsets[v + 1]; ++i) rejudge_around(use.cells[i]);
     }
-    result.moves += moves;
-    if (moves == 0) break;
+    return moves;
+  };
+
+  // Patch smoothing, for tangles no single node can undo: the cells outside
+  // the gates grown by RINGS layers of face neighbours, split into connected
+  // patches; in each, the free nodes off the patch's skin (the skin and every
+  // wall and domain side stay) are Laplace-smoothed together, and the result
+  // is kept only if the patch then stands better. On a patch whose skin is
+  // sound, smoothing to the neighbours' mean untangles (Tutte's theorem in the
+  // plane; usually in space). Returns the patches improved.
+  std::vector<std::int32_t> in_patch(nc, -1);
+  const auto smooth_patches = [&](int rings) {
+    std::vector<std::uint8_t> grown = out;
+    for (int r = 0; r < rings; ++r) {
+      std::vector<std::uint8_t> next = grown;
+      for (std::size_t f = 0; f < mesh.face_count(); ++f) {
+        const std::int64_t a = mesh.face_owner[f], b = mesh.face_neighbour[f];
+        if (b >= 0 && (grown[std::size_t(a)] || grown[std::size_t(b)])) next[std::size_t(a)] = next[std::size_t(b)] = 1;
+      }
+      grown = std::move(next);
+    }
+    std::fill(in_patch.begin(), in_patch.end(), -1);
+    std::uint64_t improved = 0;
+    std::vector<std::size_t> cells, stack;
+    std::vector<std::uint32_t> nodes;
+    std::vector<Vec> saved, next;
+    std::vector<std::uint8_t> skin(mesh.nodes.size(), 0);
+    for (std::size_t start = 0; start < nc; ++start) {
+      if (!grown[start] || in_patch[start] >= 0) continue;
+      cells.clear();
+      stack.assign(1, start);
+      in_patch[start] = std::int32_t(start);
+      while (!stack.empty()) {
+        const std::size_t c = stack.back();
+        stack.pop_back();
+        cells.push_back(c);
+        for (std::size_t f : cf.of(c)) {
+          if (mesh.face_neighbour[f] < 0) continue;
+          const std::size_t n = std::size_t(mesh.face_owner[f]) == c ? std::size_t(mesh.face_neighbour[f])
+                                                                     : std::size_t(mesh.face_owner[f]);
+          if (grown[n] && in_patch[n] < 0) in_patch[n] = std::int32_t(start), stack.push_back(n);
+        }
+      }
+      std::sort(cells.begin(), cells.end());
+      // The skin: faces with a side outside this patch, and the mesh's boundary.
+      nodes.clear();
+      for (std::size_t c : cells)
+        for (std::size_t f : cf.of(c)) {
+          const std::int64_t a = mesh.face_owner[f], b = mesh.face_neighbour[f];
+          const bool on_skin = b < 0 || in_patch[std::size_t(a)] != in_patch[std::size_t(b)];
+          for (std::uint64_t k = mesh.face_offsets[f]; k < mesh.face_offsets[f + 1]; ++k) {
+            nodes.push_back(mesh.face_nodes[k]);
+            if (on_skin) skin[mesh.face_nodes[k]] = 1;
+          }
+        }
+      std::sort(nodes.begin(), nodes.end());
+      nodes.erase(std::unique(nodes.begin(), nodes.end()), nodes.end());
+      const auto judge_patch = [&] {
+        for (std::size_t c : cells)
+          for (std::size_t f : cf.of(c)) update_face_geometry(mesh, f, fg);
+        for (std::size_t c : cells) update_cell_geometry(mesh, fg, c, cf.of(c), cg);
+        Standing s;
+        for (std::size_t c : cells) {
+          const GateStanding g = cell_standing(mesh, fg, cg, c, cf.of(c), gates);
+          s.outside += g.outside;
+          s.worst = std::min(s.worst, g.worst);
+        }
+        return s;
+      };
+      std::vector<std::uint32_t> moving;
+      for (std::uint32_t v : nodes)
+        if (!skin[v] && freedom[v] == NodeFreedom::Free) moving.push_back(v);
+      for (std::uint32_t v : nodes) skin[v] = 0;
+      if (moving.empty()) continue;
+      const Standing before = judge_patch();
+      saved.clear();
+      for (std::uint32_t v : moving) saved.push_back(mesh.nodes[v]);
+      next.resize(moving.size());
+      for (int iteration = 0; iteration < 30; ++iteration) {
+        for (std::size_t i = 0; i < moving.size(); ++i) next[i] = neighbour_mean(moving[i]);
+        for (std::size_t i = 0; i < moving.size(); ++i) mesh.nodes[moving[i]] = next[i];
+      }
+      if (judge_patch().better_than(before)) {
+        ++improved;
+        for (std::size_t c : cells) rejudge_around(c);
+      } else {
+        for (std::size_t i = 0; i < moving.size(); ++i) mesh.nodes[moving[i]] = saved[i];
+        judge_patch();
+      }
+    }
+    return improved;
+  };
+
+  result.outside_before = outside;
+  // Compass sweeps until they stall, then patches of growing size, then
+  // compass sweeps again on what the patches changed.
+  for (int phase = 0; phase < 3 && outside > 0; ++phase) {
+    for (int sweep = 0; sweep < max_sweeps && outside > 0; ++sweep) {
+      const std::uint64_t moves = compass_sweep();
+      ++result.sweeps;
+      result.moves += moves;
+      if (moves == 0) break;
+    }
+    if (outside == 0 || phase == 2) break;
+    result.patches += smooth_patches(2 + 2 * phase);
   }
-  result.outside_after = 0;
-  for (std::size_t c = 0; c < nc; ++c) result.outside_after += cell_standing(mesh, fg, cg, c, cf.of(c), gates).outside > 0;
-  if (std::getenv("LM_DEBUG_OPT"))
-    for (std::size_t c = 0; c < nc; ++c) {
-      const GateStanding g = cell_standing(mesh, fg, cg, c, cf.of(c), gates);
-      if (!g.outside) continue;
-      int fr[3] = {0, 0, 0};
-      std::vector<std::uint32_t> ns;
-      for (std::size_t i = cf.offsets[c]; i < cf.offsets[c + 1]; ++i)
-        for (std::uint64_t k = mesh.face_offsets[cf.faces[i]]; k < mesh.face_offsets[cf.faces[i] + 1]; ++k)
-          ns.push_back(mesh.face_nodes[k]);
-      std::sort(ns.begin(), ns.end());
-      ns.erase(std::unique(ns.begin(), ns.end()), ns.end());
-      for (auto v : ns) ++fr[int(freedom[v])];
-      std::fprintf(stderr, "cell %zu type %d faces %zu vol %g worst %g outside %u fixed %d free %d wall %d at %g %g %g\n", c,
-                   int(mesh.cell_type[c]), cf.offsets[c + 1] - cf.offsets[c], cg.volume[c], g.worst, g.outside, fr[0],
-                   fr[1], fr[2], cg.centre[c][0], cg.centre[c][1], cg.centre[c][2]);
-    }
+  // The count kept along the way, checked by a full judgement.
+  outside = 0;
+  for (std::size_t c = 0; c < nc; ++c) out[c] = 0, rejudge(c);
+  result.outside_after = outside;
   return result;
 }
 

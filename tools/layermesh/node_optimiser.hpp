@@ -33,16 +33,19 @@ enum class NodeFreedom : std::uint8_t {
 struct NodeOptimisation {
   int sweeps = 0;                   // sweeps run
   std::uint64_t moves = 0;          // node moves taken
+  std::uint64_t patches = 0;        // patches whose smoothing was kept
   std::uint64_t outside_before = 0; // cells outside the gates before
   std::uint64_t outside_after = 0;  // and after
 };
 
-// Moves, sweep after sweep (at most MAX_SWEEPS), the non-fixed nodes of the
-// cells of MESH outside GATES, one node at a time in node order (serial, so
-// the result does not depend on threads). ONTO_WALL(p) moves p onto the wall
-// and returns false when it cannot; an OnWall node only goes to points it
-// returned. Stops early when no cell is outside or a sweep moves nothing.
-// FREEDOM has one entry per node. Topology is untouched.
+// Moves, sweep after sweep (at most MAX_SWEEPS per phase), the non-fixed
+// nodes of the cells of MESH outside GATES, one node at a time in node order
+// (serial, so the result does not depend on threads); between phases, patches
+// around the cells still outside are smoothed as a whole where that helps
+// (tangles no single node undoes). ONTO_WALL(p) moves p onto the wall and
+// returns false when it cannot; an OnWall node only goes to points it
+// returned (patch smoothing leaves wall nodes). Stops early when no cell is
+// outside. FREEDOM has one entry per node. Topology is untouched.
 NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& freedom,
                                 const std::function<bool(std::array<double, 3>&)>& onto_wall,
                                 const QualityGates& gates, int max_sweeps);
