@@ -737,8 +737,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   std::uint64_t taken_off = 0, failing_left = 0;
   for (;; ++iterations) {
     build_layered_mesh(mesh, removed, front, spec, zones, layered, info);
-    const QualityMetrics q = compute_quality(layered);
-    const std::vector<std::uint8_t> bad = cells_outside_gates(layered, q, gates);
+    const std::vector<std::uint8_t> bad = cells_outside_gates(layered, gates);
     // A failing column loses a layer; a kept octree cell that fails takes one
     // off each column under its faces.
     std::vector<std::uint8_t> reduce(front_faces, 0);

@@ -1,6 +1,9 @@
 // meshcheck.cpp — topology, gates, the report and the worst cells (meshcheck.hpp).
 #include "tools/meshcheck/meshcheck.hpp"
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -330,6 +333,18 @@ std::vector<std::uint8_t> cells_outside_gates(const Mesh& mesh, const QualityMet
       bad[o] = 1;
     }
   }
+  return bad;
+}
+
+std::vector<std::uint8_t> cells_outside_gates(const Mesh& mesh, const QualityGates& g) {
+  const FaceGeometry fg = face_geometry(mesh);
+  const CellGeometry cg = cell_geometry(mesh, fg);
+  const CellFaces cf = cell_faces(mesh);
+  std::vector<std::uint8_t> bad(mesh.cell_count(), 0);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mesh.cell_count(), 2048), [&](const auto& range) {
+    for (std::size_t c = range.begin(); c != range.end(); ++c)
+      bad[c] = cell_standing(mesh, fg, cg, c, cf.of(c), g).outside > 0;
+  });
   return bad;
 }
 

@@ -76,6 +76,11 @@ Assessment assess(const Mesh& mesh, const QualityGates& gates);
 // non-orthogonality or skewness (both cells of the face), or one of its
 // boundary faces' skewness. Q must be compute_quality(MESH).
 std::vector<std::uint8_t> cells_outside_gates(const Mesh& mesh, const QualityMetrics& q, const QualityGates& gates);
+// The same verdict from the geometry alone (face and cell centres, areas,
+// volumes) and cell_standing(), without the rest of compute_quality(): for
+// callers that judge a mesh again and again (layermesh's layer loop).
+// Parallel over cells; the result does not depend on the thread count.
+std::vector<std::uint8_t> cells_outside_gates(const Mesh& mesh, const QualityGates& gates);
 
 // How far a value is inside its gate, scaled so that 0 is the gate and 1 the
 // ideal (a right angle, no skewness, orthogonal quality 1); negative outside,

@@ -82,6 +82,7 @@ TEST(LayermeshRepair, StandingOfOneCellIsMeshchecksVerdict) {
     ASSERT_EQ(s.outside > 0, s.worst < 0) << "cell " << c;
     failing += bad[c];
   }
+  EXPECT_EQ(cells_outside_gates(m, gates), bad);  // the geometry-only verdict is the same
   EXPECT_GT(failing, 5u);  // the test means something only if some fail
   EXPECT_LT(failing, m.cell_count());
 }
