@@ -812,10 +812,9 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
       const std::int64_t a = layered.face_owner[f], b = layered.face_neighbour[f];
       if (info.layer[std::size_t(a)] > 0 || (b >= 0 && info.layer[std::size_t(b)] > 0)) set_face(f, NodeFreedom::Fixed);
     }
-    Field::Probe wall_probe(*field);
-    const auto onto_wall = [&](Vec& p) {
+    const auto onto_wall = [&](Vec& p) {  // a probe per thread
       Vec normal;
-      return wall_probe.project(p, normal) == Field::Probe::Projected;
+      return probe().project(p, normal) == Field::Probe::Projected;
     };
     optimised = optimise_nodes(layered, freedom, onto_wall, gates, o.optimise);
     log::debug("node optimisation: " + std::to_string(optimised.sweeps) + " sweeps, " +

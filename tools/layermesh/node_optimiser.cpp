@@ -1,6 +1,9 @@
 // node_optimiser.cpp — see node_optimiser.hpp.
 #include "tools/layermesh/node_optimiser.hpp"
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -127,9 +130,67 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
   };
   for (std::size_t c = 0; c < nc; ++c) rejudge(c);
 
-  // One compass sweep over the movable nodes of the cells outside the
-  // gates; the number of nodes moved.
+  // The compass search of node V: true when it moved. Touches only V's
+  // position, the geometry of V's faces and cells, and reads no further than
+  // the cells beside V's cells, which is what lets independent nodes search
+  // at the same time.
+  const auto search = [&](std::uint32_t v) {
+    const Vec start = mesh.nodes[v];
+    Standing best = judge(v);
+    if (best.outside == 0) return false;  // an earlier move fixed this one's cells
+    Vec best_at = start;
+    double average = 0;
+    const std::uint64_t nb = use.neighbour_offsets[v], ne = use.neighbour_offsets[v + 1];
+    for (std::uint64_t i = nb; i < ne; ++i) {
+      const Vec& p = mesh.nodes[use.neighbours[i]];
+      average += std::sqrt((p[0] - start[0]) * (p[0] - start[0]) + (p[1] - start[1]) * (p[1] - start[1]) +
+                           (p[2] - start[2]) * (p[2] - start[2]));
+    }
+    if (ne == nb || !(average > 0)) return false;
+    average /= double(ne - nb);
+
+    // Tries P (moved onto the wall for a wall node); keeps it if better.
+    const auto attempt = [&](Vec p) {
+      if (freedom[v] == NodeFreedom::OnWall && !onto_wall(p)) return false;
+      mesh.nodes[v] = p;
+      const Standing s = judge(v);
+      if (!s.better_than(best)) return false;
+      best = s, best_at = p;
+      return true;
+    };
+    // The neighbours' mean first (Laplace's smoothing, what most meshes
+    // want), then steps along the axes and the diagonals from the best point
+    // so far, halved when none helps: a compass search down to 1/64 of the
+    // mean edge.
+    attempt(neighbour_mean(v));
+    double step = 0.25 * average;
+    for (int round = 0; round < 16 && step > average / 64 && best.outside > 0; ++round) {
+      bool improved = false;
+      for (int d = 0; d < 14; ++d) {
+        Vec p = best_at;
+        if (d < 6) {
+          p[d / 2] += d % 2 ? -step : step;
+        } else {
+          const double s = step / std::sqrt(3.0);
+          for (int a = 0; a < 3; ++a) p[a] += ((d - 6) >> a) & 1 ? -s : s;
+        }
+        improved |= attempt(p);
+      }
+      if (!improved) step *= 0.5;
+    }
+    mesh.nodes[v] = best_at;
+    judge(v);  // the geometry of the position kept
+    return best_at != start;
+  };
+
+  // One compass sweep over the movable nodes of the cells outside the gates,
+  // in batches of nodes whose reach (their cells and the cells beside them)
+  // does not overlap, each batch searched in parallel: a batch is chosen
+  // greedily in node order from what the earlier batches left, so the
+  // result is the same for any number of threads. The number of nodes moved.
   std::vector<std::uint8_t> active(mesh.nodes.size());
+  std::vector<std::uint32_t> claimed(nc, 0);
+  std::uint32_t stamp = 0;
   const auto compass_sweep = [&] {
     std::fill(active.begin(), active.end(), 0);
     for (std::size_t c = 0; c < nc; ++c) {
@@ -138,60 +199,51 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
         for (std::uint64_t k = mesh.face_offsets[f]; k < mesh.face_offsets[f + 1]; ++k)
           if (freedom[mesh.face_nodes[k]] != NodeFreedom::Fixed) active[mesh.face_nodes[k]] = 1;
     }
+    std::vector<std::uint32_t> todo, rest, batch;
+    for (std::uint32_t v = 0; v < mesh.nodes.size(); ++v)
+      if (active[v] && !stuck[v]) todo.push_back(v);
+    // Calls EACH(c) for every cell V's search may touch or read.
+    const auto reach = [&](std::uint32_t v, const auto& each) {
+      for (std::uint64_t i = use.cell_offsets[v]; i < use.cell_offsets[v + 1]; ++i) {
+        const std::size_t c = use.cells[i];
+        each(c);
+        for (std::size_t f : cf.of(c))
+          if (mesh.face_neighbour[f] >= 0)
+            each(std::size_t(mesh.face_owner[f]) == c ? std::size_t(mesh.face_neighbour[f])
+                                                      : std::size_t(mesh.face_owner[f]));
+      }
+    };
     std::uint64_t moves = 0;
-    for (std::uint32_t v = 0; v < mesh.nodes.size(); ++v) {
-      if (!active[v] || stuck[v]) continue;
-      const Vec start = mesh.nodes[v];
-      Standing best = judge(v);
-      if (best.outside == 0) continue;  // an earlier move fixed this one's cells
-      Vec best_at = start;
-      double average = 0;
-      const std::uint64_t nb = use.neighbour_offsets[v], ne = use.neighbour_offsets[v + 1];
-      for (std::uint64_t i = nb; i < ne; ++i) {
-        const Vec& p = mesh.nodes[use.neighbours[i]];
-        average += std::sqrt((p[0] - start[0]) * (p[0] - start[0]) + (p[1] - start[1]) * (p[1] - start[1]) +
-                             (p[2] - start[2]) * (p[2] - start[2]));
-      }
-      if (ne == nb || !(average > 0)) continue;
-      average /= double(ne - nb);
-
-      // Tries P (moved onto the wall for a wall node); keeps it if better.
-      const auto attempt = [&](Vec p) {
-        if (freedom[v] == NodeFreedom::OnWall && !onto_wall(p)) return false;
-        mesh.nodes[v] = p;
-        const Standing s = judge(v);
-        if (!s.better_than(best)) return false;
-        best = s, best_at = p;
-        return true;
-      };
-      // The neighbours' mean first (Laplace's smoothing, what most meshes
-      // want), then steps along the axes and the diagonals from the best
-      // point so far, halved when none helps: a compass search down to 1/64
-      // of the mean edge.
-      attempt(neighbour_mean(v));
-      double step = 0.25 * average;
-      for (int round = 0; round < 16 && step > average / 64 && best.outside > 0; ++round) {
-        bool improved = false;
-        for (int d = 0; d < 14; ++d) {
-          Vec p = best_at;
-          if (d < 6) {
-            p[d / 2] += d % 2 ? -step : step;
-          } else {
-            const double s = step / std::sqrt(3.0);
-            for (int a = 0; a < 3; ++a) p[a] += ((d - 6) >> a) & 1 ? -s : s;
-          }
-          improved |= attempt(p);
+    std::vector<std::uint8_t> moved;
+    while (!todo.empty()) {
+      ++stamp;
+      batch.clear();
+      rest.clear();
+      for (std::uint32_t v : todo) {
+        bool free_reach = true;
+        reach(v, [&](std::size_t c) { free_reach = free_reach && claimed[c] != stamp; });
+        if (!free_reach) {
+          rest.push_back(v);
+          continue;
         }
-        if (!improved) step *= 0.5;
+        reach(v, [&](std::size_t c) { claimed[c] = stamp; });
+        batch.push_back(v);
       }
-      mesh.nodes[v] = best_at;
-      judge(v);  // the geometry of the position kept
-      if (best_at == start) {
-        stuck[v] = 1;
-        continue;
+      moved.assign(batch.size(), 0);
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, batch.size(), 8), [&](const auto& range) {
+        for (std::size_t i = range.begin(); i != range.end(); ++i) moved[i] = search(batch[i]);
+      });
+      // The bookkeeping in batch order: nodes with nothing to gain rest
+      // until a cell of theirs changes, which the moves then mark.
+      for (std::size_t i = 0; i < batch.size(); ++i)
+        if (!moved[i]) stuck[batch[i]] = 1;
+      for (std::size_t i = 0; i < batch.size(); ++i) {
+        if (!moved[i]) continue;
+        ++moves;
+        const std::uint32_t v = batch[i];
+        for (std::uint64_t k = use.cell_offsets[v]; k < use.cell_offsets[v + 1]; ++k) rejudge_around(use.cells[k]);
       }
-      ++moves;
-      for (std::uint64_t i = use.cell_offsets[v]; i < use.cell_offsets[v + 1]; ++i) rejudge_around(use.cells[i]);
+      todo.swap(rest);
     }
     return moves;
   };

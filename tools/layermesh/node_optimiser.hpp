@@ -39,11 +39,13 @@ struct NodeOptimisation {
 };
 
 // Moves, sweep after sweep (at most MAX_SWEEPS per phase), the non-fixed
-// nodes of the cells of MESH outside GATES, one node at a time in node order
-// (serial, so the result does not depend on threads); between phases, patches
-// around the cells still outside are smoothed as a whole where that helps
-// (tangles no single node undoes). ONTO_WALL(p) moves p onto the wall and
-// returns false when it cannot; an OnWall node only goes to points it
+// nodes of the cells of MESH outside GATES, each by its own search, in batches
+// of nodes too far apart to affect each other's cells, each batch searched in
+// parallel (batches chosen in node order, so the result does not depend on the
+// number of threads); between phases, patches around the cells still outside
+// are smoothed as a whole where that helps (tangles no single node undoes).
+// ONTO_WALL(p) moves p onto the wall and returns false when it cannot; it is
+// called from several threads at once. An OnWall node only goes to points it
 // returned (patch smoothing leaves wall nodes). Stops early when no cell is
 // outside. FREEDOM has one entry per node. Topology is untouched.
 NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& freedom,
