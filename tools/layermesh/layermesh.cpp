@@ -784,50 +784,12 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     }
   }
 
-  // ---- Node optimisation on the cells still outside the gates ---------------
+  // ---- Node optimisation and merging on the cells still outside the gates --
   // Nodes of layer cells stay (their heights are what was asked for), and so
-  // do nodes on the domain's sides; wall nodes move on the surface.
-  clock = log::Stopwatch();
-  NodeOptimisation optimised;
-  if (o.optimise > 0 && failing_left > 0) {
-    std::vector<NodeFreedom> freedom(layered.nodes.size(), NodeFreedom::Free);
-    std::vector<std::uint8_t> wall_zone_ids;
-    for (const MeshZone& z : layered.zones)
-      if (z.bc_type == "wall") {
-        if (std::size_t(z.id) >= wall_zone_ids.size()) wall_zone_ids.resize(std::size_t(z.id) + 1, 0);
-        wall_zone_ids[std::size_t(z.id)] = 1;
-      }
-    const auto is_wall = [&](std::int32_t zone) {
-      return zone >= 0 && std::size_t(zone) < wall_zone_ids.size() && wall_zone_ids[std::size_t(zone)];
-    };
-    const auto set_face = [&](std::size_t f, NodeFreedom to) {
-      for (std::uint64_t k = layered.face_offsets[f]; k < layered.face_offsets[f + 1]; ++k) {
-        NodeFreedom& n = freedom[layered.face_nodes[k]];
-        if (n != NodeFreedom::Fixed) n = to;
-      }
-    };
-    for (std::size_t f = 0; f < layered.face_count(); ++f)
-      if (layered.face_neighbour[f] < 0) set_face(f, is_wall(layered.face_zone[f]) ? NodeFreedom::OnWall : NodeFreedom::Fixed);
-    for (std::size_t f = 0; f < layered.face_count(); ++f) {
-      const std::int64_t a = layered.face_owner[f], b = layered.face_neighbour[f];
-      if (info.layer[std::size_t(a)] > 0 || (b >= 0 && info.layer[std::size_t(b)] > 0)) set_face(f, NodeFreedom::Fixed);
-    }
-    const auto onto_wall = [&](Vec& p) {  // a probe per thread
-      Vec normal;
-      return probe().project(p, normal) == Field::Probe::Projected;
-    };
-    optimised = optimise_nodes(layered, freedom, onto_wall, gates, o.optimise);
-    log::debug("node optimisation: " + std::to_string(optimised.sweeps) + " sweeps, " +
-                 std::to_string(optimised.moves) + " moves, " + std::to_string(optimised.patches) +
-                 " patches smoothed, cells outside the gates " +
-                 std::to_string(optimised.outside_before) + " -> " + std::to_string(optimised.outside_after));
-    failing_left = optimised.outside_after;
-  }
-  seconds["optimise"] = clock.seconds();
-
-  // ---- Merging what no node position saves -----------------------------------
-  // Layer cells keep their shape (their heights are promised); the others
-  // (octree cells, transition cells, columns without layers) may merge.
+  // do nodes on the domain's sides; wall nodes move on the surface. Layer
+  // cells keep their shape; the others (octree cells, transition cells,
+  // columns without layers) may merge. Twice: a merged cell gives its
+  // neighbours' nodes room the first optimisation did not have.
   clock = log::Stopwatch();
   // The cell of the octree mesh each kept octree cell is (the layered mesh
   // lists them first, in order), -1 for column cells.
@@ -854,18 +816,63 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     info = std::move(kept);
     for (std::uint64_t& f : caps) f = moved(f);
   };
+  NodeOptimisation optimised;
   CellMerging merging;
-  if (o.merge > 0 && failing_left > 0) {
-    std::vector<std::uint8_t> may_merge(layered.cell_count());
-    for (std::size_t c = 0; c < layered.cell_count(); ++c) may_merge[c] = info.layer[c] == 0;
-    std::vector<std::int64_t> survivor, face_to;
-    merging = merge_outside_cells(layered, may_merge, gates, o.merge, survivor, face_to);
-    follow(survivor, face_to);
-    log::debug("merging: " + std::to_string(merging.rounds) + " rounds, " + std::to_string(merging.merges) +
-               " cells merged, cells outside the gates " + std::to_string(merging.outside_before) + " -> " +
-               std::to_string(merging.outside_after));
-    failing_left = merging.outside_after;
+  for (int cycle = 0; cycle < 2 && failing_left > 0; ++cycle) {
+    if (o.optimise > 0) {
+      std::vector<NodeFreedom> freedom(layered.nodes.size(), NodeFreedom::Free);
+      std::vector<std::uint8_t> wall_zone_ids;
+      for (const MeshZone& z : layered.zones)
+        if (z.bc_type == "wall") {
+          if (std::size_t(z.id) >= wall_zone_ids.size()) wall_zone_ids.resize(std::size_t(z.id) + 1, 0);
+          wall_zone_ids[std::size_t(z.id)] = 1;
+        }
+      const auto is_wall = [&](std::int32_t zone) {
+        return zone >= 0 && std::size_t(zone) < wall_zone_ids.size() && wall_zone_ids[std::size_t(zone)];
+      };
+      const auto set_face = [&](std::size_t f, NodeFreedom to) {
+        for (std::uint64_t k = layered.face_offsets[f]; k < layered.face_offsets[f + 1]; ++k) {
+          NodeFreedom& n = freedom[layered.face_nodes[k]];
+          if (n != NodeFreedom::Fixed) n = to;
+        }
+      };
+      for (std::size_t f = 0; f < layered.face_count(); ++f)
+        if (layered.face_neighbour[f] < 0) set_face(f, is_wall(layered.face_zone[f]) ? NodeFreedom::OnWall : NodeFreedom::Fixed);
+      for (std::size_t f = 0; f < layered.face_count(); ++f) {
+        const std::int64_t a = layered.face_owner[f], b = layered.face_neighbour[f];
+        if (info.layer[std::size_t(a)] > 0 || (b >= 0 && info.layer[std::size_t(b)] > 0)) set_face(f, NodeFreedom::Fixed);
+      }
+      const auto onto_wall = [&](Vec& p) {  // a probe per thread
+        Vec normal;
+        return probe().project(p, normal) == Field::Probe::Projected;
+      };
+      // The second time round only the cells beside merged ones have moved
+      // on: a few sweeps.
+      const NodeOptimisation n =
+          optimise_nodes(layered, freedom, onto_wall, gates, cycle == 0 ? o.optimise : std::min(o.optimise, 3));
+      if (cycle == 0) optimised.outside_before = n.outside_before;
+      optimised.sweeps += n.sweeps, optimised.moves += n.moves, optimised.patches += n.patches;
+      optimised.outside_after = n.outside_after;
+      failing_left = n.outside_after;
+    }
+    if (o.merge > 0 && failing_left > 0) {
+      std::vector<std::uint8_t> may_merge(layered.cell_count());
+      for (std::size_t c = 0; c < layered.cell_count(); ++c) may_merge[c] = info.layer[c] == 0;
+      std::vector<std::int64_t> survivor, face_to;
+      const CellMerging m = merge_outside_cells(layered, may_merge, gates, o.merge, survivor, face_to);
+      if (cycle == 0) merging.outside_before = m.outside_before;
+      merging.rounds += m.rounds, merging.merges += m.merges;
+      merging.outside_after = m.outside_after;
+      follow(survivor, face_to);
+      failing_left = merging.outside_after;
+    }
   }
+  log::debug("node optimisation: " + std::to_string(optimised.sweeps) + " sweeps, " +
+             std::to_string(optimised.moves) + " moves, " + std::to_string(optimised.patches) +
+             " patches smoothed; merging: " + std::to_string(merging.merges) + " cells merged; cells outside the gates " +
+             std::to_string(optimised.outside_before) + " -> " + std::to_string(failing_left));
+  seconds["optimise_and_merge"] = clock.seconds();
+  clock = log::Stopwatch();
   // Parts cut off from the rest that still fail go whole.
   DroppedParts dropped;
   if (failing_left > 0) {
@@ -882,7 +889,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
                  " cells that failed the gates");
     }
   }
-  seconds["merge"] = clock.seconds();
+  seconds["thin_parts"] = clock.seconds();
 
   // ---- The judgement, the report, the file --------------------------------
   clock = log::Stopwatch();
