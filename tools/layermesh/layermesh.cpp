@@ -724,6 +724,29 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   spec.heights = heights;
   std::uint64_t limited_by_gap = 0;
   for (int n : spec.layers) limited_by_gap += n < o.layers;
+  // Lean: a column grows along its nodes' normals, but a layer's height is
+  // its thickness across the wall faces, and where the normal at a node leans
+  // from the faces around it (curved walls, rims) the layers come out thinner
+  // by the cosine. Each node's step is stretched by 1 / (n . m), m the mean
+  // normal of the wall faces around it (area-weighted), at most by 1.25 so a
+  // rim's nodes do not shoot off; the layers then keep their heights on the
+  // faces (the report measures them there).
+  {
+    std::vector<Vec> around(front_nodes, Vec{0, 0, 0});
+    for (std::size_t f = 0; f < front_faces; ++f) {
+      const std::uint64_t b = front.face_offsets[f], e = front.face_offsets[f + 1];
+      const Vec area = loop_area(e - b, [&](std::uint64_t k) -> const Vec& { return spec.surface[front.face_nodes[b + k]]; });
+      for (std::uint64_t k = b; k < e; ++k) around[front.face_nodes[k]] = add(around[front.face_nodes[k]], area);
+    }
+    for (std::size_t v = 0; v < front_nodes; ++v) {
+      const double length = norm(around[v]);
+      if (!(length > 0)) continue;
+      // The loops' right-hand normals point toward the removed side, away from
+      // the kept one: the mean face normal toward the kept side is -around.
+      const double c = -dot(spec.normal[v], around[v]) / length;
+      if (c > 0.8) spec.normal[v] = scaled(spec.normal[v], 1 / c);
+    }
+  }
 
   QualityGates gates;
   gates.min_orthogonal_quality = o.min_quality;
