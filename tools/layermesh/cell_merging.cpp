@@ -148,21 +148,77 @@ CellMerging merge_outside_cells(Mesh& mesh, const std::vector<std::uint8_t>& may
   const auto other = [&](std::size_t f, std::size_t c) {
     return std::size_t(std::size_t(mesh.face_owner[f]) == c ? mesh.face_neighbour[f] : mesh.face_owner[f]);
   };
-  // The live cells beside A or B (face neighbours), A and B excluded, sorted.
-  std::vector<std::size_t> around;
-  const auto gather = [&](std::size_t a, std::size_t b) {
+  // Merging a GROUP of live cells into its member INTO, tried and undone:
+  // the standing of the group and the cells beside it before, and of the
+  // merged cell and those cells after; MERGED, the merged cell's faces.
+  std::vector<std::uint32_t> mark(nc, 0);
+  std::uint32_t stamp = 0;
+  std::vector<std::size_t> around, moved;
+  std::vector<std::pair<std::int64_t, std::int64_t>> was;
+  struct Trial {
+    Standing before, after;
+    std::vector<std::size_t> merged;
+  };
+  const auto trial = [&](const std::vector<std::size_t>& group, std::size_t into) {
+    ++stamp;
+    for (std::size_t g : group) mark[g] = stamp;
+    const auto inside = [&](std::size_t f, std::size_t c) {
+      return mesh.face_neighbour[f] >= 0 && mark[other(f, c)] == stamp;
+    };
     around.clear();
-    for (std::size_t x : {a, b})
-      for (std::size_t f : faces_of[x])
-        if (mesh.face_neighbour[f] >= 0) {
-          const std::size_t y = other(f, x);
-          if (y != a && y != b) around.push_back(y);
-        }
+    for (std::size_t g : group)
+      for (std::size_t f : faces_of[g])
+        if (mesh.face_neighbour[f] >= 0 && !inside(f, g)) around.push_back(other(f, g));
     std::sort(around.begin(), around.end());
     around.erase(std::unique(around.begin(), around.end()), around.end());
+    Trial t;
+    for (std::size_t g : group) t.before.add(standing(g));
+    for (std::size_t y : around) t.before.add(standing(y));
+    // INTO's own faces first, then the others' in group order; the faces
+    // between members drop out.
+    moved.clear();
+    for (std::size_t f : faces_of[into])
+      if (!inside(f, into)) t.merged.push_back(f);
+    for (std::size_t g : group)
+      if (g != into)
+        for (std::size_t f : faces_of[g])
+          if (!inside(f, g)) t.merged.push_back(f), moved.push_back(f);
+    was.clear();
+    for (std::size_t f : moved) {
+      was.emplace_back(mesh.face_owner[f], mesh.face_neighbour[f]);
+      if (mark[std::size_t(mesh.face_owner[f])] == stamp) mesh.face_owner[f] = std::int64_t(into);
+      else mesh.face_neighbour[f] = std::int64_t(into);
+    }
+    const std::array<double, 3> centre = cg.centre[into];
+    const double volume = cg.volume[into];
+    update_cell_geometry(mesh, fg, into, list(t.merged), cg);
+    t.after.add(cell_standing(mesh, fg, cg, into, list(t.merged), gates));
+    for (std::size_t y : around) t.after.add(standing(y));
+    for (std::size_t i = 0; i < moved.size(); ++i) mesh.face_owner[moved[i]] = was[i].first, mesh.face_neighbour[moved[i]] = was[i].second;
+    cg.centre[into] = centre, cg.volume[into] = volume;
+    return t;
+  };
+  // Makes the merge TRIAL tried of GROUP into INTO.
+  const auto apply = [&](const std::vector<std::size_t>& group, std::size_t into, Trial& t) {
+    ++stamp;
+    for (std::size_t g : group) mark[g] = stamp;
+    for (std::size_t g : group)
+      for (std::size_t f : faces_of[g]) {
+        if (mesh.face_neighbour[f] >= 0 && mark[other(f, g)] == stamp) {
+          face_alive[f] = 0;
+        } else if (g != into) {
+          if (std::size_t(mesh.face_owner[f]) == g) mesh.face_owner[f] = std::int64_t(into);
+          else mesh.face_neighbour[f] = std::int64_t(into);
+        }
+      }
+    for (std::size_t g : group)
+      if (g != into) faces_of[g].clear(), cell_alive[g] = 0;
+    faces_of[into] = std::move(t.merged);
+    mesh.cell_type[into] = CellType::Polyhedron;
+    update_cell_geometry(mesh, fg, into, list(faces_of[into]), cg);
+    for (std::size_t g : group) touched[g] = 1;
   };
 
-  std::vector<std::size_t> merged, moved;
   for (int round = 0; round < max_rounds; ++round) {
     std::vector<std::size_t> outside;
     for (std::size_t c = 0; c < nc; ++c)
@@ -173,6 +229,7 @@ CellMerging merge_outside_cells(Mesh& mesh, const std::vector<std::uint8_t>& may
     ++result.rounds;
     std::fill(touched.begin(), touched.end(), 0);
     std::uint64_t merges = 0;
+    // Pairs: each cell outside into its best neighbour.
     for (std::size_t c : outside) {
       if (!cell_alive[c] || touched[c] || !may_merge[c]) continue;
       std::vector<std::size_t> partners;
@@ -181,58 +238,59 @@ CellMerging merge_outside_cells(Mesh& mesh, const std::vector<std::uint8_t>& may
       std::sort(partners.begin(), partners.end());
       partners.erase(std::unique(partners.begin(), partners.end()), partners.end());
       std::size_t best_partner = nc;
-      Standing best_after;
-      std::vector<std::size_t> best_merged;
+      Trial best;
       for (std::size_t n : partners) {
         if (!may_merge[n] || touched[n]) continue;
-        gather(c, n);
-        Standing before;
-        before.add(standing(c));
-        before.add(standing(n));
-        for (std::size_t y : around) before.add(standing(y));
-        // Try it: C's other faces go to N, the shared ones out of the list.
-        merged.clear();
-        moved.clear();
-        for (std::size_t f : faces_of[n])
-          if (other(f, n) != c || mesh.face_neighbour[f] < 0) merged.push_back(f);
-        for (std::size_t f : faces_of[c])
-          if (mesh.face_neighbour[f] < 0 || other(f, c) != n) merged.push_back(f), moved.push_back(f);
-        const auto reassign = [&](std::size_t from, std::size_t to) {
-          for (std::size_t f : moved) {
-            if (std::size_t(mesh.face_owner[f]) == from) mesh.face_owner[f] = std::int64_t(to);
-            else mesh.face_neighbour[f] = std::int64_t(to);
-          }
-        };
-        reassign(c, n);
-        const std::array<double, 3> centre = cg.centre[n];
-        const double volume = cg.volume[n];
-        update_cell_geometry(mesh, fg, n, list(merged), cg);
-        Standing after;
-        after.add(cell_standing(mesh, fg, cg, n, list(merged), gates));
-        for (std::size_t y : around) after.add(standing(y));
-        reassign(n, c);
-        cg.centre[n] = centre, cg.volume[n] = volume;
-        if (after.better_than(before) && (best_partner == nc || after.better_than(best_after)))
-          best_partner = n, best_after = after, best_merged = merged;
+        Trial t = trial({c, n}, n);
+        if (t.after.better_than(t.before) && (best_partner == nc || t.after.better_than(best.after)))
+          best_partner = n, best = std::move(t);
       }
       if (best_partner == nc) continue;
-      const std::size_t n = best_partner;
-      for (std::size_t f : faces_of[c]) {
-        if (mesh.face_neighbour[f] >= 0 && other(f, c) == n) {
-          face_alive[f] = 0;
-        } else if (std::size_t(mesh.face_owner[f]) == c) {
-          mesh.face_owner[f] = std::int64_t(n);
-        } else {
-          mesh.face_neighbour[f] = std::int64_t(n);
+      apply({c, best_partner}, best_partner, best);
+      ++merges;
+    }
+    // Tangles: cells outside that touch each other, where no pair helps,
+    // merged as one cluster (into its first cell), or with the ring of
+    // cells around it, whichever stands better, if that beats leaving them.
+    for (std::size_t start : outside) {
+      if (!cell_alive[start] || touched[start] || !may_merge[start] || standing(start).outside == 0) continue;
+      std::vector<std::size_t> cluster{start}, stack{start};
+      ++stamp;
+      mark[start] = stamp;
+      while (!stack.empty() && cluster.size() <= 12) {
+        const std::size_t c = stack.back();
+        stack.pop_back();
+        for (std::size_t f : faces_of[c]) {
+          if (mesh.face_neighbour[f] < 0) continue;
+          const std::size_t n = other(f, c);
+          if (mark[n] == stamp || touched[n] || !may_merge[n] || standing(n).outside == 0) continue;
+          mark[n] = stamp;
+          cluster.push_back(n), stack.push_back(n);
         }
       }
-      faces_of[n] = std::move(best_merged);
-      faces_of[c].clear();
-      cell_alive[c] = 0;
-      mesh.cell_type[n] = CellType::Polyhedron;
-      update_cell_geometry(mesh, fg, n, list(faces_of[n]), cg);
-      touched[c] = touched[n] = 1;
-      ++merges;
+      if (cluster.size() < 2 || cluster.size() > 12) continue;
+      std::sort(cluster.begin(), cluster.end());
+      std::vector<std::size_t> ringed = cluster;
+      for (std::size_t c : cluster)
+        for (std::size_t f : faces_of[c])
+          if (mesh.face_neighbour[f] >= 0) {
+            const std::size_t n = other(f, c);
+            if (may_merge[n] && !touched[n]) ringed.push_back(n);
+          }
+      std::sort(ringed.begin(), ringed.end());
+      ringed.erase(std::unique(ringed.begin(), ringed.end()), ringed.end());
+      Trial alone = trial(cluster, cluster[0]);
+      Trial with_ring = trial(ringed, ringed[0]);
+      // Judged against the same cells: the ring's "before" covers more.
+      const bool ring_better = with_ring.after.better_than(with_ring.before) &&
+                               (!alone.after.better_than(alone.before) || with_ring.after.better_than(alone.after));
+      if (ring_better) {
+        apply(ringed, ringed[0], with_ring);
+        merges += ringed.size() - 1;
+      } else if (alone.after.better_than(alone.before)) {
+        apply(cluster, cluster[0], alone);
+        merges += cluster.size() - 1;
+      }
     }
     result.merges += merges;
     if (merges == 0) break;

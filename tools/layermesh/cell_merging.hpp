@@ -25,8 +25,10 @@ struct CellMerging {
 // each into the face neighbour that leaves the merged cell and every cell
 // beside the two best inside the gates, when that is better than before
 // (fewer tests failing, or as many and a larger smallest margin; the same
-// measure as optimise_nodes()). Only cells with MAY_MERGE[c] != 0 take part,
-// on either side. A merged cell keeps the survivor's key, zone and field
+// measure as optimise_nodes()); then cells outside that touch each other (up
+// to 12) where no pair helped, as one cluster or with the ring of cells around
+// it, whichever stands better, if that beats leaving them. Only cells with
+// MAY_MERGE[c] != 0 take part, on either side. A merged cell keeps the survivor's key, zone and field
 // values and becomes a Polyhedron. Faces between the two go, and nodes no face
 // uses any more. SURVIVOR gets, per cell of the result, the cell of the input
 // it was (the one that took the other in); FACE_TO, per face of the input, its
