@@ -8,21 +8,6 @@
 namespace lm {
 namespace {
 
-// The cells around one place judged together (as in the node optimiser):
-// failing tests summed, then the smallest margin.
-struct Standing {
-  std::uint64_t outside = 0;
-  double worst = 1;
-  void add(const GateStanding& g) {
-    outside += g.outside;
-    worst = std::min(worst, g.worst);
-  }
-  bool better_than(const Standing& o) const {
-    if (outside != o.outside) return outside < o.outside;
-    return worst > o.worst + 1e-12;
-  }
-};
-
 FaceList list(const std::vector<std::size_t>& faces) { return {faces.data(), faces.size()}; }
 
 // MESH without the cells and faces flagged dead and the nodes no live face
@@ -102,8 +87,7 @@ DroppedParts drop_failing_detached_parts(Mesh& mesh, const std::vector<std::uint
       ++part_size.back();
       for (std::size_t f : cf.of(c)) {
         if (mesh.face_neighbour[f] < 0) continue;
-        const std::size_t n = std::size_t(mesh.face_owner[f]) == c ? std::size_t(mesh.face_neighbour[f])
-                                                                   : std::size_t(mesh.face_owner[f]);
+        const std::size_t n = across(mesh, f, c);
         if (part[n] < 0) part[n] = id, stack.push_back(n);
       }
     }
@@ -145,9 +129,6 @@ CellMerging merge_outside_cells(Mesh& mesh, const std::vector<std::uint8_t>& may
   CellGeometry cg = cell_geometry(mesh, fg);
   std::vector<std::uint8_t> cell_alive(nc, 1), face_alive(nf, 1), touched(nc, 0);
   const auto standing = [&](std::size_t c) { return cell_standing(mesh, fg, cg, c, list(faces_of[c]), gates); };
-  const auto other = [&](std::size_t f, std::size_t c) {
-    return std::size_t(std::size_t(mesh.face_owner[f]) == c ? mesh.face_neighbour[f] : mesh.face_owner[f]);
-  };
   // Merging a GROUP of live cells into its member INTO, tried and undone:
   // the standing of the group and the cells beside it before, and of the
   // merged cell and those cells after; MERGED, the merged cell's faces.
@@ -156,19 +137,19 @@ CellMerging merge_outside_cells(Mesh& mesh, const std::vector<std::uint8_t>& may
   std::vector<std::size_t> around, moved;
   std::vector<std::pair<std::int64_t, std::int64_t>> was;
   struct Trial {
-    Standing before, after;
+    GateStanding before, after;
     std::vector<std::size_t> merged;
   };
   const auto trial = [&](const std::vector<std::size_t>& group, std::size_t into) {
     ++stamp;
     for (std::size_t g : group) mark[g] = stamp;
     const auto inside = [&](std::size_t f, std::size_t c) {
-      return mesh.face_neighbour[f] >= 0 && mark[other(f, c)] == stamp;
+      return mesh.face_neighbour[f] >= 0 && mark[across(mesh, f, c)] == stamp;
     };
     around.clear();
     for (std::size_t g : group)
       for (std::size_t f : faces_of[g])
-        if (mesh.face_neighbour[f] >= 0 && !inside(f, g)) around.push_back(other(f, g));
+        if (mesh.face_neighbour[f] >= 0 && !inside(f, g)) around.push_back(across(mesh, f, g));
     std::sort(around.begin(), around.end());
     around.erase(std::unique(around.begin(), around.end()), around.end());
     Trial t;
@@ -204,7 +185,7 @@ CellMerging merge_outside_cells(Mesh& mesh, const std::vector<std::uint8_t>& may
     for (std::size_t g : group) mark[g] = stamp;
     for (std::size_t g : group)
       for (std::size_t f : faces_of[g]) {
-        if (mesh.face_neighbour[f] >= 0 && mark[other(f, g)] == stamp) {
+        if (mesh.face_neighbour[f] >= 0 && mark[across(mesh, f, g)] == stamp) {
           face_alive[f] = 0;
         } else if (g != into) {
           if (std::size_t(mesh.face_owner[f]) == g) mesh.face_owner[f] = std::int64_t(into);
@@ -234,7 +215,7 @@ CellMerging merge_outside_cells(Mesh& mesh, const std::vector<std::uint8_t>& may
       if (!cell_alive[c] || touched[c] || !may_merge[c]) continue;
       std::vector<std::size_t> partners;
       for (std::size_t f : faces_of[c])
-        if (mesh.face_neighbour[f] >= 0) partners.push_back(other(f, c));
+        if (mesh.face_neighbour[f] >= 0) partners.push_back(across(mesh, f, c));
       std::sort(partners.begin(), partners.end());
       partners.erase(std::unique(partners.begin(), partners.end()), partners.end());
       std::size_t best_partner = nc;
@@ -262,7 +243,7 @@ CellMerging merge_outside_cells(Mesh& mesh, const std::vector<std::uint8_t>& may
         stack.pop_back();
         for (std::size_t f : faces_of[c]) {
           if (mesh.face_neighbour[f] < 0) continue;
-          const std::size_t n = other(f, c);
+          const std::size_t n = across(mesh, f, c);
           if (mark[n] == stamp || touched[n] || !may_merge[n] || standing(n).outside == 0) continue;
           mark[n] = stamp;
           cluster.push_back(n), stack.push_back(n);
@@ -274,7 +255,7 @@ CellMerging merge_outside_cells(Mesh& mesh, const std::vector<std::uint8_t>& may
       for (std::size_t c : cluster)
         for (std::size_t f : faces_of[c])
           if (mesh.face_neighbour[f] >= 0) {
-            const std::size_t n = other(f, c);
+            const std::size_t n = across(mesh, f, c);
             if (may_merge[n] && !touched[n]) ringed.push_back(n);
           }
       std::sort(ringed.begin(), ringed.end());

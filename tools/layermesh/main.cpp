@@ -19,8 +19,10 @@ int main(int argc, char** argv) {
                 "front onto the surface (phi = 0) along the gradient of the distance field, relaxes the wall "
                 "nodes along the surface and grows N layers (first height, growth) from the wall, with one "
                 "transition cell from the top layer to the front. Every cell is judged by meshcheck's gates; "
-                "where a cell falls outside, its column loses a layer, until every cell passes. Where layers "
-                "end the mesh stays conformal (polyhedra). Wall faces take the zone of the surface they lie on. "
+                "where a cell falls outside, its column loses a layer, until every cell passes or none is left; "
+                "then the nodes of cells still outside are moved (wall nodes on the surface), cells no move saves "
+                "are merged with neighbours into polyhedra, and failing thin parts cut off in slots are dropped. "
+                "Where layers end the mesh stays conformal (polyhedra). Wall faces take the zone of the surface they lie on. "
                 "The mesh must have been made from this field (provenance).");
   lm::declare_layermesh_options(tool, options);
   tool.add_version_text(lm::vdb_version_text());

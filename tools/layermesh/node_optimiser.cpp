@@ -58,18 +58,6 @@ NodeUse node_use(const Mesh& mesh, const std::vector<NodeFreedom>& freedom) {
   return use;
 }
 
-// The cells around one node, judged together: failing tests summed, the
-// smallest margin. Fewer failing tests is better; with as many, a larger
-// smallest margin (by more than rounding) is.
-struct Standing {
-  std::uint64_t outside = 0;
-  double worst = 1;
-  bool better_than(const Standing& o) const {
-    if (outside != o.outside) return outside < o.outside;
-    return worst > o.worst + 1e-12;
-  }
-};
-
 }  // namespace
 
 NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& freedom,
@@ -88,12 +76,9 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
       update_face_geometry(mesh, use.faces[i], fg);
     for (std::uint64_t i = use.cell_offsets[v]; i < use.cell_offsets[v + 1]; ++i)
       update_cell_geometry(mesh, fg, use.cells[i], cf.of(use.cells[i]), cg);
-    Standing s;
-    for (std::uint64_t i = use.cell_offsets[v]; i < use.cell_offsets[v + 1]; ++i) {
-      const GateStanding g = cell_standing(mesh, fg, cg, use.cells[i], cf.of(use.cells[i]), gates);
-      s.outside += g.outside;
-      s.worst = std::min(s.worst, g.worst);
-    }
+    GateStanding s;
+    for (std::uint64_t i = use.cell_offsets[v]; i < use.cell_offsets[v + 1]; ++i)
+      s.add(cell_standing(mesh, fg, cg, use.cells[i], cf.of(use.cells[i]), gates));
     return s;
   };
 
@@ -125,8 +110,7 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
     rejudge(c);
     for (std::size_t f : cf.of(c))
       if (mesh.face_neighbour[f] >= 0)
-        rejudge(std::size_t(mesh.face_owner[f]) == c ? std::size_t(mesh.face_neighbour[f])
-                                                     : std::size_t(mesh.face_owner[f]));
+        rejudge(across(mesh, f, c));
   };
   for (std::size_t c = 0; c < nc; ++c) rejudge(c);
 
@@ -136,7 +120,7 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
   // at the same time.
   const auto search = [&](std::uint32_t v) {
     const Vec start = mesh.nodes[v];
-    Standing best = judge(v);
+    GateStanding best = judge(v);
     if (best.outside == 0) return false;  // an earlier move fixed this one's cells
     Vec best_at = start;
     double average = 0;
@@ -153,7 +137,7 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
     const auto attempt = [&](Vec p) {
       if (freedom[v] == NodeFreedom::OnWall && !onto_wall(p)) return false;
       mesh.nodes[v] = p;
-      const Standing s = judge(v);
+      const GateStanding s = judge(v);
       if (!s.better_than(best)) return false;
       best = s, best_at = p;
       return true;
@@ -209,8 +193,7 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
         each(c);
         for (std::size_t f : cf.of(c))
           if (mesh.face_neighbour[f] >= 0)
-            each(std::size_t(mesh.face_owner[f]) == c ? std::size_t(mesh.face_neighbour[f])
-                                                      : std::size_t(mesh.face_owner[f]));
+            each(across(mesh, f, c));
       }
     };
     std::uint64_t moves = 0;
@@ -283,8 +266,7 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
         cells.push_back(c);
         for (std::size_t f : cf.of(c)) {
           if (mesh.face_neighbour[f] < 0) continue;
-          const std::size_t n = std::size_t(mesh.face_owner[f]) == c ? std::size_t(mesh.face_neighbour[f])
-                                                                     : std::size_t(mesh.face_owner[f]);
+          const std::size_t n = across(mesh, f, c);
           if (grown[n] && in_patch[n] < 0) in_patch[n] = std::int32_t(start), stack.push_back(n);
         }
       }
@@ -306,12 +288,8 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
         for (std::size_t c : cells)
           for (std::size_t f : cf.of(c)) update_face_geometry(mesh, f, fg);
         for (std::size_t c : cells) update_cell_geometry(mesh, fg, c, cf.of(c), cg);
-        Standing s;
-        for (std::size_t c : cells) {
-          const GateStanding g = cell_standing(mesh, fg, cg, c, cf.of(c), gates);
-          s.outside += g.outside;
-          s.worst = std::min(s.worst, g.worst);
-        }
+        GateStanding s;
+        for (std::size_t c : cells) s.add(cell_standing(mesh, fg, cg, c, cf.of(c), gates));
         return s;
       };
       std::vector<std::uint32_t> moving;
@@ -319,7 +297,7 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
         if (!skin[v] && freedom[v] == NodeFreedom::Free) moving.push_back(v);
       for (std::uint32_t v : nodes) skin[v] = 0;
       if (moving.empty()) continue;
-      const Standing before = judge_patch();
+      const GateStanding before = judge_patch();
       saved.clear();
       for (std::uint32_t v : moving) saved.push_back(mesh.nodes[v]);
       next.resize(moving.size());

@@ -4,6 +4,7 @@
 // Light header: no VTK.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <string>
@@ -93,10 +94,21 @@ double skewness_margin(double skewness, bool internal_face, const QualityGates& 
 // one-entity functions) and its faces FACES: the tests cells_outside_gates()
 // applies to C and its faces, each failing test counted, and the smallest margin. A volume not above
 // the gate counts as a failing test of margin -1. For optimisers, which compare
-// these before and after moving a node.
+// these before and after moving a node; several cells judged together add up
+// (failing tests summed, the smallest margin kept).
 struct GateStanding {
-  std::uint32_t outside = 0;
+  std::uint64_t outside = 0;
   double worst = 1;
+  void add(const GateStanding& g) {
+    outside += g.outside;
+    worst = std::min(worst, g.worst);
+  }
+  // Fewer failing tests is better; with as many, a larger smallest margin
+  // (by more than rounding) is.
+  bool better_than(const GateStanding& o) const {
+    if (outside != o.outside) return outside < o.outside;
+    return worst > o.worst + 1e-12;
+  }
 };
 GateStanding cell_standing(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t c,
                            FaceList faces, const QualityGates& gates);

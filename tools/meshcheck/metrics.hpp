@@ -81,6 +81,10 @@ struct CellFaces {
   FaceList of(std::size_t c) const { return {faces.data() + offsets[c], offsets[c + 1] - offsets[c]}; }
 };
 CellFaces cell_faces(const Mesh& mesh);
+// The cell on the other side of internal face F from its cell C.
+inline std::size_t across(const Mesh& mesh, std::size_t f, std::size_t c) {
+  return std::size_t(std::size_t(mesh.face_owner[f]) == c ? mesh.face_neighbour[f] : mesh.face_owner[f]);
+}
 
 // One entity at a time, for callers that move a few nodes and re-measure only
 // what they touch (node optimisation). Each is the very code the whole-mesh
