@@ -2,6 +2,7 @@
 #include "tools/layermesh/cell_merging.hpp"
 
 #include <algorithm>
+#include <limits>
 
 #include "tools/meshcheck/metrics.hpp"
 
@@ -101,8 +102,14 @@ DroppedParts drop_failing_detached_parts(Mesh& mesh, const std::vector<std::uint
   const FaceGeometry fg = face_geometry(mesh);
   const CellGeometry cg = cell_geometry(mesh, fg);
   std::vector<std::uint8_t> failing_part(part_size.size(), 0), kept_part(part_size.size(), 0);
+  // A part with no boundary face at all is a closed bubble (its wall faces
+  // collapsed): it goes whatever MAY_DROP says.
+  std::vector<std::uint8_t> bounded(part_size.size(), 0);
+  for (std::size_t f = 0; f < nf; ++f)
+    if (mesh.face_neighbour[f] < 0) bounded[std::size_t(part[std::size_t(mesh.face_owner[f])])] = 1;
   for (std::size_t c = 0; c < nc; ++c)
-    if (!may_drop[c]) kept_part[std::size_t(part[c])] = 1;
+    if (!may_drop[c] && bounded[std::size_t(part[c])] && part_size[std::size_t(part[c])] > kSpeckCells)
+      kept_part[std::size_t(part[c])] = 1;
   for (std::size_t c = 0; c < nc; ++c)
     if (part[c] != main_part && !failing_part[std::size_t(part[c])] && !kept_part[std::size_t(part[c])] &&
         cell_standing(mesh, fg, cg, c, cf.of(c), gates).outside > 0)
@@ -115,6 +122,95 @@ DroppedParts drop_failing_detached_parts(Mesh& mesh, const std::vector<std::uint
   for (std::size_t f = 0; f < nf; ++f) face_alive[f] = cell_alive[std::size_t(mesh.face_owner[f])];
   compact(mesh, cell_alive, face_alive, survivor, face_to);
   return dropped;
+}
+
+FilledCells fill_outside_cells(Mesh& mesh, std::vector<std::uint8_t> fillable, std::vector<std::int32_t> zone_of_cell,
+                               const QualityGates& gates, int max_rounds, std::uint64_t max_cells,
+                               std::vector<std::int64_t>& survivor, std::vector<std::int64_t>& face_to,
+                               std::vector<std::uint64_t>& filled_per_zone) {
+  FilledCells filled;
+  // The maps of the whole sequence: input cell of each current cell, current
+  // face of each input face.
+  std::vector<std::int64_t> origin(mesh.cell_count()), face_now(mesh.face_count());
+  for (std::size_t c = 0; c < origin.size(); ++c) origin[c] = std::int64_t(c);
+  for (std::size_t f = 0; f < face_now.size(); ++f) face_now[f] = std::int64_t(f);
+  const auto compose = [&](const std::vector<std::int64_t>& round_survivor, const std::vector<std::int64_t>& round_face_to) {
+    std::vector<std::int64_t> o;
+    std::vector<std::int32_t> z;
+    std::vector<std::uint8_t> fl;
+    for (std::int64_t c : round_survivor) {
+      o.push_back(origin[std::size_t(c)]);
+      fl.push_back(fillable[std::size_t(c)]);
+      z.push_back(zone_of_cell[std::size_t(c)]);
+    }
+    origin = std::move(o), fillable = std::move(fl);
+    zone_of_cell = std::move(z);
+    for (std::int64_t& f : face_now)
+      if (f >= 0) f = round_face_to[std::size_t(f)];
+  };
+  std::vector<std::int64_t> round_survivor, round_face_to;
+  const auto drop_parts = [&] {
+    const DroppedParts parts = drop_failing_detached_parts(mesh, fillable, gates, round_survivor, round_face_to);
+    if (parts.parts > 0) compose(round_survivor, round_face_to);
+    filled.parts += parts.parts, filled.part_cells += parts.cells;
+  };
+  // Parts already cut off (films in slots) go whole first, as they would
+  // without this step; the cells taken out below may cut off more.
+  drop_parts();
+  const Mesh kept_mesh = mesh;
+  const std::vector<std::int64_t> kept_origin = origin, kept_face_now = face_now;
+  const std::vector<std::uint8_t> kept_fillable = fillable;
+  const std::vector<std::int32_t> kept_zone_of_cell = zone_of_cell;
+  for (; filled.rounds < max_rounds; ++filled.rounds) {
+    const std::vector<std::uint8_t> bad = cells_outside_gates(mesh, gates);
+    const std::size_t nc = mesh.cell_count(), nf = mesh.face_count();
+    std::vector<std::uint8_t> cell_alive(nc, 1), face_alive(nf, 1);
+    std::uint64_t taken = 0;
+    for (std::size_t c = 0; c < nc; ++c)
+      if (bad[c] && fillable[c]) {
+        cell_alive[c] = 0, ++taken;
+        const std::size_t z = std::size_t(std::max(zone_of_cell[c], 0));
+        if (z >= filled_per_zone.size()) filled_per_zone.resize(z + 1, 0);
+        ++filled_per_zone[z];
+      }
+    if (taken == 0) break;
+    filled.cells += taken;
+    for (std::size_t f = 0; f < nf; ++f) {
+      const std::size_t a = std::size_t(mesh.face_owner[f]);
+      const std::int64_t b = mesh.face_neighbour[f];
+      const bool owner_kept = cell_alive[a], neighbour_kept = b >= 0 && cell_alive[std::size_t(b)];
+      if (!owner_kept && !neighbour_kept) {
+        face_alive[f] = 0;
+      } else if (b >= 0 && owner_kept != neighbour_kept) {
+        // The kept cell owns the new boundary face, whose nodes run so that
+        // its normal points out of it (owner to neighbour, as every face).
+        if (!owner_kept) {
+          mesh.face_owner[f] = b;
+          std::reverse(mesh.face_nodes.begin() + std::ptrdiff_t(mesh.face_offsets[f]),
+                       mesh.face_nodes.begin() + std::ptrdiff_t(mesh.face_offsets[f + 1]));
+        }
+        mesh.face_zone[f] = zone_of_cell[owner_kept ? std::size_t(b) : a];
+        mesh.face_neighbour[f] = -1;
+      }
+    }
+    compact(mesh, cell_alive, face_alive, round_survivor, round_face_to);
+    compose(round_survivor, round_face_to);
+  }
+  if (filled.cells > max_cells) {
+    // Not a few cells where a slot tapers out, but a mesh the gates do not
+    // suit (a quality floor no cell keeps): it stays as it was.
+    mesh = kept_mesh, origin = kept_origin, face_now = kept_face_now;
+    fillable = kept_fillable, zone_of_cell = kept_zone_of_cell;
+    filled.gave_up_after = filled.cells, filled.cells = 0, filled.rounds = 0;
+    filled_per_zone.clear();
+  }
+  // Cells taken out may have cut a part off from the rest.
+  drop_parts();
+  const std::vector<std::uint8_t> bad = cells_outside_gates(mesh, gates);
+  for (std::uint8_t b : bad) filled.outside_after += b;
+  survivor = std::move(origin);
+  face_to = std::move(face_now);
+  return filled;
 }
 
 CellMerging merge_outside_cells(Mesh& mesh, const std::vector<std::uint8_t>& may_merge, const QualityGates& gates,
@@ -164,6 +260,13 @@ CellMerging merge_outside_cells(Mesh& mesh, const std::vector<std::uint8_t>& may
       if (g != into)
         for (std::size_t f : faces_of[g])
           if (!inside(f, g)) t.merged.push_back(f), moved.push_back(f);
+    // A group whose every face is between members is a closed bubble (cells
+    // whose wall faces collapsed, joined to nothing): merging it would leave
+    // a cell without faces. It is no merge; the bubble goes as a detached part.
+    if (t.merged.empty()) {
+      t.after.outside = std::numeric_limits<std::uint64_t>::max();
+      return t;
+    }
     was.clear();
     for (std::size_t f : moved) {
       was.emplace_back(mesh.face_owner[f], mesh.face_neighbour[f]);

@@ -39,14 +39,47 @@ struct CellMerging {
 // it off), that has a cell outside GATES and whose every cell has
 // MAY_DROP[c] != 0 (the caller's "thin": no room for a cell anywhere in it) is
 // dropped whole, so what stays is untouched and its boundary unchanged. A
-// large cavity cut off by holes too thin to mesh is not thin and stays.
+// large cavity cut off by holes too thin to mesh is not thin and stays. A part
+// with no boundary face at all (a bubble of cells whose wall faces collapsed
+// to nothing), or of at most kSpeckCells cells (a speck left where the cells
+// around it went: too small to carry any flow), goes whether thin or not.
 // SURVIVOR and FACE_TO as below.
+constexpr std::size_t kSpeckCells = 27;
 struct DroppedParts {
   std::uint64_t parts = 0, cells = 0;
 };
 DroppedParts drop_failing_detached_parts(Mesh& mesh, const std::vector<std::uint8_t>& may_drop,
                                          const QualityGates& gates, std::vector<std::int64_t>& survivor,
                                          std::vector<std::int64_t>& face_to);
+
+// The very last resort, for cells still outside GATES after nodes moved and
+// cells merged: those with FILLABLE[c] != 0 (the caller's "thin": cells in a
+// slot or hole narrower than the cells, where the slot tapers out or the
+// hole's neck is, and column cells, whose depth is the layers' thickness) are
+// taken out as if they were solid. Each face such a cell shared with a kept
+// cell becomes a boundary face of the kept cell, turned to face out of it,
+// in the zone ZONE_OF_CELL gives for the cell taken out. Round after round
+// (at most MAX_ROUNDS), since a kept cell may fail once its neighbour went.
+// Failing parts cut off from the rest go whole (drop_failing_detached_parts),
+// before the rounds and after them. The slot is then blunter, by the cells
+// taken out, but no cell is left outside the gates there. When the rounds
+// would take out more than MAX_CELLS cells, the gates do not suit the mesh
+// (no slot tapering out holds that many): no cell is taken out, only the
+// parts go, and GAVE_UP_AFTER says how many would have been. SURVIVOR
+// and FACE_TO as below, for the whole sequence; FILLED_PER_ZONE counts the
+// cells taken out by the zone given for them.
+struct FilledCells {
+  int rounds = 0;
+  std::uint64_t cells = 0;           // cells taken out in the rounds
+  std::uint64_t parts = 0;           // detached parts dropped after them
+  std::uint64_t part_cells = 0;      // and their cells
+  std::uint64_t outside_after = 0;   // cells still outside the gates
+  std::uint64_t gave_up_after = 0;   // cells the rounds took out when over the budget (then none are)
+};
+FilledCells fill_outside_cells(Mesh& mesh, std::vector<std::uint8_t> fillable, std::vector<std::int32_t> zone_of_cell,
+                               const QualityGates& gates, int max_rounds, std::uint64_t max_cells,
+                               std::vector<std::int64_t>& survivor, std::vector<std::int64_t>& face_to,
+                               std::vector<std::uint64_t>& filled_per_zone);
 
 CellMerging merge_outside_cells(Mesh& mesh, const std::vector<std::uint8_t>& may_merge, const QualityGates& gates,
                                 int max_rounds, std::vector<std::int64_t>& survivor, std::vector<std::int64_t>& face_to);

@@ -56,6 +56,10 @@ void declare_layermesh_options(Tool& tool, LayermeshOptions& o) {
               "Sweeps of node optimisation on the cells still outside the gates once layers are set (0: none)");
   tool.option("--merge", o.merge,
               "Rounds of merging cells still outside the gates into a neighbour, as polyhedra (0: none)");
+  tool.option("--fill", o.fill,
+              "Rounds of taking out, as if solid, thin cells still outside the gates (in slots or holes narrower "
+              "than the layers and three cells, and column cells): the slot ends blunter, but inside the gates "
+              "(0: none, such cells stay and the gates fail)");
   tool.option("--relax", o.relax, "Tangential relaxation sweeps of the wall nodes on the surface (0: none)");
   tool.option("--min-quality", o.min_quality,
               "Orthogonal quality every cell must keep: layers are taken off where a cell would fall below it");
@@ -896,21 +900,66 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
              std::to_string(optimised.outside_before) + " -> " + std::to_string(failing_left));
   seconds["optimise_and_merge"] = clock.seconds();
   clock = log::Stopwatch();
-  // Parts cut off from the rest that still fail go whole.
-  DroppedParts dropped;
-  if (failing_left > 0) {
+  // What no move or merge saved, where it is thin (in a slot or hole narrower
+  // than the layers and three cells, where it tapers out; or a column cell),
+  // is taken out as if solid; parts then cut off that fail go whole.
+  FilledCells filled;
+  std::vector<std::uint64_t> filled_per_zone;
+  if (failing_left > 0 && o.fill > 0) {
     std::vector<std::int64_t> survivor, face_to;
     // Thin: an octree cell with room for the layers and three cells (or
-    // far from the wall) makes its part worth keeping; columns are thin.
+    // far from the wall) is not; columns are.
     std::vector<std::uint8_t> thin(layered.cell_count(), 1);
     for (std::size_t c = 0; c < layered.cell_count(); ++c)
       if (octree_source[c] >= 0 && std::isinf(room[std::size_t(octree_source[c])])) thin[c] = 0;
-    dropped = drop_failing_detached_parts(layered, thin, gates, survivor, face_to);
-    if (dropped.parts > 0) {
-      follow(survivor, face_to);
-      log::debug("dropped " + std::to_string(dropped.parts) + " detached parts of " + std::to_string(dropped.cells) +
-                 " cells that failed the gates");
+    // The zone of a cell taken out: its column's, else the surface's nearest
+    // to its centre (the mean of its faces' nodes).
+    std::vector<std::int32_t> zone_of_cell(layered.cell_count(), fallback_zone);
+    {
+      std::vector<Vec> centre(layered.cell_count(), Vec{0, 0, 0});
+      std::vector<double> count(layered.cell_count(), 0);
+      for (std::size_t f = 0; f < layered.face_count(); ++f)
+        for (std::uint64_t k = layered.face_offsets[f]; k < layered.face_offsets[f + 1]; ++k) {
+          const Vec& p = layered.nodes[layered.face_nodes[k]];
+          for (const std::int64_t c : {layered.face_owner[f], layered.face_neighbour[f]})
+            if (c >= 0) centre[std::size_t(c)] = add(centre[std::size_t(c)], p), count[std::size_t(c)] += 1;
+        }
+      openvdb::Int32Grid::ConstAccessor zone_access = file.zone->getConstAccessor();
+      openvdb::FloatGrid::ConstAccessor phi_access = file.surface->getConstAccessor();
+      for (std::size_t c = 0; c < layered.cell_count(); ++c) {
+        if (info.column[c] >= 0) {
+          zone_of_cell[c] = spec.wall_zone[std::size_t(info.column[c])];
+          continue;
+        }
+        if (!thin[c] || count[c] == 0) continue;
+        const Vec& s = centre[c];
+        const openvdb::Coord ijk = openvdb::Coord::round(
+            file.surface->worldToIndex(openvdb::Vec3d(s[0] / count[c], s[1] / count[c], s[2] / count[c])));
+        const std::int32_t z = zone_near_voxel(zone_access, phi_access, ijk);
+        if (z >= 0) zone_of_cell[c] = z;
+      }
     }
+    // At most 1% of the cells: a slot tapering out holds far fewer.
+    const std::uint64_t budget = std::max<std::uint64_t>(100, layered.cell_count() / 100);
+    filled = fill_outside_cells(layered, thin, zone_of_cell, gates, o.fill, budget, survivor, face_to, filled_per_zone);
+    // The zones given to the new boundary faces join the mesh's table, which
+    // stays in the order of the full one.
+    {
+      std::vector<MeshZone> in_use;
+      for (const MeshZone& m : zones) {
+        const bool used = std::any_of(layered.zones.begin(), layered.zones.end(), [&](const MeshZone& u) { return u.id == m.id; });
+        const bool given = m.id >= 0 && std::size_t(m.id) < filled_per_zone.size() && filled_per_zone[std::size_t(m.id)] > 0;
+        if (used || given) in_use.push_back(m);
+      }
+      layered.zones = std::move(in_use);
+    }
+    if (filled.cells + filled.part_cells > 0) {
+      follow(survivor, face_to);
+      log::debug("took out " + std::to_string(filled.cells) + " thin cells outside the gates in " +
+                 std::to_string(filled.rounds) + " rounds, and " + std::to_string(filled.parts) +
+                 " detached parts of " + std::to_string(filled.part_cells) + " cells");
+    }
+    failing_left = filled.outside_after;
   }
   seconds["thin_parts"] = clock.seconds();
 
@@ -949,6 +998,10 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   {
     for (std::size_t f = 0; f < front_faces; ++f) {
       if (spec.layers[f] != o.layers || o.layers == 0 || info.wall_face[f] == kNoWallFace) continue;
+      // A column with a cell taken out (fill_outside_cells) has a cap missing.
+      if (std::any_of(caps.begin() + std::ptrdiff_t(f * stack), caps.begin() + std::ptrdiff_t((f + 1) * stack),
+                      [](std::uint64_t cap) { return cap == kNoWallFace; }))
+        continue;
       ++full_columns;
       const std::uint64_t wall = info.wall_face[f];
       const Vec n = q.face_area_vector[wall];
@@ -1024,7 +1077,14 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
                             {"patches_smoothed", optimised.patches},
                             {"cells_outside_before", optimised.outside_before},
                             {"cells_outside_after", optimised.outside_after}};
-  r["detached_parts_dropped"] = {{"parts", dropped.parts}, {"cells", dropped.cells}};
+  {
+    Report by_zone = Report::object();
+    for (std::size_t z = 0; z < filled_per_zone.size(); ++z)
+      if (filled_per_zone[z]) by_zone[zone_name(std::int32_t(z))] = filled_per_zone[z];
+    r["thin_cells_filled"] = {{"rounds", filled.rounds}, {"cells", filled.cells}, {"by_zone", by_zone},
+                              {"gave_up_after", filled.gave_up_after}};
+  }
+  r["detached_parts_dropped"] = {{"parts", filled.parts}, {"cells", filled.part_cells}};
   r["cell_merging"] = {{"rounds", merging.rounds},
                        {"cells_merged", merging.merges},
                        {"cells_outside_before", merging.outside_before},
@@ -1044,6 +1104,10 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     for (std::size_t c = 0; c < layered.cell_count(); ++c)
       if (bad[c]) ++where[info.column[c] >= 0 ? zone_name(spec.wall_zone[info.column[c]]) : std::string("(octree cells)")];
     r["failing_cells_by_zone"] = where;
+    // The same cells as a field (1 outside, 0 inside), so they can be found in
+    // a slice (meshslice --colour outside_gates) or in ParaView.
+    MeshField outside{"outside_gates", FieldLocation::Cell, 1, std::vector<double>(bad.begin(), bad.end())};
+    layered.fields.push_back(std::move(outside));
   }
 
   layered.provenance = provenance.to_json();
@@ -1071,6 +1135,16 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     for (const GateResult& g : assessment.gates)
       table << "  " << (g.failing == 0 ? "pass" : "FAIL") << "  " << g.name << ": worst " << shown_number(g.worst)
             << (g.failing ? ", " + std::to_string(g.failing) + " failing" : std::string()) << "\n";
+    if (filled.cells > 0) {
+      table << "  thin cells outside the gates taken out as solid: " << filled.cells << " (";
+      bool first_zone = true;
+      for (std::size_t z = 0; z < filled_per_zone.size(); ++z)
+        if (filled_per_zone[z]) {
+          table << (first_zone ? "" : ", ") << zone_name(std::int32_t(z)) << " " << filled_per_zone[z];
+          first_zone = false;
+        }
+      table << ")\n";
+    }
     if (!where.empty()) {
       table << "  cells outside the gates, by the wall zone of their column:";
       for (const auto& [zone, count] : where) table << " " << zone << " " << count;
@@ -1082,6 +1156,10 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     log::warning("the mesh's wall is " + shown_number(percent(all.area, surface_area)) +
                  "% of the field's surface area: features thinner than the cells (holes, slots) have no cells and "
                  "are missing; refine them (octmesh --gap-cells, --region, --level)");
+  if (filled.gave_up_after > 0)
+    log::warning(std::to_string(filled.gave_up_after) + " thin cells outside the gates would have had to be taken out, "
+                 "more than 1% of the mesh: the gates do not suit this mesh, so none were (look at the quality floor, "
+                 "or refine where the cells fail)");
   if (zone_misses > 0)
     log::warning(std::to_string(zone_misses) + " wall faces found no zone in the field and were given '" +
                  zone_name(fallback_zone) + "'");

@@ -21,7 +21,8 @@ int main(int argc, char** argv) {
                 "transition cell from the top layer to the front. Every cell is judged by meshcheck's gates; "
                 "where a cell falls outside, its column loses a layer, until every cell passes or none is left; "
                 "then the nodes of cells still outside are moved (wall nodes on the surface), cells no move saves "
-                "are merged with neighbours into polyhedra, and failing thin parts cut off in slots are dropped. "
+                "are merged with neighbours into polyhedra, thin cells still outside (where a slot or hole tapers "
+                "out below the cells' size) are taken out as if solid, and failing parts cut off in slots go whole. "
                 "Where layers end the mesh stays conformal (polyhedra). Wall faces take the zone of the surface they lie on. "
                 "The mesh must have been made from this field (provenance).");
   lm::declare_layermesh_options(tool, options);

@@ -1,8 +1,9 @@
 // layermesh's last steps on cells outside the gates (node_optimiser.hpp,
 // cell_merging.hpp), and the one-cell gate standing they share with meshcheck:
 // a displaced node comes back inside the gates (a wall node staying on its
-// wall), a cell too small for the gate merges into a neighbour, and a failing
-// part cut off from the rest goes whole — each leaving a valid, closed mesh.
+// wall), a cell too small for the gate merges into a neighbour, a failing
+// part cut off from the rest goes whole, and a thin failing cell is taken out
+// as solid (within a budget) — each leaving a valid, closed mesh.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -192,34 +193,112 @@ Mesh side_by_side(const Mesh& a, const Mesh& b) {
 }
 
 TEST(LayermeshRepair, FailingDetachedPartGoesWhole) {
-  const Mesh big = test::block(2, 2, 2);
-  const Mesh small = test::block(1, 1, 1, [](const Vec& p) { return Vec{5 + 0.4 * p[0], p[1], p[2]}; });
+  // A 4^3 block and, apart from it, a slab of 32 cells each 0.4 wide.
+  const Mesh big = test::block(4, 4, 4);
+  const Mesh small = test::block(4, 4, 2, [](const Vec& p) { return Vec{10 + 0.4 * p[0], p[1], p[2]}; });
   Mesh m = side_by_side(big, small);
   ASSERT_EQ(mesh_problem(m), "");
   QualityGates gates;
   std::vector<std::int64_t> survivor, face_to;
-  const std::vector<std::uint8_t> thin(9, 1);
+  const std::vector<std::uint8_t> thin(96, 1);
   // Inside the gates: nothing goes.
   Mesh passing = m;
   EXPECT_EQ(drop_failing_detached_parts(passing, thin, gates, survivor, face_to).parts, 0u);
-  EXPECT_EQ(passing.cell_count(), 9u);
-  // Failing but not thin (a cavity with room in it): it stays.
+  EXPECT_EQ(passing.cell_count(), 96u);
+  // Failing but not thin (a cavity with room in it, more than a speck): it stays.
   gates.min_volume = 0.5;
   Mesh roomy = m;
   std::vector<std::uint8_t> not_thin = thin;
-  not_thin[8] = 0;
+  not_thin[64] = 0;
   EXPECT_EQ(drop_failing_detached_parts(roomy, not_thin, gates, survivor, face_to).parts, 0u);
-  EXPECT_EQ(roomy.cell_count(), 9u);
-  // The thin small part under a volume gate of 0.5 goes, with its nodes; the big one stays as it was.
+  EXPECT_EQ(roomy.cell_count(), 96u);
+  // The thin slab under a volume gate of 0.5 goes, with its nodes; the block stays as it was.
   const DroppedParts d = drop_failing_detached_parts(m, thin, gates, survivor, face_to);
   EXPECT_EQ(d.parts, 1u);
-  EXPECT_EQ(d.cells, 1u);
+  EXPECT_EQ(d.cells, 32u);
   EXPECT_EQ(mesh_problem(m), "");
-  EXPECT_EQ(m.cell_count(), 8u);
+  EXPECT_EQ(m.cell_count(), 64u);
   EXPECT_EQ(m.nodes, big.nodes);
   EXPECT_EQ(m.face_nodes, big.face_nodes);
-  EXPECT_EQ(survivor.size(), 8u);
+  EXPECT_EQ(survivor.size(), 64u);
   EXPECT_EQ(outside(m, gates), 0u);
+  // A failing speck of one cell goes even when not thin: too small to carry any flow.
+  Mesh speck = side_by_side(big, test::block(1, 1, 1, [](const Vec& p) { return Vec{10 + 0.4 * p[0], p[1], p[2]}; }));
+  std::vector<std::uint8_t> speck_not_thin(65, 1);
+  speck_not_thin[64] = 0;
+  const DroppedParts s = drop_failing_detached_parts(speck, speck_not_thin, gates, survivor, face_to);
+  EXPECT_EQ(s.parts, 1u);
+  EXPECT_EQ(speck.cell_count(), 64u);
+}
+
+// 3 x 3 x 1 cubes whose middle cell is squeezed to 0.4 wide in x (its
+// neighbours in y become trapezoids of 0.7, those in x widen to 1.3).
+Mesh squeezed_middle() {
+  return test::block(3, 3, 1, [](const Vec& p) {
+    Vec q = p;
+    if (p[1] >= 1 && p[1] <= 2 && (p[0] == 1 || p[0] == 2)) q[0] = p[0] == 1 ? 1.3 : 1.7;
+    return q;
+  });
+}
+
+TEST(LayermeshRepair, ThinCellOutsideTheGatesIsTakenOutAsSolid) {
+  Mesh m = squeezed_middle();
+  QualityGates gates;
+  gates.min_volume = 0.5;
+  ASSERT_EQ(outside(m, gates), 1u);
+  const std::vector<std::int32_t> zone(9, test::kWall);
+  std::vector<std::int64_t> survivor, face_to;
+  std::vector<std::uint64_t> per_zone;
+  const FilledCells r = fill_outside_cells(m, std::vector<std::uint8_t>(9, 1), zone, gates, 6, 100, survivor, face_to, per_zone);
+  EXPECT_EQ(r.cells, 1u);
+  EXPECT_EQ(r.outside_after, 0u);
+  EXPECT_EQ(r.gave_up_after, 0u);
+  ASSERT_EQ(per_zone.size(), std::size_t(test::kWall) + 1);
+  EXPECT_EQ(per_zone[std::size_t(test::kWall)], 1u);
+  ASSERT_EQ(m.cell_count(), 8u);
+  EXPECT_EQ(survivor, (std::vector<std::int64_t>{0, 1, 2, 3, 5, 6, 7, 8}));
+  EXPECT_EQ(mesh_problem(m), "");
+  EXPECT_EQ(outside(m, gates), 0u);
+  // The middle's four sides are now boundary faces of the cells around it,
+  // in the zone given, facing out of them: every cell closed and positive,
+  // the boundary (with the hole through the middle) watertight.
+  std::size_t boundary = 0, in_wall = 0;
+  for (std::size_t f = 0; f < m.face_count(); ++f)
+    if (m.face_neighbour[f] < 0) ++boundary, in_wall += m.face_zone[f] == test::kWall;
+  EXPECT_EQ(boundary, 3u * 3 * 2 + 3 * 4 - 2 + 4);  // 18 top and bottom less 2, 12 sides, 4 new
+  EXPECT_EQ(in_wall, boundary);
+  const test::MeshCheck check = test::check_mesh(m);
+  EXPECT_EQ(check.open_cells, 0u);
+  EXPECT_EQ(check.non_manifold_cells, 0u);
+  EXPECT_EQ(check.non_positive_cells, 0u);
+  EXPECT_EQ(check.open_boundary_edges, 0u);
+  EXPECT_NEAR(check.total_volume, 9 - 0.4, 1e-12);
+  // A cell that is not thin stays, outside the gates.
+  Mesh roomy = squeezed_middle();
+  std::vector<std::uint8_t> fillable(9, 1);
+  fillable[4] = 0;
+  EXPECT_EQ(fill_outside_cells(roomy, fillable, zone, gates, 6, 100, survivor, face_to, per_zone).cells, 0u);
+  EXPECT_EQ(roomy.cell_count(), 9u);
+  EXPECT_EQ(outside(roomy, gates), 1u);
+}
+
+TEST(LayermeshRepair, FillingOverItsBudgetTakesNothingOut) {
+  // Under a floor no cell keeps, taking out every failing cell would empty
+  // the mesh: over the budget nothing is taken out and the mesh stays.
+  Mesh m = squeezed_middle();
+  const Mesh before = m;
+  QualityGates gates;
+  gates.min_volume = 2;
+  std::vector<std::int64_t> survivor, face_to;
+  std::vector<std::uint64_t> per_zone;
+  const FilledCells r = fill_outside_cells(m, std::vector<std::uint8_t>(9, 1), std::vector<std::int32_t>(9, test::kWall),
+                                           gates, 6, 3, survivor, face_to, per_zone);
+  EXPECT_EQ(r.cells, 0u);
+  EXPECT_GT(r.gave_up_after, 3u);
+  EXPECT_EQ(m.cell_count(), 9u);
+  EXPECT_EQ(m.nodes, before.nodes);
+  EXPECT_EQ(m.face_nodes, before.face_nodes);
+  EXPECT_EQ(survivor, (std::vector<std::int64_t>{0, 1, 2, 3, 4, 5, 6, 7, 8}));
 }
 
 }  // namespace
