@@ -124,7 +124,8 @@ DroppedParts drop_failing_detached_parts(Mesh& mesh, const std::vector<std::uint
   return dropped;
 }
 
-FilledCells fill_outside_cells(Mesh& mesh, std::vector<std::uint8_t> fillable, std::vector<std::int32_t> zone_of_cell,
+FilledCells fill_outside_cells(Mesh& mesh, std::vector<std::uint8_t> thin, std::vector<std::uint8_t> fillable,
+                               std::vector<std::int32_t> zone_of_cell,
                                const QualityGates& gates, int max_rounds, std::uint64_t max_cells,
                                std::vector<std::int64_t>& survivor, std::vector<std::int64_t>& face_to,
                                std::vector<std::uint64_t>& filled_per_zone) {
@@ -137,20 +138,21 @@ FilledCells fill_outside_cells(Mesh& mesh, std::vector<std::uint8_t> fillable, s
   const auto compose = [&](const std::vector<std::int64_t>& round_survivor, const std::vector<std::int64_t>& round_face_to) {
     std::vector<std::int64_t> o;
     std::vector<std::int32_t> z;
-    std::vector<std::uint8_t> fl;
+    std::vector<std::uint8_t> fl, th;
     for (std::int64_t c : round_survivor) {
       o.push_back(origin[std::size_t(c)]);
       fl.push_back(fillable[std::size_t(c)]);
+      th.push_back(thin[std::size_t(c)]);
       z.push_back(zone_of_cell[std::size_t(c)]);
     }
-    origin = std::move(o), fillable = std::move(fl);
+    origin = std::move(o), fillable = std::move(fl), thin = std::move(th);
     zone_of_cell = std::move(z);
     for (std::int64_t& f : face_now)
       if (f >= 0) f = round_face_to[std::size_t(f)];
   };
   std::vector<std::int64_t> round_survivor, round_face_to;
   const auto drop_parts = [&] {
-    const DroppedParts parts = drop_failing_detached_parts(mesh, fillable, gates, round_survivor, round_face_to);
+    const DroppedParts parts = drop_failing_detached_parts(mesh, thin, gates, round_survivor, round_face_to);
     if (parts.parts > 0) compose(round_survivor, round_face_to);
     filled.parts += parts.parts, filled.part_cells += parts.cells;
   };
@@ -159,7 +161,7 @@ FilledCells fill_outside_cells(Mesh& mesh, std::vector<std::uint8_t> fillable, s
   drop_parts();
   const Mesh kept_mesh = mesh;
   const std::vector<std::int64_t> kept_origin = origin, kept_face_now = face_now;
-  const std::vector<std::uint8_t> kept_fillable = fillable;
+  const std::vector<std::uint8_t> kept_fillable = fillable, kept_thin = thin;
   const std::vector<std::int32_t> kept_zone_of_cell = zone_of_cell;
   for (; filled.rounds < max_rounds; ++filled.rounds) {
     const std::vector<std::uint8_t> bad = cells_outside_gates(mesh, gates);
@@ -200,7 +202,7 @@ FilledCells fill_outside_cells(Mesh& mesh, std::vector<std::uint8_t> fillable, s
     // Not a few cells where a slot tapers out, but a mesh the gates do not
     // suit (a quality floor no cell keeps): it stays as it was.
     mesh = kept_mesh, origin = kept_origin, face_now = kept_face_now;
-    fillable = kept_fillable, zone_of_cell = kept_zone_of_cell;
+    fillable = kept_fillable, thin = kept_thin, zone_of_cell = kept_zone_of_cell;
     filled.gave_up_after = filled.cells, filled.cells = 0, filled.rounds = 0;
     filled_per_zone.clear();
   }

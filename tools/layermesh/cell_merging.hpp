@@ -53,15 +53,16 @@ DroppedParts drop_failing_detached_parts(Mesh& mesh, const std::vector<std::uint
                                          std::vector<std::int64_t>& face_to);
 
 // The very last resort, for cells still outside GATES after nodes moved and
-// cells merged: those with FILLABLE[c] != 0 (the caller's "thin": cells in a
+// cells merged: those with FILLABLE[c] != 0 (the caller's choice: cells in a
 // slot or hole narrower than the cells, where the slot tapers out or the
-// hole's neck is, and column cells, whose depth is the layers' thickness) are
+// hole's neck is, column cells, whose depth is the layers' thickness, and
+// octree cells at the wall, whose going moves the wall by their size) are
 // taken out as if they were solid. Each face such a cell shared with a kept
 // cell becomes a boundary face of the kept cell, turned to face out of it,
 // in the zone ZONE_OF_CELL gives for the cell taken out. Round after round
 // (at most MAX_ROUNDS), since a kept cell may fail once its neighbour went.
-// Failing parts cut off from the rest go whole (drop_failing_detached_parts),
-// before the rounds and after them. The slot is then blunter, by the cells
+// Failing parts cut off from the rest go whole (drop_failing_detached_parts,
+// with THIN as its MAY_DROP), before the rounds and after them. The slot is then blunter, by the cells
 // taken out, but no cell is left outside the gates there. When the rounds
 // would take out more than MAX_CELLS cells, the gates do not suit the mesh
 // (no slot tapering out holds that many): no cell is taken out, only the
@@ -76,7 +77,8 @@ struct FilledCells {
   std::uint64_t outside_after = 0;   // cells still outside the gates
   std::uint64_t gave_up_after = 0;   // cells the rounds took out when over the budget (then none are)
 };
-FilledCells fill_outside_cells(Mesh& mesh, std::vector<std::uint8_t> fillable, std::vector<std::int32_t> zone_of_cell,
+FilledCells fill_outside_cells(Mesh& mesh, std::vector<std::uint8_t> thin, std::vector<std::uint8_t> fillable,
+                               std::vector<std::int32_t> zone_of_cell,
                                const QualityGates& gates, int max_rounds, std::uint64_t max_cells,
                                std::vector<std::int64_t>& survivor, std::vector<std::int64_t>& face_to,
                                std::vector<std::uint64_t>& filled_per_zone);

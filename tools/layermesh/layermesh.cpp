@@ -57,9 +57,10 @@ void declare_layermesh_options(Tool& tool, LayermeshOptions& o) {
   tool.option("--merge", o.merge,
               "Rounds of merging cells still outside the gates into a neighbour, as polyhedra (0: none)");
   tool.option("--fill", o.fill,
-              "Rounds of taking out, as if solid, thin cells still outside the gates (in slots or holes narrower "
-              "than the layers and three cells, and column cells): the slot ends blunter, but inside the gates "
-              "(0: none, such cells stay and the gates fail)");
+              "Rounds of taking out, as if solid, cells still outside the gates that are thin (in slots or holes "
+              "narrower than the layers and three cells) or at the wall (column cells, octree cells beside them), "
+              "at most 1% of the cells: the slot ends blunter, but inside the gates (0: none, such cells stay and "
+              "the gates fail)");
   tool.option("--relax", o.relax, "Tangential relaxation sweeps of the wall nodes on the surface (0: none)");
   tool.option("--min-quality", o.min_quality,
               "Orthogonal quality every cell must keep: layers are taken off where a cell would fall below it");
@@ -843,20 +844,21 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     info = std::move(kept);
     for (std::uint64_t& f : caps) f = moved(f);
   };
+  // Which zones are walls (the others: the domain's sides).
+  std::vector<std::uint8_t> wall_zone_ids;
+  for (const MeshZone& z : zones)
+    if (z.bc_type == "wall" && z.id >= 0) {
+      if (std::size_t(z.id) >= wall_zone_ids.size()) wall_zone_ids.resize(std::size_t(z.id) + 1, 0);
+      wall_zone_ids[std::size_t(z.id)] = 1;
+    }
+  const auto is_wall = [&](std::int32_t zone) {
+    return zone >= 0 && std::size_t(zone) < wall_zone_ids.size() && wall_zone_ids[std::size_t(zone)];
+  };
   NodeOptimisation optimised;
   CellMerging merging;
   for (int cycle = 0; cycle < 2 && failing_left > 0; ++cycle) {
     if (o.optimise > 0) {
       std::vector<NodeFreedom> freedom(layered.nodes.size(), NodeFreedom::Free);
-      std::vector<std::uint8_t> wall_zone_ids;
-      for (const MeshZone& z : layered.zones)
-        if (z.bc_type == "wall") {
-          if (std::size_t(z.id) >= wall_zone_ids.size()) wall_zone_ids.resize(std::size_t(z.id) + 1, 0);
-          wall_zone_ids[std::size_t(z.id)] = 1;
-        }
-      const auto is_wall = [&](std::int32_t zone) {
-        return zone >= 0 && std::size_t(zone) < wall_zone_ids.size() && wall_zone_ids[std::size_t(zone)];
-      };
       const auto set_face = [&](std::size_t f, NodeFreedom to) {
         for (std::uint64_t k = layered.face_offsets[f]; k < layered.face_offsets[f + 1]; ++k) {
           NodeFreedom& n = freedom[layered.face_nodes[k]];
@@ -908,10 +910,22 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   if (failing_left > 0 && o.fill > 0) {
     std::vector<std::int64_t> survivor, face_to;
     // Thin: an octree cell with room for the layers and three cells (or
-    // far from the wall) is not; columns are.
+    // far from the wall) is not; columns are. The cells that may be taken
+    // out: thin ones, and octree cells at the wall (beside a column, or with
+    // a wall face of their own), whose going moves the wall by their size.
     std::vector<std::uint8_t> thin(layered.cell_count(), 1);
     for (std::size_t c = 0; c < layered.cell_count(); ++c)
       if (octree_source[c] >= 0 && std::isinf(room[std::size_t(octree_source[c])])) thin[c] = 0;
+    std::vector<std::uint8_t> fillable = thin;
+    for (std::size_t f = 0; f < layered.face_count(); ++f) {
+      const std::size_t a = std::size_t(layered.face_owner[f]);
+      const std::int64_t b = layered.face_neighbour[f];
+      if (b < 0) {
+        if (is_wall(layered.face_zone[f])) fillable[a] = 1;
+      } else if (info.column[a] >= 0 || info.column[std::size_t(b)] >= 0) {
+        fillable[a] = fillable[std::size_t(b)] = 1;
+      }
+    }
     // The zone of a cell taken out: its column's, else the surface's nearest
     // to its centre (the mean of its faces' nodes).
     std::vector<std::int32_t> zone_of_cell(layered.cell_count(), fallback_zone);
@@ -931,7 +945,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
           zone_of_cell[c] = spec.wall_zone[std::size_t(info.column[c])];
           continue;
         }
-        if (!thin[c] || count[c] == 0) continue;
+        if (!fillable[c] || count[c] == 0) continue;
         const Vec& s = centre[c];
         const openvdb::Coord ijk = openvdb::Coord::round(
             file.surface->worldToIndex(openvdb::Vec3d(s[0] / count[c], s[1] / count[c], s[2] / count[c])));
@@ -941,7 +955,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     }
     // At most 1% of the cells: a slot tapering out holds far fewer.
     const std::uint64_t budget = std::max<std::uint64_t>(100, layered.cell_count() / 100);
-    filled = fill_outside_cells(layered, thin, zone_of_cell, gates, o.fill, budget, survivor, face_to, filled_per_zone);
+    filled = fill_outside_cells(layered, thin, fillable, zone_of_cell, gates, o.fill, budget, survivor, face_to, filled_per_zone);
     // The zones given to the new boundary faces join the mesh's table, which
     // stays in the order of the full one.
     {

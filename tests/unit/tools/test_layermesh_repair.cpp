@@ -249,7 +249,7 @@ TEST(LayermeshRepair, ThinCellOutsideTheGatesIsTakenOutAsSolid) {
   const std::vector<std::int32_t> zone(9, test::kWall);
   std::vector<std::int64_t> survivor, face_to;
   std::vector<std::uint64_t> per_zone;
-  const FilledCells r = fill_outside_cells(m, std::vector<std::uint8_t>(9, 1), zone, gates, 6, 100, survivor, face_to, per_zone);
+  const FilledCells r = fill_outside_cells(m, std::vector<std::uint8_t>(9, 1), std::vector<std::uint8_t>(9, 1), zone, gates, 6, 100, survivor, face_to, per_zone);
   EXPECT_EQ(r.cells, 1u);
   EXPECT_EQ(r.outside_after, 0u);
   EXPECT_EQ(r.gave_up_after, 0u);
@@ -277,7 +277,7 @@ TEST(LayermeshRepair, ThinCellOutsideTheGatesIsTakenOutAsSolid) {
   Mesh roomy = squeezed_middle();
   std::vector<std::uint8_t> fillable(9, 1);
   fillable[4] = 0;
-  EXPECT_EQ(fill_outside_cells(roomy, fillable, zone, gates, 6, 100, survivor, face_to, per_zone).cells, 0u);
+  EXPECT_EQ(fill_outside_cells(roomy, fillable, fillable, zone, gates, 6, 100, survivor, face_to, per_zone).cells, 0u);
   EXPECT_EQ(roomy.cell_count(), 9u);
   EXPECT_EQ(outside(roomy, gates), 1u);
 }
@@ -291,7 +291,7 @@ TEST(LayermeshRepair, FillingOverItsBudgetTakesNothingOut) {
   gates.min_volume = 2;
   std::vector<std::int64_t> survivor, face_to;
   std::vector<std::uint64_t> per_zone;
-  const FilledCells r = fill_outside_cells(m, std::vector<std::uint8_t>(9, 1), std::vector<std::int32_t>(9, test::kWall),
+  const FilledCells r = fill_outside_cells(m, std::vector<std::uint8_t>(9, 1), std::vector<std::uint8_t>(9, 1), std::vector<std::int32_t>(9, test::kWall),
                                            gates, 6, 3, survivor, face_to, per_zone);
   EXPECT_EQ(r.cells, 0u);
   EXPECT_GT(r.gave_up_after, 3u);
