@@ -25,8 +25,16 @@ SHELL := bash
 .SHELLFLAGS := -euo pipefail -c
 .DELETE_ON_ERROR:
 .SUFFIXES:
-# Intermediate files of a chain are kept: a rerun redoes only what changed.
-.SECONDARY:
+# Make's built-in rules that match any file (checking it out of RCS or SCCS)
+# are cancelled: no pipeline file comes from version control.
+%: %,v
+%: RCS/%,v
+%: RCS/%
+%: s.%
+%: SCCS/s.%
+# A file made only as a step towards another (an intermediate file) is deleted
+# once that is made, as Make does; name every file to keep as a target or a
+# prerequisite (doe.mk: in CASE_TARGETS), and a rerun redoes only what changed.
 
 PIPELINES := $(patsubst %/,%,$(dir $(lastword $(MAKEFILE_LIST))))
 BIN ?= build/bin

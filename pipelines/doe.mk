@@ -4,8 +4,10 @@
 #   holes := 4 7 10                each one's values: the cases are the full factorial,
 #   depth := 0.3 0.5 0.7           first parameter slowest
 #   (or CASES_CSV := cases.csv     one case per row, a header of parameter names)
-#   CASE_TARGETS := blade.check.ok blade.foam.ok
-#                                  what a case must make, in its folder, to pass
+#   CASE_TARGETS := blade.vdb blade.oct.lmsh blade.layers.lmsh blade.check.ok blade.foam.ok
+#                                  what a case must make, in its folder, to pass,
+#                                  and what it keeps (a file between steps that is
+#                                  not listed is deleted once used, as Make does)
 #
 # and the rule that puts each case's first file in its folder, with the values
 # taken from the folder's name by $(call param,NAME,$*), e.g.
@@ -18,16 +20,15 @@
 #
 #   make -j N            every case (side by side), then results.csv, results.json
 #                        and "N/M cases passed" (exit 1 when any case failed)
-#   make results         the tables and the summary again, from what is on disk
+#   make results         the tables, the surfaces and the summary again, from what is on disk
 #
 # A case is a folder $(CASES_DIR)/NAME-VALUE_NAME-VALUE (holes-7_depth-0.5), done
 # when its case.done is there. Cases are made with make -k, so one case's failure
 # does not stop the others; its failed.txt says which step failed and its last
 # message, which the summary prints. Make's timestamps mean a rerun redoes only
 # what a change touched: a new parameter value adds cases, a changed input or a
-# rebuilt tool redoes its steps and those after them, in the cases it feeds; the
-# files between steps are kept (.SECONDARY), and one deleted is made again only
-# when something before it changed.
+# rebuilt tool redoes its steps and those after them, in the cases it feeds, and
+# a deleted file of CASE_TARGETS is made again.
 
 include $(dir $(lastword $(MAKEFILE_LIST)))common.mk
 
@@ -63,12 +64,28 @@ study:
 	@$(MAKE) --no-print-directory -f $(STUDY_MAKEFILE) -k $(CASE_DONE) || true
 	@$(MAKE) --no-print-directory -f $(STUDY_MAKEFILE) results
 
+# SURFACES: columns of results.csv to fit a response surface to (rsfit: the
+# full quadratic in the parameters, surface_COLUMN.json and, for two
+# parameters, surface_COLUMN.png), from the cases that passed (results_passed.csv);
+# a surface that cannot be fitted (too few cases passed) is said in its log
+# surface_COLUMN.rsfit.log and does not stop the others.
+SURFACES ?=
+RSFIT := $(BIN)/rsfit
+
 results:
-	@$(DOE) collect --cases-dir $(CASES_DIR) --done case.done -o results.csv --json results.json $(CASES)
+	@$(DOE) collect --cases-dir $(CASES_DIR) --done case.done -o results.csv --json results.json \
+	  --passed results_passed.csv $(CASES)
+	@$(foreach y,$(SURFACES),$(STEP) rsfit surface_$(y).json $(RSFIT) results_passed.csv --x $(subst $(space),$(comma),$(PARAMS)) \
+	  --y $(y) $(if $(filter 2,$(words $(PARAMS))),--png surface_$(y).png) -o surface_$(y).json || true;)
 	@$(DOE) summary results.json
 
 cases:
 	@printf '%s\n' $(CASES)
 
-$(CASES_DIR)/%/case.done: $(addprefix $(CASES_DIR)/%/,$(CASE_TARGETS))
-	@touch $@
+# One explicit rule per case, so that its targets are not intermediate files
+# (one missing is made again even when the files before it are older).
+define case_rule
+$(CASES_DIR)/$(1)/case.done: $(addprefix $(CASES_DIR)/$(1)/,$(CASE_TARGETS))
+	@touch $$@
+endef
+$(foreach c,$(CASES),$(eval $(call case_rule,$(c))))

@@ -4,10 +4,12 @@
   doe.py cases NAME=V1,V2,... [NAME=...]      the cases of a full factorial, one per line
   doe.py cases --csv FILE                     the cases of a CSV (a header of parameter
                                               names, one row of values per case)
-  doe.py collect --cases-dir DIR --done FILE -o results.csv --json results.json CASE...
+  doe.py collect --cases-dir DIR --done FILE -o results.csv --json results.json
+                [--passed results_passed.csv] CASE...
                                               one row per case: its parameters, passed or
                                               failed (and why), and the figures of its
-                                              tools' reports (pipelines/report_summary.py)
+                                              tools' reports (pipelines/report_summary.py);
+                                              --passed: the rows of the cases that passed
   doe.py summary results.json                 "N/M cases passed", and which failed and why;
                                               exit 1 when any did
 
@@ -136,19 +138,27 @@ def collect(cases_dir, done, cases):
     return rows
 
 
-def write_tables(rows, csv_path, json_path):
+def columns_of(rows):
     columns = []
     for row in rows:
         for k in row:
             if k not in columns:
                 columns.append(k)
-    tmp = csv_path + ".tmp"
+    return columns
+
+
+def write_csv(rows, path, columns):
+    tmp = path + ".tmp"
     with open(tmp, "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(columns)
         for row in rows:
             w.writerow(["" if row.get(k) is None else row.get(k, "") for k in columns])
-    os.replace(tmp, csv_path)
+    os.replace(tmp, path)
+
+
+def write_tables(rows, csv_path, json_path):
+    write_csv(rows, csv_path, columns_of(rows))
     tmp = json_path + ".tmp"
     with open(tmp, "w") as f:
         json.dump({"cases": rows}, f, indent=1)
@@ -180,7 +190,7 @@ def main(argv):
         opts, cases = {}, []
         i = 0
         while i < len(args):
-            if args[i] in ("--cases-dir", "--done", "-o", "--json") and i + 1 < len(args):
+            if args[i] in ("--cases-dir", "--done", "-o", "--json", "--passed") and i + 1 < len(args):
                 opts[args[i]] = args[i + 1]
                 i += 2
             else:
@@ -189,7 +199,10 @@ def main(argv):
         missing = [k for k in ("--cases-dir", "--done", "-o", "--json") if k not in opts]
         if missing:
             fail("collect needs " + ", ".join(missing))
-        write_tables(collect(opts["--cases-dir"], opts["--done"], cases), opts["-o"], opts["--json"])
+        rows = collect(opts["--cases-dir"], opts["--done"], cases)
+        write_tables(rows, opts["-o"], opts["--json"])
+        if "--passed" in opts:
+            write_csv([r for r in rows if r["passed"]], opts["--passed"], columns_of(rows))
         return 0
     if cmd == "summary" and len(args) == 1:
         return summary(args[0])

@@ -53,6 +53,9 @@ def figures(reports):
         out["coverage_some_percent"] = lay["coverage"]["some_layers_percent"]
         for zone, c in sorted(lay["coverage"]["by_zone"].items()):
             out["coverage_full_percent_" + zone] = c["full_stack_percent"]
+        # The wetted area of each wall zone (the mesh's wall faces in it).
+        for zone, c in sorted(lay["coverage"]["by_zone"].items()):
+            out["wall_area_" + zone] = c["wall_area"]
         out["thin_cells_filled"] = lay.get("thin_cells_filled", {}).get("cells", 0)
         out["seconds_layermesh"] = lay.get("wall_seconds")
     check = reports.get("meshcheck") or (lay and lay.get("quality"))
