@@ -68,7 +68,7 @@ void compact(Mesh& mesh, const std::vector<std::uint8_t>& cell_alive, const std:
 
 }  // namespace
 
-DroppedParts drop_failing_detached_parts(Mesh& mesh, const std::vector<std::uint8_t>& may_drop,
+DroppedParts drop_detached_parts(Mesh& mesh, const std::vector<std::uint8_t>& may_drop,
                                          const QualityGates& gates, std::vector<std::int64_t>& survivor,
                                          std::vector<std::int64_t>& face_to) {
   const std::size_t nc = mesh.cell_count(), nf = mesh.face_count();
@@ -114,6 +114,10 @@ DroppedParts drop_failing_detached_parts(Mesh& mesh, const std::vector<std::uint
     if (part[c] != main_part && !failing_part[std::size_t(part[c])] && !kept_part[std::size_t(part[c])] &&
         cell_standing(mesh, fg, cg, c, cf.of(c), gates).outside > 0)
       failing_part[std::size_t(part[c])] = 1;
+  // A speck goes even when it passes: a few cells sealed off from the rest
+  // carry no flow, and make a solver's system singular there.
+  for (std::size_t p = 0; p < part_size.size(); ++p)
+    if (std::int64_t(p) != main_part && part_size[p] <= kSpeckCells) failing_part[p] = 1;
   std::vector<std::uint8_t> cell_alive(nc, 1), face_alive(nf, 1);
   for (std::size_t p = 0; p < part_size.size(); ++p)
     if (failing_part[p]) ++dropped.parts, dropped.cells += part_size[p];
@@ -152,7 +156,7 @@ FilledCells fill_outside_cells(Mesh& mesh, std::vector<std::uint8_t> thin, std::
   };
   std::vector<std::int64_t> round_survivor, round_face_to;
   const auto drop_parts = [&] {
-    const DroppedParts parts = drop_failing_detached_parts(mesh, thin, gates, round_survivor, round_face_to);
+    const DroppedParts parts = drop_detached_parts(mesh, thin, gates, round_survivor, round_face_to);
     if (parts.parts > 0) compose(round_survivor, round_face_to);
     filled.parts += parts.parts, filled.part_cells += parts.cells;
   };

@@ -41,14 +41,16 @@ struct CellMerging {
 // dropped whole, so what stays is untouched and its boundary unchanged. A
 // large cavity cut off by holes too thin to mesh is not thin and stays. A part
 // with no boundary face at all (a bubble of cells whose wall faces collapsed
-// to nothing), or of at most kSpeckCells cells (a speck left where the cells
-// around it went: too small to carry any flow), goes whether thin or not.
+// to nothing) goes whether thin or not; one of at most kSpeckCells cells (a
+// speck left where the cells around it went: too small to carry any flow, and
+// sealed off, it would make a solver's system singular) goes even when it
+// passes the gates.
 // SURVIVOR and FACE_TO as below.
 constexpr std::size_t kSpeckCells = 27;
 struct DroppedParts {
   std::uint64_t parts = 0, cells = 0;
 };
-DroppedParts drop_failing_detached_parts(Mesh& mesh, const std::vector<std::uint8_t>& may_drop,
+DroppedParts drop_detached_parts(Mesh& mesh, const std::vector<std::uint8_t>& may_drop,
                                          const QualityGates& gates, std::vector<std::int64_t>& survivor,
                                          std::vector<std::int64_t>& face_to);
 
@@ -61,7 +63,7 @@ DroppedParts drop_failing_detached_parts(Mesh& mesh, const std::vector<std::uint
 // cell becomes a boundary face of the kept cell, turned to face out of it,
 // in the zone ZONE_OF_CELL gives for the cell taken out. Round after round
 // (at most MAX_ROUNDS), since a kept cell may fail once its neighbour went.
-// Failing parts cut off from the rest go whole (drop_failing_detached_parts,
+// Failing parts cut off from the rest go whole (drop_detached_parts,
 // with THIN as its MAY_DROP), before the rounds and after them. The slot is then blunter, by the cells
 // taken out, but no cell is left outside the gates there. When the rounds
 // would take out more than MAX_CELLS cells, the gates do not suit the mesh

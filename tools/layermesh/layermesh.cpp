@@ -904,10 +904,11 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   clock = log::Stopwatch();
   // What no move or merge saved, where it is thin (in a slot or hole narrower
   // than the layers and three cells, where it tapers out; or a column cell),
-  // is taken out as if solid; parts then cut off that fail go whole.
+  // is taken out as if solid; parts cut off that fail go whole, and specks cut
+  // off go even when every cell passes (the step runs on every mesh).
   FilledCells filled;
   std::vector<std::uint64_t> filled_per_zone;
-  if (failing_left > 0 && o.fill > 0) {
+  {
     std::vector<std::int64_t> survivor, face_to;
     // Thin: an octree cell with room for the layers and three cells (or
     // far from the wall) is not; columns are. The cells that may be taken

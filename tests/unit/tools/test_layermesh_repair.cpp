@@ -203,17 +203,17 @@ TEST(LayermeshRepair, FailingDetachedPartGoesWhole) {
   const std::vector<std::uint8_t> thin(96, 1);
   // Inside the gates: nothing goes.
   Mesh passing = m;
-  EXPECT_EQ(drop_failing_detached_parts(passing, thin, gates, survivor, face_to).parts, 0u);
+  EXPECT_EQ(drop_detached_parts(passing, thin, gates, survivor, face_to).parts, 0u);
   EXPECT_EQ(passing.cell_count(), 96u);
   // Failing but not thin (a cavity with room in it, more than a speck): it stays.
   gates.min_volume = 0.5;
   Mesh roomy = m;
   std::vector<std::uint8_t> not_thin = thin;
   not_thin[64] = 0;
-  EXPECT_EQ(drop_failing_detached_parts(roomy, not_thin, gates, survivor, face_to).parts, 0u);
+  EXPECT_EQ(drop_detached_parts(roomy, not_thin, gates, survivor, face_to).parts, 0u);
   EXPECT_EQ(roomy.cell_count(), 96u);
   // The thin slab under a volume gate of 0.5 goes, with its nodes; the block stays as it was.
-  const DroppedParts d = drop_failing_detached_parts(m, thin, gates, survivor, face_to);
+  const DroppedParts d = drop_detached_parts(m, thin, gates, survivor, face_to);
   EXPECT_EQ(d.parts, 1u);
   EXPECT_EQ(d.cells, 32u);
   EXPECT_EQ(mesh_problem(m), "");
@@ -226,9 +226,14 @@ TEST(LayermeshRepair, FailingDetachedPartGoesWhole) {
   Mesh speck = side_by_side(big, test::block(1, 1, 1, [](const Vec& p) { return Vec{10 + 0.4 * p[0], p[1], p[2]}; }));
   std::vector<std::uint8_t> speck_not_thin(65, 1);
   speck_not_thin[64] = 0;
-  const DroppedParts s = drop_failing_detached_parts(speck, speck_not_thin, gates, survivor, face_to);
+  const DroppedParts s = drop_detached_parts(speck, speck_not_thin, gates, survivor, face_to);
   EXPECT_EQ(s.parts, 1u);
   EXPECT_EQ(speck.cell_count(), 64u);
+  // And even when it passes the gates: sealed off, it carries no flow.
+  Mesh sound_speck = side_by_side(big, test::block(1, 1, 1, [](const Vec& p) { return Vec{10 + p[0], p[1], p[2]}; }));
+  ASSERT_EQ(outside(sound_speck, gates), 0u);
+  EXPECT_EQ(drop_detached_parts(sound_speck, speck_not_thin, gates, survivor, face_to).parts, 1u);
+  EXPECT_EQ(sound_speck.cell_count(), 64u);
 }
 
 // 3 x 3 x 1 cubes whose middle cell is squeezed to 0.4 wide in x (its
