@@ -17,12 +17,18 @@ std::string shown(const std::string& text) {
   return out;
 }
 
-double parse_number(const std::string& text, const std::string& what) {
-  if (text.empty()) throw UsageError(what + " is missing a number; write e.g. 0.5, -2 or 1e-3");
+bool whole_number(const std::string& text, double& value) {
+  if (text.empty() || std::isspace(static_cast<unsigned char>(text[0]))) return false;
   errno = 0;
   char* end = nullptr;
-  const double v = std::strtod(text.c_str(), &end);
-  if (end != text.c_str() + text.size() || std::isspace(static_cast<unsigned char>(text[0])))
+  value = std::strtod(text.c_str(), &end);
+  return end == text.c_str() + text.size();
+}
+
+double parse_number(const std::string& text, const std::string& what) {
+  if (text.empty()) throw UsageError(what + " is missing a number; write e.g. 0.5, -2 or 1e-3");
+  double v = 0;
+  if (!whole_number(text, v))
     throw UsageError(what + " '" + shown(text) + "' is not a number; write e.g. 0.5, -2 or 1e-3");
   // Underflow (ERANGE with a tiny result) is that tiny value; overflow is infinite.
   if (!std::isfinite(v))

@@ -8,6 +8,11 @@
 
 namespace lm {
 
+// Whether TEXT is exactly one number in strtod syntax, with no blanks around
+// it; VALUE gets it (infinite on overflow). The core of parse_number(), for
+// callers that report a bad field their own way (rsfit's table cells).
+bool whole_number(const std::string& text, double& value);
+
 // One finite number filling all of TEXT (strtod syntax, no locale surprises).
 // WHAT names the field in the message, e.g. "cylinder: r". Throws UsageError.
 double parse_number(const std::string& text, const std::string& what);

@@ -121,15 +121,7 @@ def collect(cases_dir, done, cases):
             else:
                 reason = "not run (or stopped before its first step finished)"
         row["failure"] = reason
-        reports = {}
-        for path in sorted(glob.glob(os.path.join(folder, "*.json"))):
-            try:
-                with open(path) as f:
-                    r = json.load(f)
-            except (OSError, ValueError):
-                continue
-            if isinstance(r, dict) and "tool" in r:
-                reports[r["tool"]] = r
+        reports = report_summary.load(sorted(glob.glob(os.path.join(folder, "*.json"))), strict=False)
         try:
             row.update(report_summary.figures(reports))
         except (KeyError, TypeError) as e:

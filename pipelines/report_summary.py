@@ -18,17 +18,23 @@ def fail(message):
     sys.exit(2)
 
 
-def load(paths):
-    """The reports at PATHS, by tool name (a later report of the same tool wins)."""
+def load(paths, strict=True):
+    """The reports at PATHS, by tool name (a later report of the same tool wins).
+    STRICT: a file that is not a tool's report stops with exit 2; else it is skipped
+    (a case folder's other JSON files)."""
     reports = {}
     for path in paths:
         try:
             with open(path) as f:
                 report = json.load(f)
         except (OSError, ValueError) as e:
-            fail("%s is not a readable JSON report (%s)" % (path, e))
+            if strict:
+                fail("%s is not a readable JSON report (%s)" % (path, e))
+            continue
         if not isinstance(report, dict) or "tool" not in report:
-            fail("%s has no \"tool\" field: not a levelmesh tool's --report" % path)
+            if strict:
+                fail("%s has no \"tool\" field: not a levelmesh tool's --report" % path)
+            continue
         reports[report["tool"]] = report
     return reports
 

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <limits>
+#include <optional>
 
 #include "tools/meshcheck/metrics.hpp"
 
@@ -163,10 +164,15 @@ FilledCells fill_outside_cells(Mesh& mesh, std::vector<std::uint8_t> thin, std::
   // Parts already cut off (films in slots) go whole first, as they would
   // without this step; the cells taken out below may cut off more.
   drop_parts();
-  const Mesh kept_mesh = mesh;
-  const std::vector<std::int64_t> kept_origin = origin, kept_face_now = face_now;
-  const std::vector<std::uint8_t> kept_fillable = fillable, kept_thin = thin;
-  const std::vector<std::int32_t> kept_zone_of_cell = zone_of_cell;
+  // What the rounds start from, kept (once a round takes a cell out) to go
+  // back to when they go over the budget.
+  struct Start {
+    Mesh mesh;
+    std::vector<std::int64_t> origin, face_now;
+    std::vector<std::uint8_t> fillable, thin;
+    std::vector<std::int32_t> zone_of_cell;
+  };
+  std::optional<Start> start;
   for (; filled.rounds < max_rounds; ++filled.rounds) {
     const std::vector<std::uint8_t> bad = cells_outside_gates(mesh, gates);
     const std::size_t nc = mesh.cell_count(), nf = mesh.face_count();
@@ -180,6 +186,7 @@ FilledCells fill_outside_cells(Mesh& mesh, std::vector<std::uint8_t> thin, std::
         ++filled_per_zone[z];
       }
     if (taken == 0) break;
+    if (!start) start = Start{mesh, origin, face_now, fillable, thin, zone_of_cell};
     filled.cells += taken;
     for (std::size_t f = 0; f < nf; ++f) {
       const std::size_t a = std::size_t(mesh.face_owner[f]);
@@ -205,8 +212,9 @@ FilledCells fill_outside_cells(Mesh& mesh, std::vector<std::uint8_t> thin, std::
   if (filled.cells > max_cells) {
     // Not a few cells where a slot tapers out, but a mesh the gates do not
     // suit (a quality floor no cell keeps): it stays as it was.
-    mesh = kept_mesh, origin = kept_origin, face_now = kept_face_now;
-    fillable = kept_fillable, thin = kept_thin, zone_of_cell = kept_zone_of_cell;
+    mesh = std::move(start->mesh), origin = std::move(start->origin), face_now = std::move(start->face_now);
+    fillable = std::move(start->fillable), thin = std::move(start->thin);
+    zone_of_cell = std::move(start->zone_of_cell);
     filled.gave_up_after = filled.cells, filled.cells = 0, filled.rounds = 0;
     filled_per_zone.clear();
   }

@@ -928,9 +928,11 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
       }
     }
     // The zone of a cell taken out: its column's, else the surface's nearest
-    // to its centre (the mean of its faces' nodes).
+    // to the mean of its faces' nodes (a cell's place, enough to find a zone).
+    // Only wanted when some cell is outside the gates: else the step only
+    // drops detached specks.
     std::vector<std::int32_t> zone_of_cell(layered.cell_count(), fallback_zone);
-    {
+    if (failing_left > 0) {
       std::vector<Vec> centre(layered.cell_count(), Vec{0, 0, 0});
       std::vector<double> count(layered.cell_count(), 0);
       for (std::size_t f = 0; f < layered.face_count(); ++f)
@@ -947,9 +949,8 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
           continue;
         }
         if (!fillable[c] || count[c] == 0) continue;
-        const Vec& s = centre[c];
-        const openvdb::Coord ijk = openvdb::Coord::round(
-            file.surface->worldToIndex(openvdb::Vec3d(s[0] / count[c], s[1] / count[c], s[2] / count[c])));
+        const Vec s{centre[c][0] / count[c], centre[c][1] / count[c], centre[c][2] / count[c]};
+        const openvdb::Coord ijk = openvdb::Coord::round(file.surface->worldToIndex(openvdb::Vec3d(s[0], s[1], s[2])));
         const std::int32_t z = zone_near_voxel(zone_access, phi_access, ijk);
         if (z >= 0) zone_of_cell[c] = z;
       }
@@ -974,7 +975,6 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
                  std::to_string(filled.rounds) + " rounds, and " + std::to_string(filled.parts) +
                  " detached parts of " + std::to_string(filled.part_cells) + " cells");
     }
-    failing_left = filled.outside_after;
   }
   seconds["thin_parts"] = clock.seconds();
 

@@ -3,7 +3,6 @@
 #include <Eigen/Dense>
 
 #include <algorithm>
-#include <cerrno>
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
@@ -53,12 +52,7 @@ std::string line_list(const std::vector<std::size_t>& lines) {
 
 // A finite number filling all of TEXT (blanks around it allowed), else false.
 bool finite_number(const std::string& text, double& value) {
-  const std::string t = trimmed(text);
-  if (t.empty()) return false;
-  errno = 0;
-  char* end = nullptr;
-  value = std::strtod(t.c_str(), &end);
-  return end == t.c_str() + t.size() && std::isfinite(value);
+  return whole_number(trimmed(text), value) && std::isfinite(value);
 }
 
 }  // namespace
