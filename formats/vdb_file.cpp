@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <limits>
 
 #include "formats/vdb_validate.hpp"
@@ -16,6 +17,7 @@
 
 #include "libcommon/errors.hpp"
 #include "libcommon/io.hpp"
+#include "libcommon/numbers.hpp"
 
 namespace lm {
 
@@ -105,6 +107,24 @@ SdfFile read_sdf_bytes(const std::string& bytes, const std::string& name) {
                         "field as 'surface' (make one with stl2sdf)");
   if (file.surface->getGridClass() != openvdb::GRID_LEVEL_SET)
     throw BadInputError(name + ": grid 'surface' is not a level set; make the field with stl2sdf");
+  // The index-to-world map must be one a grid can work with: linear, with a
+  // finite positive voxel, and an offset small enough that world coordinates
+  // still resolve a voxel in doubles (|offset| < 1e15 voxels). A damaged map
+  // passes OpenVDB's reader and throws later, deep inside the first copy of it.
+  {
+    const openvdb::math::MapBase& map = *file.surface->transform().baseMap();
+    const openvdb::Vec3d voxel = map.voxelSize();
+    const openvdb::Vec3d offset = map.applyMap(openvdb::Vec3d(0, 0, 0));
+    bool usable = map.isLinear() && std::isfinite(map.determinant()) && map.determinant() != 0;
+    for (int i = 0; i < 3; ++i)
+      usable = usable && std::isfinite(voxel[i]) && voxel[i] > 0 && std::isfinite(offset[i]) &&
+               std::fabs(offset[i]) < 1e15 * voxel[i];
+    if (!usable)
+      throw BadInputError(name + ": grid 'surface' has a degenerate transform (voxel size " +
+                          shown_point({voxel[0], voxel[1], voxel[2]}) + ", origin " +
+                          shown_point({offset[0], offset[1], offset[2]}) +
+                          "); the file is corrupt: make the field again with stl2sdf");
+  }
   if (!file.surface->hasUniformVoxels())
     throw BadInputError(name + ": grid 'surface' has non-uniform voxels; resample it to cubic voxels");
 

@@ -321,5 +321,35 @@ TEST(VdbValidate, ReadSdfBytesRefusesDamageWithTheValidatorsMessage) {
   }
 }
 
+TEST(VdbValidate, ReadSdfBytesRefusesADegenerateTransform) {
+  // An origin so far out that a voxel is lost in the doubles (the fuzzer's
+  // find: OpenVDB read it, then threw in the first copy of the transform).
+  // OpenVDB will not write such a map, so the stored offset is overwritten.
+  SdfFile file;
+  file.surface = sphere(3.0f);
+  file.surface->setTransform(openvdb::math::Transform::createLinearTransform(0.5));
+  file.surface->transform().postTranslate(openvdb::Vec3d(1234.5678, 2, 3));
+  file.zone = openvdb::Int32Grid::create(-1);
+  file.zone->setTransform(file.surface->transform().copy());
+  file.zone->tree().topologyUnion(file.surface->tree());
+  for (auto it = file.zone->tree().beginValueOn(); it; ++it) it.setValue(0);
+  file.zones.add("wall", "wall");
+  const std::string good = write_sdf_bytes(file);
+  EXPECT_NO_THROW(read_sdf_bytes(good, "near.vdb"));
+  const double mark = 1234.5678, far = 2.5e173;
+  const std::string mark_bytes(reinterpret_cast<const char*>(&mark), sizeof mark);
+  std::string bytes = good;
+  std::size_t replaced = 0;
+  for (std::size_t at = bytes.find(mark_bytes); at != std::string::npos; at = bytes.find(mark_bytes, at + 8), ++replaced)
+    bytes.replace(at, 8, reinterpret_cast<const char*>(&far), 8);
+  ASSERT_GT(replaced, 0u);
+  try {
+    read_sdf_bytes(bytes, "far.vdb");
+    FAIL() << "read a field whose origin is 1e173 voxels away";
+  } catch (const BadInputError& e) {
+    EXPECT_EQ(std::string(e.what()).rfind("far.vdb: grid 'surface' has a degenerate transform", 0), 0u) << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace lm
