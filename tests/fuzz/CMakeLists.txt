@@ -15,7 +15,8 @@ set(surface_sources ${common} ${PROJECT_SOURCE_DIR}/formats/stl.cpp
 set(vdb_sources ${common} ${PROJECT_SOURCE_DIR}/formats/vdb_file.cpp
   ${PROJECT_SOURCE_DIR}/formats/vdb_validate.cpp
   ${PROJECT_SOURCE_DIR}/formats/zones.cpp ${PROJECT_SOURCE_DIR}/libcommon/provenance.cpp
-  ${PROJECT_SOURCE_DIR}/libcommon/sha256.cpp ${PROJECT_SOURCE_DIR}/libcommon/io.cpp)
+  ${PROJECT_SOURCE_DIR}/libcommon/sha256.cpp ${PROJECT_SOURCE_DIR}/libcommon/io.cpp
+  ${PROJECT_SOURCE_DIR}/libcommon/numbers.cpp)
 
 function(lm_fuzz_test name libs)
   set(sources ${ARGN})
