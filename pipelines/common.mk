@@ -46,6 +46,7 @@ LAYERMESH := $(BIN)/layermesh
 MESHCHECK := $(BIN)/meshcheck
 MESH2FLUENT := $(BIN)/mesh2fluent
 FOAM_CHECK := $(PIPELINES)/foam_check.sh
+FOAM_SOLVE := $(PIPELINES)/foam_solve.py
 
 STL2SDF_FLAGS ?= --resolution 256
 SDFEDIT_FLAGS ?=
@@ -85,3 +86,9 @@ STEP := $(PIPELINES)/step.sh
 
 %.foam.ok: %.msh $(FOAM_CHECK)
 	@$(STEP) foam $@ $(FOAM_CHECK) $< $*.foam && touch $@
+
+# A flow on the mesh (foam_solve.py: potentialFoam at unit speed from the inlet*
+# patches to the outlet* ones, the speed judged): needs octmesh --boundary with an
+# inlet and an outlet. Its figures go to $*.flow.json for the study's tables.
+%.flow.ok: %.foam.ok $(FOAM_SOLVE)
+	@$(STEP) flow $@ python3 $(FOAM_SOLVE) $*.foam $*.flow --report $*.flow.json && touch $@

@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
 """report_summary.py REPORT.json... — the figures a mesher's user looks at first,
-from the tools' --report JSON files (layermesh, meshcheck, octmesh, mesh2fluent):
-cells, layer coverage, first-cell height, quality minima and maxima, the gates'
-verdict, the time of each step. Prints them as a short table.
+from the tools' --report JSON files (layermesh, meshcheck, octmesh, mesh2fluent,
+and foam_solve.py's flow): cells, layer coverage, first-cell height, quality
+minima and maxima, the gates' verdict, the flow's speeds, the time of each step.
+Prints them as a short table.
 
 figures(reports) gives the same as one flat dict (name -> number, string or
 bool), so a study can collect one row per case from the reports it made.
@@ -78,6 +79,12 @@ def figures(reports):
         out["gates_passed"] = bool(check["passed"])
         if "wall_seconds" in check:
             out["seconds_meshcheck"] = check["wall_seconds"]
+    flow = reports.get("foam_solve")
+    if flow and flow.get("ran"):
+        out["flow_passed"] = bool(flow["passed"])
+        out["flow_speed_max"] = flow.get("speed_max")
+        out["flow_speed_mean"] = flow.get("speed_mean")
+        out["flow_iterations_max"] = flow.get("iterations_max")
     exp = reports.get("mesh2fluent")
     if exp:
         out["seconds_mesh2fluent"] = exp.get("wall_seconds")
@@ -111,6 +118,10 @@ def summary(reports):
                                                        shown(f["max_boundary_skewness"]), shown(f["min_volume"])))
         lines.append("gates: " + ("every gate passed" if f["gates_passed"] else "FAILED (" + f["gates_failing"] + ")") +
                      ", topology " + ("OK" if f["topology_ok"] else "NOT OK"))
+    if "flow_passed" in f:
+        lines.append("flow (potentialFoam): " + ("solved" if f["flow_passed"] else "FAILED") +
+                     ", largest speed %s times the stream's, mean %s" % (shown(f["flow_speed_max"]),
+                                                                         shown(f["flow_speed_mean"])))
     times = [(k[len("seconds_"):], f[k]) for k in f if k.startswith("seconds_") and f[k] is not None]
     if times:
         lines.append("seconds: " + ", ".join("%s %.1f" % t for t in times))

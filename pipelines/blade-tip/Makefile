@@ -4,8 +4,8 @@
 # times the squealer trench's depth (set by free-form deformation of the trench
 # tool's floor), on the shipped blade. Each case: the sculpted field (sdfedit,
 # ffd), the octree (octmesh, refined at the tip), five layers (layermesh),
-# meshcheck's gates (orthogonal quality >= 0.15), the FLUENT file and
-# OpenFOAM's checkMesh.
+# meshcheck's gates (orthogonal quality >= 0.15), the FLUENT file, OpenFOAM's
+# checkMesh and a potential flow solved on it by OpenFOAM (potentialFoam).
 #
 #   make -f pipelines/blade-tip/Makefile [RES=coarse|fine|ci] [BIN=build/bin] -j 2
 #
@@ -36,8 +36,11 @@ OCTMESH_FLAGS := --level 6,tip=7,trench_floor=7,dust_hole=8 --cells-between-leve
 else
 $(error RES=$(RES): use coarse, fine or ci)
 endif
+# The stream enters at x min and leaves at x max, for the flow on each mesh
+# (blade.flow.ok: potentialFoam); the other sides are far field.
+OCTMESH_FLAGS += --boundary xmin=inlet:velocity-inlet,xmax=outlet:pressure-outlet
 
-CASE_TARGETS := trench.vdb blade.vdb blade.oct.lmsh blade.layers.lmsh blade.check.ok blade.msh blade.foam.ok \
+CASE_TARGETS := trench.vdb blade.vdb blade.oct.lmsh blade.layers.lmsh blade.check.ok blade.msh blade.foam.ok blade.flow.ok \
   tip_field_z.png tip_field_x.png tip_mesh_z.png tip_mesh_x.png
 # The response surfaces: cells, the worst orthogonal quality, the share of the
 # wall under all five layers, and the wetted area of the tip and of the holes.
