@@ -5,7 +5,8 @@ foam_check.sh converted into CASE_DIR (its constant/polyMesh, which is copied, n
 changed), in a fresh case FLOW_DIR.
 
 The flow: potential flow at unit speed. Patches named inlet* bring the stream in
-(U fixed at (1 0 0) there), patches named outlet* fix the potential and let it out,
+(at unit speed along their inward normal), patches named outlet* fix the potential
+and let it out,
 walls and every other patch slip (no flux through them); constraint patches
 (symmetry, empty, ...) keep their type. potentialFoam is driven by the boundary
 alone, so the mesh needs an inlet and an outlet (octmesh --boundary
@@ -89,7 +90,9 @@ def boundary_conditions(patches):
             u.append((name, "type %s;" % kind))
             p.append((name, "type %s;" % kind))
         elif kind != "wall" and name.startswith("inlet"):
-            u.append((name, "type fixedValue; value uniform (1 0 0);"))
+            # In at unit speed along the patch's inward normal (refValue -1: into
+            # the domain), whichever side of the domain it is on.
+            u.append((name, "type surfaceNormalFixedValue; refValue uniform -1;"))
             p.append((name, "type zeroGradient;"))
         elif kind != "wall" and name.startswith("outlet"):
             u.append((name, "type zeroGradient;"))
