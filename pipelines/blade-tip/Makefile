@@ -36,9 +36,12 @@ OCTMESH_FLAGS := --level 6,tip=7,trench_floor=7,dust_hole=8 --cells-between-leve
 else
 $(error RES=$(RES): use coarse, fine or ci)
 endif
-# The stream enters at x min and leaves at x max, for the flow on each mesh
-# (blade.flow.ok: potentialFoam); the other sides are far field.
-OCTMESH_FLAGS += --boundary xmin=inlet:velocity-inlet,xmax=outlet:pressure-outlet
+# The domain: the blade in a passage, the casing 2 mm above the flat tip (z 148.3;
+# layermesh refuses a 1 mm gap, whose layer region reaches the casing), the
+# stream in at x min and out at x max (the flow on each mesh, blade.flow.ok:
+# potentialFoam), symmetry sides, the hub wall below the root.
+OCTMESH_FLAGS += --domain=-16.7,-10,95.3,17.4,13.1,150.3 \
+  --boundary xmin=inlet:velocity-inlet,xmax=outlet:pressure-outlet,ymin=side:symmetry,ymax=side:symmetry,zmin=hub:wall,zmax=casing:wall
 
 CASE_TARGETS := trench.vdb blade.vdb blade.oct.lmsh blade.layers.lmsh blade.check.ok blade.msh blade.foam.ok blade.flow.ok \
   tip_field_z.png tip_field_x.png tip_mesh_z.png tip_mesh_x.png
