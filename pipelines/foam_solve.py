@@ -6,9 +6,8 @@ changed), in a fresh case FLOW_DIR.
 
 The flow: potential flow at unit speed. Patches named inlet* bring the stream in
 (at unit speed along their inward normal), patches named outlet* fix the potential
-and let it out,
-walls and every other patch slip (no flux through them); constraint patches
-(symmetry, empty, ...) keep their type. potentialFoam is driven by the boundary
+and let it out, walls and every other patch slip (no flux through them), and
+constraint patches (symmetry, empty, ...) keep their type. potentialFoam is driven by the boundary
 alone, so the mesh needs an inlet and an outlet (octmesh --boundary
 xmin=inlet:velocity-inlet,xmax=outlet:pressure-outlet).
 
