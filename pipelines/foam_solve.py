@@ -75,10 +75,11 @@ def read_patches(boundary_path):
     return patches
 
 
-def field_file(cls, obj, dims, internal, entries):
-    body = "".join("    %s { %s }\n" % (name, entry) for name, entry in entries)
-    return ("FoamFile { version 2.0; format ascii; class %s; object %s; }\n"
-            "dimensions %s;\ninternalField uniform %s;\nboundaryField\n{\n%s}\n" % (cls, obj, dims, internal, body))
+def field_body(dims, internal, entries):
+    """The body of a field file: its dimensions, a uniform internal value and one
+    boundary entry per patch."""
+    return "dimensions %s;\ninternalField uniform %s;\nboundaryField\n{\n%s}\n" % (
+        dims, internal, "".join("    %s { %s }\n" % (name, entry) for name, entry in entries))
 
 
 def boundary_conditions(patches):
@@ -113,22 +114,14 @@ def set_up(case_dir, flow_dir):
     shutil.rmtree(flow_dir, ignore_errors=True)
     shutil.copytree(mesh, os.path.join(flow_dir, "constant", "polyMesh"))
     u, p = boundary_conditions(patches)
-    os.makedirs(os.path.join(flow_dir, "0"))
-    with open(os.path.join(flow_dir, "0", "U"), "w") as f:
-        f.write(field_file("volVectorField", "U", "[0 1 -1 0 0 0 0]", "(0 0 0)", u))
-    with open(os.path.join(flow_dir, "0", "p"), "w") as f:
-        f.write(field_file("volScalarField", "p", "[0 2 -2 0 0 0 0]", "0", p))
+    openfoam_case.write_dict(flow_dir, "0/U", "volVectorField", "U", field_body("[0 1 -1 0 0 0 0]", "(0 0 0)", u))
+    openfoam_case.write_dict(flow_dir, "0/p", "volScalarField", "p", field_body("[0 2 -2 0 0 0 0]", "0", p))
     openfoam_case.write_control_dict(flow_dir, write_format="ascii")
-    system = os.path.join(flow_dir, "system")
-    with open(os.path.join(system, "fvSchemes"), "w") as f:
-        f.write("FoamFile { version 2.0; format ascii; class dictionary; object fvSchemes; }\n"
-                "ddtSchemes { default steadyState; }\ngradSchemes { default Gauss linear; }\n"
-                "divSchemes { default none; }\nlaplacianSchemes { default Gauss linear corrected; }\n"
-                "interpolationSchemes { default linear; }\nsnGradSchemes { default corrected; }\n")
-    with open(os.path.join(system, "fvSolution"), "w") as f:
-        f.write("FoamFile { version 2.0; format ascii; class dictionary; object fvSolution; }\n"
-                "solvers { Phi { solver PCG; preconditioner DIC; tolerance 1e-08; relTol 0; maxIter %d; } }\n"
-                "potentialFlow { nNonOrthogonalCorrectors 3; }\n" % MAX_ITERATIONS)
+    openfoam_case.write_fv_files(flow_dir)
+    openfoam_case.write_dict(flow_dir, "system/fvSolution", "dictionary", "fvSolution", """
+solvers { Phi { solver PCG; preconditioner DIC; tolerance 1e-08; relTol 0; maxIter %d; } }
+potentialFlow { nNonOrthogonalCorrectors 3; }
+""" % MAX_ITERATIONS)
 
 
 def run(flow_dir, log_name, command):

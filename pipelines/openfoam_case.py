@@ -40,8 +40,9 @@ def _vec(v):
     return "(%s)" % " ".join(_num(x) for x in v)
 
 
-def _write(case, rel, cls, obj, body):
-    """Writes CASE/REL with a FoamFile header of class CLS naming object OBJ."""
+def write_dict(case, rel, cls, obj, body):
+    """Writes CASE/REL (folders made as needed) with a FoamFile header of class CLS
+    naming object OBJ, then BODY: any OpenFOAM dictionary or field file."""
     path = os.path.join(case, rel)
     os.makedirs(os.path.dirname(path), exist_ok=True)
     with open(path, "w") as f:
@@ -53,7 +54,7 @@ def _write(case, rel, cls, obj, body):
 def write_control_dict(case, write_format="binary"):
     """system/controlDict: meshing only, so one step; the mesh is written in
     WRITE_FORMAT, uncompressed (binary is the fair peer of a binary mesh file)."""
-    _write(case, "system/controlDict", "dictionary", "controlDict", """
+    write_dict(case, "system/controlDict", "dictionary", "controlDict", """
 application     snappyHexMesh;
 startFrom       startTime;
 startTime       0;
@@ -75,7 +76,7 @@ runTimeModifiable false;
 def write_fv_files(case):
     """system/fvSchemes and system/fvSolution: snappyHexMesh builds an fvMesh and
     reads both, though castellation solves nothing."""
-    _write(case, "system/fvSchemes", "dictionary", "fvSchemes", """
+    write_dict(case, "system/fvSchemes", "dictionary", "fvSchemes", """
 ddtSchemes { default steadyState; }
 gradSchemes { default Gauss linear; }
 divSchemes { default none; }
@@ -83,7 +84,7 @@ laplacianSchemes { default Gauss linear corrected; }
 interpolationSchemes { default linear; }
 snGradSchemes { default corrected; }
 """)
-    _write(case, "system/fvSolution", "dictionary", "fvSolution", """
+    write_dict(case, "system/fvSolution", "dictionary", "fvSolution", """
 solvers {}
 """)
 
@@ -95,7 +96,7 @@ def write_block_mesh_dict(case, lo, hi, brick, patch="domain"):
     x1, y1, z1 = hi
     corners = [(x0, y0, z0), (x1, y0, z0), (x1, y1, z0), (x0, y1, z0),
                (x0, y0, z1), (x1, y0, z1), (x1, y1, z1), (x0, y1, z1)]
-    _write(case, "system/blockMeshDict", "dictionary", "blockMeshDict", """
+    write_dict(case, "system/blockMeshDict", "dictionary", "blockMeshDict", """
 convertToMeters 1;
 
 vertices
@@ -153,7 +154,7 @@ def write_snappy_dict(case, surface_file, surface, level, cells_between, locatio
     layer_block = ("{}" if not layers else
                    '\n    {\n        "%s"\n        {\n            nSurfaceLayers %d;\n        }\n    }'
                    % (grow["patches"], grow["n"]))
-    _write(case, "system/snappyHexMeshDict", "dictionary", "snappyHexMeshDict", """
+    write_dict(case, "system/snappyHexMeshDict", "dictionary", "snappyHexMeshDict", """
 castellatedMesh true;
 snap            %(snap)s;
 addLayers       %(add_layers)s;

@@ -38,6 +38,18 @@ Study grid3x3() {
   return s;
 }
 
+// The 3x3 study as rsfit's samples of parameters holes and depth and response
+// loss, each row from the CSV line given by LINE_OF_ROW.
+lm::Samples samples_of(const Study& s, std::size_t (*line_of_row)(std::size_t)) {
+  lm::Samples samples;
+  samples.parameters = {"holes", "depth"};
+  samples.response = "loss";
+  samples.x = s.x;
+  samples.y = s.y;
+  for (std::size_t r = 0; r < s.y.size(); ++r) samples.lines.push_back(line_of_row(r));
+  return samples;
+}
+
 void expect_coefficients(const lm::QuadraticFit& fit, const std::vector<double>& want) {
   ASSERT_EQ(fit.coefficients.size(), want.size());
   for (std::size_t t = 0; t < want.size(); ++t)
@@ -235,12 +247,8 @@ TEST(Rsfit, CsvErrorsNameTheLineOrTheColumns) {
 
 TEST(Rsfit, JsonRoundTripsTheCoefficients) {
   const Study s = grid3x3();
-  lm::Samples samples;
-  samples.parameters = {"holes", "depth"};
-  samples.response = "loss";
-  samples.x = s.x;
-  samples.y = s.y;
-  for (std::size_t r = 0; r < s.y.size(); ++r) samples.lines.push_back(r + 2);
+  // Line 1 is the header, so row r is on line r + 2.
+  const lm::Samples samples = samples_of(s, [](std::size_t r) { return r + 2; });
   const lm::QuadraticFit fit = lm::fit_quadratic(s.x, s.y, samples.parameters);
   const std::string text = lm::fit_json(fit, samples, "{\"tool\": \"rsfit\"}").dump(2);
   const lm::Report back = lm::Report::parse(text);
@@ -256,12 +264,7 @@ TEST(Rsfit, JsonRoundTripsTheCoefficients) {
 
 TEST(Rsfit, PictureIsDeterministicAndShowsTheMap) {
   const Study s = grid3x3();
-  lm::Samples samples;
-  samples.parameters = {"holes", "depth"};
-  samples.response = "loss";
-  samples.x = s.x;
-  samples.y = s.y;
-  samples.lines.assign(s.y.size(), 0);
+  const lm::Samples samples = samples_of(s, [](std::size_t) -> std::size_t { return 0; });
   const lm::QuadraticFit fit = lm::fit_quadratic(s.x, s.y, samples.parameters);
   const lm::RgbImage a = lm::draw_surface(fit, samples, 640), b = lm::draw_surface(fit, samples, 640);
   EXPECT_EQ(a.width, 640);
