@@ -424,9 +424,11 @@ EditStats csg(SdfFile& file, const EditOperation& op, std::int32_t tool_zone, Pr
     region = object;
     if (bounded) region.intersect(reach);
     if (op.kind == EditKind::Intersect && bounded) {
-      // Everything beyond the tool's reach is outside the intersection.
-      CoordBBox keep = reach;
-      keep.expand(kBlock);
+      // Everything beyond the tool's reach is outside the intersection. What
+      // is kept is the reach rounded out to whole blocks, exactly the blocks
+      // visited below: a voxel kept outside them would keep the part's old
+      // value (a sliver of solid beyond the tool).
+      const CoordBBox keep(block_of(reach.min()), block_of(reach.max()).offsetBy(kBlock - 1));
       file.surface->tree().clip(keep);
       file.zone->tree().clip(keep);
       region = reach;

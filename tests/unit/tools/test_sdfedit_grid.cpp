@@ -80,6 +80,23 @@ TEST(SdfeditGrid, BoxIntersectSphereVolumeWithinOnePercent) {
   EXPECT_GT(phi(f, 1.15, 1.15, 0), 0);  // the box's edge is cut away
 }
 
+// A bounded tool that the part reaches well beyond: everything of the part
+// beyond the tool's reach must go, up to the block's edge and past it (the blade
+// study's passage, a shrunk blade cut by a box, kept a sliver of solid a block
+// below the box's bottom).
+TEST(SdfeditGrid, IntersectRemovesThePartBeyondTheToolsReach) {
+  const double voxel = 4.0 / 128;
+  SdfFile f = empty_field(voxel);
+  edit(f, "union", "box size=1,1,4");
+  edit(f, "intersect", "box size=2,2,1");
+  EXPECT_NEAR(volume(f), 1.0, 0.01);
+  std::size_t solid_beyond = 0;
+  for (double z = 0.5 + 2 * voxel; z < 2.0; z += voxel / 2)
+    for (double x = -0.4; x <= 0.4; x += 0.1)
+      for (const double sign : {-1.0, 1.0}) solid_beyond += phi(f, x, x, sign * z) <= 0;
+  EXPECT_EQ(solid_beyond, 0u);
+}
+
 TEST(SdfeditGrid, CylinderThroughPlateMakesAThroughHole) {
   SdfFile f = empty_field(10.0 / 128);
   edit(f, "union", "box size=10,10,2 zone=plate");
