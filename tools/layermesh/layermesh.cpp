@@ -844,15 +844,18 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     info = std::move(kept);
     for (std::uint64_t& f : caps) f = moved(f);
   };
-  // Which zones are walls (the others: the domain's sides).
-  std::vector<std::uint8_t> wall_zone_ids;
-  for (const MeshZone& z : zones)
-    if (z.bc_type == "wall" && z.id >= 0) {
-      if (std::size_t(z.id) >= wall_zone_ids.size()) wall_zone_ids.resize(std::size_t(z.id) + 1, 0);
-      wall_zone_ids[std::size_t(z.id)] = 1;
+  // Which zones are the body's surface: those the front was projected onto,
+  // whatever their boundary type (a coolant inlet cut into the body is as much
+  // on the level set as a wall). The domain's sides, walls or not, are not:
+  // their nodes stay where octmesh put them.
+  std::vector<std::uint8_t> body_zone_ids;
+  for (const std::int32_t z : spec.wall_zone)
+    if (z >= 0) {
+      if (std::size_t(z) >= body_zone_ids.size()) body_zone_ids.resize(std::size_t(z) + 1, 0);
+      body_zone_ids[std::size_t(z)] = 1;
     }
-  const auto is_wall = [&](std::int32_t zone) {
-    return zone >= 0 && std::size_t(zone) < wall_zone_ids.size() && wall_zone_ids[std::size_t(zone)];
+  const auto on_body = [&](std::int32_t zone) {
+    return zone >= 0 && std::size_t(zone) < body_zone_ids.size() && body_zone_ids[std::size_t(zone)];
   };
   NodeOptimisation optimised;
   CellMerging merging;
@@ -866,7 +869,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
         }
       };
       for (std::size_t f = 0; f < layered.face_count(); ++f)
-        if (layered.face_neighbour[f] < 0) set_face(f, is_wall(layered.face_zone[f]) ? NodeFreedom::OnWall : NodeFreedom::Fixed);
+        if (layered.face_neighbour[f] < 0) set_face(f, on_body(layered.face_zone[f]) ? NodeFreedom::OnWall : NodeFreedom::Fixed);
       for (std::size_t f = 0; f < layered.face_count(); ++f) {
         const std::int64_t a = layered.face_owner[f], b = layered.face_neighbour[f];
         if (info.layer[std::size_t(a)] > 0 || (b >= 0 && info.layer[std::size_t(b)] > 0)) set_face(f, NodeFreedom::Fixed);
@@ -922,7 +925,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
       const std::size_t a = std::size_t(layered.face_owner[f]);
       const std::int64_t b = layered.face_neighbour[f];
       if (b < 0) {
-        if (is_wall(layered.face_zone[f])) fillable[a] = 1;
+        if (on_body(layered.face_zone[f])) fillable[a] = 1;
       } else if (info.column[a] >= 0 || info.column[std::size_t(b)] >= 0) {
         fillable[a] = fillable[std::size_t(b)] = 1;
       }
