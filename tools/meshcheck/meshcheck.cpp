@@ -441,12 +441,19 @@ Report assessment_report(const Mesh& mesh, const Assessment& a, int worst) {
                    {"collapsed_cells", t.collapsed_cells},
                    {"unused_nodes", t.unused_nodes}};
   Report gates = Report::array();
-  for (const GateResult& g : a.gates)
-    gates.push_back({{"gate", g.name},
-                     {"worst", std::isfinite(g.worst) ? Report(g.worst) : Report(nullptr)},
-                     {"failing", g.failing},
-                     {"worst_cell", g.worst_cell},
-                     {"passed", g.failing == 0}});
+  for (const GateResult& g : a.gates) {
+    Report entry = {{"gate", g.name},
+                    {"worst", std::isfinite(g.worst) ? Report(g.worst) : Report(nullptr)},
+                    {"failing", g.failing},
+                    {"worst_cell", g.worst_cell},
+                    {"passed", g.failing == 0}};
+    // Where it is, so that a failing gate can be found without a viewer.
+    if (g.worst_cell >= 0 && std::size_t(g.worst_cell) < q.cell_centre.size()) {
+      const auto& x = q.cell_centre[std::size_t(g.worst_cell)];
+      entry["worst_centre"] = {x[0], x[1], x[2]};
+    }
+    gates.push_back(entry);
+  }
   r["gates"] = gates;
   r["passed"] = a.passed();
   return r;
@@ -490,8 +497,13 @@ std::string assessment_table(const Report& r) {
        ", unused nodes " + shown(t["unused_nodes"]) + ")");
   for (const auto& g : r["gates"])
     line(std::string(g["passed"].get<bool>() ? "pass" : "FAIL") + "  " + g["gate"].get<std::string>() + ": worst " +
-         shown(g["worst"]) + (g["passed"].get<bool>() ? "" : ", " + shown(g["failing"]) + " failing, e.g. cell " +
-                                                                    shown(g["worst_cell"])));
+         shown(g["worst"]) +
+         (g["passed"].get<bool>() ? ""
+                                  : ", " + shown(g["failing"]) + " failing, e.g. cell " + shown(g["worst_cell"]) +
+                                        (g.contains("worst_centre") ? " at (" + shown(g["worst_centre"][0]) + ", " +
+                                                                          shown(g["worst_centre"][1]) + ", " +
+                                                                          shown(g["worst_centre"][2]) + ")"
+                                                                    : std::string())));
   line(r["passed"].get<bool>() ? "Mesh passes every gate." : "Mesh FAILS the gates.");
   return s;
 }
