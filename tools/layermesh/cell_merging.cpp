@@ -202,8 +202,13 @@ FilledCells fill_outside_cells(Mesh& mesh, std::vector<std::uint8_t> thin, std::
           std::reverse(mesh.face_nodes.begin() + std::ptrdiff_t(mesh.face_offsets[f]),
                        mesh.face_nodes.begin() + std::ptrdiff_t(mesh.face_offsets[f + 1]));
         }
-        mesh.face_zone[f] = zone_of_cell[owner_kept ? std::size_t(b) : a];
+        const std::size_t kept = owner_kept ? a : std::size_t(b), gone = owner_kept ? std::size_t(b) : a;
+        mesh.face_zone[f] = zone_of_cell[gone];
         mesh.face_neighbour[f] = -1;
+        // The kept cell is now at the wall, so it may go in a later round
+        // too (its new boundary face can be the one that fails), with the
+        // zone of the wall it gained.
+        if (!fillable[kept]) fillable[kept] = 1, zone_of_cell[kept] = zone_of_cell[gone];
       }
     }
     compact(mesh, cell_alive, face_alive, round_survivor, round_face_to);

@@ -61,7 +61,8 @@ DroppedParts drop_detached_parts(Mesh& mesh, const std::vector<std::uint8_t>& ma
 // octree cells at the wall, whose going moves the wall by their size) are
 // taken out as if they were solid. Each face such a cell shared with a kept
 // cell becomes a boundary face of the kept cell, turned to face out of it,
-// in the zone ZONE_OF_CELL gives for the cell taken out. Round after round
+// in the zone ZONE_OF_CELL gives for the cell taken out; the kept cell is
+// then at the wall, fillable in the later rounds, with that zone. Round after round
 // (at most MAX_ROUNDS), since a kept cell may fail once its neighbour went.
 // Failing parts cut off from the rest go whole (drop_detached_parts,
 // with THIN as its MAY_DROP), before the rounds and after them. The slot is then blunter, by the cells

@@ -287,6 +287,54 @@ TEST(LayermeshRepair, ThinCellOutsideTheGatesIsTakenOutAsSolid) {
   EXPECT_EQ(outside(roomy, gates), 1u);
 }
 
+// The largest boundary skewness of cell C's boundary faces.
+double boundary_skewness_of(const Mesh& m, std::size_t c) {
+  const QualityMetrics q = compute_quality(m);
+  double worst = 0;
+  for (std::size_t f = 0; f < m.face_count(); ++f)
+    if (m.face_neighbour[f] < 0 && std::size_t(m.face_owner[f]) == c) worst = std::max(worst, q.skewness[f]);
+  return worst;
+}
+
+TEST(LayermeshRepair, ACellLeftAtTheWallByTheFillingMayGoInTheNextRound) {
+  // Three cells in a row; the first is thin (outside a volume gate), the
+  // face it shares with the second slants. Once the first is taken out, that
+  // face is a boundary face of the second, more skewed than the boundary
+  // skewness gate allows: the second, not fillable at the start (not thin,
+  // no wall face), is now at the wall and goes in the next round.
+  const auto slanted = [] {
+    return test::block(3, 1, 1, [](const Vec& p) {
+      Vec q = p;
+      if (p[0] == 1) q[0] = 0.3 + 0.25 * (2 * p[1] - 1);
+      return q;
+    });
+  };
+  QualityGates gates;
+  gates.min_volume = 0.5;
+  const std::vector<std::int32_t> zone(3, test::kWall);
+  const std::vector<std::uint8_t> only_first{1, 0, 0};
+  std::vector<std::int64_t> survivor, face_to;
+  std::vector<std::uint64_t> per_zone;
+  // Without a boundary skewness gate, the first goes alone; the second's new
+  // wall face is skewed beyond anything the two kept cells had.
+  Mesh alone = slanted();
+  const double before = std::max(boundary_skewness_of(alone, 1), boundary_skewness_of(alone, 2));
+  gates.max_boundary_skewness = 1e9;
+  ASSERT_EQ(fill_outside_cells(alone, only_first, only_first, zone, gates, 6, 100, survivor, face_to, per_zone).cells, 1u);
+  const double after = boundary_skewness_of(alone, 0);  // the second cell, now first
+  ASSERT_GT(after, 1.2 * before);
+  // With the gate between the two, the second follows the first.
+  gates.max_boundary_skewness = std::sqrt(before * after);
+  Mesh m = slanted();
+  ASSERT_EQ(outside(m, gates), 1u);
+  const FilledCells r = fill_outside_cells(m, only_first, only_first, zone, gates, 6, 100, survivor, face_to, per_zone);
+  EXPECT_EQ(r.cells, 2u);
+  EXPECT_EQ(r.rounds, 2);
+  EXPECT_EQ(r.outside_after, 0u);
+  EXPECT_EQ(survivor, (std::vector<std::int64_t>{2}));
+  EXPECT_EQ(mesh_problem(m), "");
+}
+
 TEST(LayermeshRepair, FillingOverItsBudgetTakesNothingOut) {
   // Under a floor no cell keeps, taking out every failing cell would empty
   // the mesh: over the budget nothing is taken out and the mesh stays.
