@@ -1,6 +1,6 @@
 # formats: every file format, read and written in one place.
 # lm_formats is light (surfaces, zones, LMSH meshes); lm_formats_vdb holds the OpenVDB file code.
-add_library(lm_formats STATIC stl.cpp obj.cpp surface_io.cpp zones.cpp lmsh.cpp lmsh_slices.cpp crc32.cpp fluent_msh.cpp fluent_msh_read.cpp)
+add_library(lm_formats STATIC stl.cpp obj.cpp surface_io.cpp zones.cpp lmsh.cpp lmsh_slices.cpp crc32.cpp fluent_msh.cpp fluent_msh_read.cpp cell_values.cpp)
 target_link_libraries(lm_formats PUBLIC lm_common ZLIB::ZLIB)
 
 add_library(lm_formats_vdb STATIC vdb_file.cpp vdb_validate.cpp)

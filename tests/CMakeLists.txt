@@ -8,7 +8,7 @@ file(GLOB_RECURSE LM_UNIT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/
 add_executable(lm_unit_tests ${LM_UNIT_SOURCES})
 target_compile_definitions(lm_unit_tests PRIVATE
   LM_GEOMETRY_DIR="${LM_TEST_DATA}/geometry" LM_TEST_DATA_DIR="${LM_TEST_DATA}")
-target_link_libraries(lm_unit_tests PRIVATE lm_rsfit lm_layermesh lm_octmesh lm_meshcheck lm_formats_vtk lm_stl2sdf lm_sdf2stl lm_sdfslice lm_ffd lm_sdfedit lm_formats_vdb
+target_link_libraries(lm_unit_tests PRIVATE lm_rsfit lm_meshslice lm_layermesh lm_octmesh lm_meshcheck lm_formats_vtk lm_stl2sdf lm_sdf2stl lm_sdfslice lm_ffd lm_sdfedit lm_formats_vdb
   lm_formats lm_common GTest::gtest GTest::gtest_main VTK::CommonCore VTK::CommonDataModel VTK::IOXML)
 gtest_discover_tests(lm_unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 

@@ -31,7 +31,7 @@ endfunction()
 set(edit_text_sources ${common} ${PROJECT_SOURCE_DIR}/libcommon/numbers.cpp
   ${PROJECT_SOURCE_DIR}/formats/zones.cpp ${PROJECT_SOURCE_DIR}/tools/sdfedit/operations.cpp
   ${PROJECT_SOURCE_DIR}/tools/sdfedit/shapes.cpp ${PROJECT_SOURCE_DIR}/tools/sdfedit/pattern.cpp
-  ${PROJECT_SOURCE_DIR}/tools/ffd/lattice.cpp)
+  ${PROJECT_SOURCE_DIR}/tools/ffd/lattice.cpp ${PROJECT_SOURCE_DIR}/formats/cell_values.cpp)
 
 set(lmsh_sources ${common} ${PROJECT_SOURCE_DIR}/formats/lmsh.cpp ${PROJECT_SOURCE_DIR}/formats/crc32.cpp ${PROJECT_SOURCE_DIR}/formats/zones.cpp
   ${PROJECT_SOURCE_DIR}/libcommon/io.cpp ${PROJECT_SOURCE_DIR}/libcommon/provenance.cpp ${PROJECT_SOURCE_DIR}/libcommon/sha256.cpp)

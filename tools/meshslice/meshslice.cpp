@@ -5,11 +5,13 @@
 #include <cstdio>
 #include <utility>
 
+#include "formats/cell_values.hpp"
 #include "libcommon/errors.hpp"
 #include "libcommon/io.hpp"
 #include "libcommon/log.hpp"
 #include "libcommon/numbers.hpp"
 #include "libcommon/provenance.hpp"
+#include "libcommon/sha256.hpp"
 #include "libcommon/version.hpp"
 
 namespace lm {
@@ -238,7 +240,34 @@ SliceColouring colour_by_state(const Mesh& mesh, const MeshSlice& slice) {
   return out;
 }
 
-SliceColouring colour_by_field(const Mesh& mesh, const MeshSlice& slice, const std::string& name) {
+namespace {
+
+// VALUE (one per polygon) on the blue-white-red map over RANGE, or over its
+// finite values' range when RANGE is null; values beyond RANGE take its ends.
+SliceColouring colour_by_value(const std::vector<double>& value, const std::string& name,
+                               const double* range = nullptr) {
+  SliceColouring out;
+  out.by = name;
+  if (range) {
+    out.lo = range[0], out.hi = range[1];
+  } else {
+    for (double x : value) {
+      if (!std::isfinite(x)) continue;
+      if (!(x >= out.lo)) out.lo = x;  // also replaces the initial NaN
+      if (!(x <= out.hi)) out.hi = x;
+    }
+  }
+  out.polygon.reserve(value.size());
+  for (double x : value) {
+    if (!std::isfinite(x)) out.polygon.push_back(kNoValue);
+    else out.polygon.push_back(blue_white_red(out.hi > out.lo ? std::clamp((x - out.lo) / (out.hi - out.lo), 0.0, 1.0) : 0.5));
+  }
+  return out;
+}
+
+}  // namespace
+
+SliceColouring colour_by_field(const Mesh& mesh, const MeshSlice& slice, const std::string& name, const double* range) {
   const MeshField* f = find_cell_field(mesh, name);
   if (!f) {
     std::string have, node_field;
@@ -250,21 +279,16 @@ SliceColouring colour_by_field(const Mesh& mesh, const MeshSlice& slice, const s
                      (have.empty() ? std::string("it has no cell fields, so leave --colour out")
                                    : "its cell fields are: " + have));
   }
-  SliceColouring out;
-  out.by = name;
   std::vector<double> value(slice.cells.size());
-  for (std::size_t i = 0; i < value.size(); ++i) {
-    value[i] = cell_value(*f, slice.cells[i]);
-    if (!std::isfinite(value[i])) continue;
-    if (!(value[i] >= out.lo)) out.lo = value[i];  // also replaces the initial NaN
-    if (!(value[i] <= out.hi)) out.hi = value[i];
-  }
-  out.polygon.reserve(value.size());
-  for (double x : value) {
-    if (!std::isfinite(x)) out.polygon.push_back(kNoValue);
-    else out.polygon.push_back(blue_white_red(out.hi > out.lo ? (x - out.lo) / (out.hi - out.lo) : 0.5));
-  }
-  return out;
+  for (std::size_t i = 0; i < value.size(); ++i) value[i] = cell_value(*f, slice.cells[i]);
+  return colour_by_value(value, name, range);
+}
+
+SliceColouring colour_by_values(const MeshSlice& slice, const std::vector<double>& per_cell, const std::string& name,
+                                const double* range) {
+  std::vector<double> value(slice.cells.size());
+  for (std::size_t i = 0; i < value.size(); ++i) value[i] = per_cell.at(std::size_t(slice.cells[i]));
+  return colour_by_value(value, name, range);
 }
 
 RgbImage draw_slice(const MeshSlice& slice, const SliceColouring& colouring, const SliceWindow& w,
@@ -343,6 +367,12 @@ void declare_meshslice_options(Tool& tool, MeshSliceOptions& o) {
   tool.option("--colour", o.colour,
               "Colour cells by this cell field (e.g. level, phi), blue-white-red over its range in the "
               "slice; empty: cut cells orange, the others grey-blue", "field name");
+  tool.option("--values", o.values,
+              "Colour cells by the numbers in this text file, one per cell in the mesh's cell order "
+              "(e.g. foam_solve's speed.txt; white space between them, # comments, nan for none)", "path");
+  tool.option("--range", o.range,
+              "LO,HI: the values the colour map's blue and red ends stand for (beyond: the ends); empty: "
+              "the range of the values in the slice", "value units");
 }
 
 int run_meshslice(const MeshSliceOptions& o, RunContext& ctx) {
@@ -353,6 +383,15 @@ int run_meshslice(const MeshSliceOptions& o, RunContext& ctx) {
     if (given_window.size() != 4 || !(given_window[0] < given_window[2]) ||
         !(given_window[1] < given_window[3]))
       throw UsageError("--window needs 4 numbers U0,V0,U1,V1 with U0 < U1 and V0 < V1 (world units)");
+  }
+  if (!o.colour.empty() && !o.values.empty()) throw UsageError("--colour and --values both colour the cells; give one");
+  std::vector<double> given_range;
+  if (!o.range.empty()) {
+    if (o.colour.empty() && o.values.empty())
+      throw UsageError("--range sets the colour map of --colour or --values; give one of them too");
+    given_range = parse_number_list(o.range, "--range");
+    if (given_range.size() != 2 || !(given_range[0] < given_range[1]))
+      throw UsageError("--range needs two numbers LO,HI with LO < HI");
   }
   const int axis = o.axis[0] - 'x';
   int u, v;
@@ -368,6 +407,18 @@ int run_meshslice(const MeshSliceOptions& o, RunContext& ctx) {
   const std::string name = display_name(o.input);
   if (mesh.cell_count() == 0 || mesh.nodes.empty())
     throw BadInputError(name + ": the mesh has no cells, so there is nothing to slice");
+  std::vector<double> values;
+  if (!o.values.empty()) {
+    if (is_std_stream(o.values) && is_std_stream(o.input))
+      throw UsageError("--values and the mesh cannot both come from stdin; give the values file's path");
+    const std::string text = read_input_bytes(o.values);
+    provenance.inputs.push_back({o.values, sha256_hex(text.data(), text.size())});
+    values = parse_cell_values(text, display_name(o.values));
+    if (values.size() != mesh.cell_count())
+      throw BadInputError(display_name(o.values) + " holds " + std::to_string(values.size()) + " values but " + name +
+                          " has " + std::to_string(mesh.cell_count()) +
+                          " cells; give one value per cell, in the mesh's cell order (from this mesh)");
+  }
   log::debug("read " + std::to_string(mesh.cell_count()) + " cells, " +
              std::to_string(mesh.face_count()) + " faces in " + shown_number(clock.seconds()) + " s");
 
@@ -413,15 +464,18 @@ int run_meshslice(const MeshSliceOptions& o, RunContext& ctx) {
   const int height = static_cast<int>(rows);
 
   clock = log::Stopwatch();
-  const SliceColouring colouring =
-      o.colour.empty() ? colour_by_state(mesh, slice) : colour_by_field(mesh, slice, o.colour);
+  const double* colour_range = given_range.empty() ? nullptr : given_range.data();
+  SliceColouring colouring;
+  if (!o.values.empty()) colouring = colour_by_values(slice, values, display_name(o.values), colour_range);
+  else if (!o.colour.empty()) colouring = colour_by_field(mesh, slice, o.colour, colour_range);
+  else colouring = colour_by_state(mesh, slice);
   std::uint64_t shown = 0;
   const RgbImage image = draw_slice(slice, colouring, w, o.width, height, &shown);
   if (shown == 0)
     log::warning("the window shows none of the " + std::to_string(slice.cells.size()) +
                  " cells cut; widen --window");
-  if (!o.colour.empty())
-    log::debug("colour: " + o.colour + " from " + shown_number(colouring.lo) + " (blue) to " + shown_number(colouring.hi) +
+  if (colouring.by != "state")
+    log::debug("colour: " + colouring.by + " from " + shown_number(colouring.lo) + " (blue) to " + shown_number(colouring.hi) +
                " (red)");
   const std::string png = encode_png(
       image, {{"Software", std::string("levelmesh meshslice ") + levelmesh_version()},
@@ -448,7 +502,7 @@ int run_meshslice(const MeshSliceOptions& o, RunContext& ctx) {
   r["segments"] = slice.segments.size();
   r["cells_shown"] = shown;
   r["colour"] = {{"by", colouring.by}};
-  if (!o.colour.empty()) r["colour"]["range"] = {colouring.lo, colouring.hi};
+  if (colouring.by != "state") r["colour"]["range"] = {colouring.lo, colouring.hi};
   return 0;
 }
 

@@ -34,6 +34,8 @@ struct MeshSliceOptions {
   std::string window;
   int width = 1200;          // image width in pixels (height follows the window)
   std::string colour;        // cell field to colour by; empty: by cell state (field "cut")
+  std::string values;        // text file of one value per cell to colour by (formats/cell_values.hpp)
+  std::string range;         // "LO,HI" of the colour map; empty: the values' range in the slice
 };
 
 void declare_meshslice_options(Tool& tool, MeshSliceOptions& options);
@@ -99,10 +101,16 @@ struct SliceColouring {
 // of them when the mesh has no "cut" field).
 SliceColouring colour_by_state(const Mesh& mesh, const MeshSlice& slice);
 
-// The cell field FIELD on a blue-white-red map over its range in the slice
-// (vector fields by their magnitude; non-finite values grey). Throws UsageError
-// when the mesh has no cell field of that name, listing the ones it has.
-SliceColouring colour_by_field(const Mesh& mesh, const MeshSlice& slice, const std::string& field);
+// The cell field FIELD on a blue-white-red map over its range in the slice,
+// or over RANGE[0]..RANGE[1] when RANGE is given (values beyond it take its
+// ends; vector fields by their magnitude; non-finite values grey). Throws
+// UsageError when the mesh has no cell field of that name, listing the ones it has.
+SliceColouring colour_by_field(const Mesh& mesh, const MeshSlice& slice, const std::string& field,
+                               const double* range = nullptr);
+// The same for values given per cell of the mesh (PER_CELL[c] for cell c, at
+// least as many as the mesh's cells), shown as NAME.
+SliceColouring colour_by_values(const MeshSlice& slice, const std::vector<double>& per_cell, const std::string& name,
+                                const double* range = nullptr);
 
 // The part of the plane a picture shows, world units: u in [u0, u1], v in [v0, v1].
 struct SliceWindow {
