@@ -30,7 +30,10 @@ used, and is deleted so that nobody looks at it: in v1912 it is wrong on cells
 that are not orthogonal hexahedra, by an amount that grows as the cells shrink (a
 blockMesh box of 2.75 mm cells with jittered points gives speeds of 5e4 there,
 the same box scaled to 44 m 0.7; grad(Phi) gives 1.06 on both). The velocity is
-FLOW_DIR/0/grad(Phi), negated.
+FLOW_DIR/0/grad(Phi), negated; its magnitude per cell, as a multiple of the
+stream's speed, is FLOW_DIR/speed.txt, one number a line in the mesh's cell order
+(OpenFOAM's fluent3DMeshToFoam keeps the FLUENT file's, which is the LMSH mesh's),
+for meshslice --values to draw.
 
 Exits 1 on a verdict of no, 2 on a case it cannot set up (no mesh, no inlet or
 outlet). Logs in FLOW_DIR (potentialFoam.log, grad.log); --report writes the
@@ -50,6 +53,7 @@ import openfoam_case  # noqa: E402
 
 MAX_SPEED = 100.0
 MAX_ITERATIONS = 2000
+SPEED_FILE = "speed.txt"  # in FLOW_DIR: the speed per cell, for meshslice --values
 CONSTRAINT_TYPES = ("symmetry", "symmetryPlane", "empty", "wedge", "cyclic", "cyclicAMI", "processor")
 
 
@@ -170,6 +174,17 @@ def speeds(grad_path):
     return out
 
 
+def write_speeds(path, speed):
+    """The speed of every cell as text, one number a line (formats/cell_values.hpp),
+    written whole or not at all."""
+    tmp = path + ".tmp"
+    with open(tmp, "w") as f:
+        f.write("# speed / the stream's, per cell in the mesh's cell order (meshslice --values)\n")
+        f.write("\n".join("%.6g" % x for x in speed))
+        f.write("\n")
+    os.replace(tmp, path)
+
+
 def solve(case_dir, flow_dir):
     """The figures of the flow and the verdict (ok, reason)."""
     set_up(case_dir, flow_dir)
@@ -187,6 +202,7 @@ def solve(case_dir, flow_dir):
             fatal_of(gtext), os.path.join(flow_dir, "grad.log")))
     os.remove(os.path.join(flow_dir, "0", "U"))
     speed = speeds(grad_path)
+    write_speeds(os.path.join(flow_dir, SPEED_FILE), speed)
     finite = [s for s in speed if math.isfinite(s)]
     ordered = sorted(finite)
     figures = {
