@@ -69,14 +69,15 @@ void compact(Mesh& mesh, const std::vector<std::uint8_t>& cell_alive, const std:
 
 }  // namespace
 
-DroppedParts drop_detached_parts(Mesh& mesh, const std::vector<std::uint8_t>& may_drop,
-                                         const QualityGates& gates, std::vector<std::int64_t>& survivor,
-                                         std::vector<std::int64_t>& face_to) {
-  const std::size_t nc = mesh.cell_count(), nf = mesh.face_count();
-  const CellFaces cf = cell_faces(mesh);
-  // Parts: connected components over internal faces, found in cell order.
+namespace {
+
+// The parts of MESH: connected components over internal faces, numbered in
+// the order of their first cell. PART_SIZE gets each part's cell count.
+std::vector<std::int64_t> mesh_parts(const Mesh& mesh, const CellFaces& cf, std::vector<std::size_t>& part_size) {
+  const std::size_t nc = mesh.cell_count();
   std::vector<std::int64_t> part(nc, -1);
-  std::vector<std::size_t> part_size, stack;
+  std::vector<std::size_t> stack;
+  part_size.clear();
   for (std::size_t start = 0; start < nc; ++start) {
     if (part[start] >= 0) continue;
     const std::int64_t id = std::int64_t(part_size.size());
@@ -94,6 +95,54 @@ DroppedParts drop_detached_parts(Mesh& mesh, const std::vector<std::uint8_t>& ma
       }
     }
   }
+  return part;
+}
+
+// Drops the cells of the parts with DROP[part] != 0, whole: their faces go
+// with them (a part's faces all belong to its own cells).
+DroppedParts drop_parts_marked(Mesh& mesh, const std::vector<std::int64_t>& part,
+                               const std::vector<std::size_t>& part_size, const std::vector<std::uint8_t>& drop,
+                               std::vector<std::int64_t>& survivor, std::vector<std::int64_t>& face_to) {
+  DroppedParts dropped;
+  for (std::size_t p = 0; p < part_size.size(); ++p)
+    if (drop[p]) ++dropped.parts, dropped.cells += part_size[p];
+  if (dropped.parts == 0) return dropped;
+  std::vector<std::uint8_t> cell_alive(mesh.cell_count(), 1), face_alive(mesh.face_count(), 1);
+  for (std::size_t c = 0; c < cell_alive.size(); ++c) cell_alive[c] = !drop[std::size_t(part[c])];
+  for (std::size_t f = 0; f < face_alive.size(); ++f) face_alive[f] = cell_alive[std::size_t(mesh.face_owner[f])];
+  compact(mesh, cell_alive, face_alive, survivor, face_to);
+  return dropped;
+}
+
+}  // namespace
+
+DroppedParts drop_sealed_parts(Mesh& mesh, const std::vector<std::uint8_t>& body_zone,
+                               std::vector<std::int64_t>& survivor, std::vector<std::int64_t>& face_to) {
+  survivor.clear();
+  face_to.clear();
+  const CellFaces cf = cell_faces(mesh);
+  std::vector<std::size_t> part_size;
+  const std::vector<std::int64_t> part = mesh_parts(mesh, cf, part_size);
+  if (part_size.size() <= 1) return {};
+  std::vector<std::uint8_t> open(part_size.size(), 0);
+  for (std::size_t f = 0; f < mesh.face_count(); ++f) {
+    const std::int32_t z = mesh.face_zone[f];
+    const bool on_body = z >= 0 && std::size_t(z) < body_zone.size() && body_zone[std::size_t(z)];
+    if (mesh.face_neighbour[f] < 0 && !on_body) open[std::size_t(part[std::size_t(mesh.face_owner[f])])] = 1;
+  }
+  if (std::none_of(open.begin(), open.end(), [](std::uint8_t x) { return x != 0; })) return {};
+  std::vector<std::uint8_t> drop(part_size.size());
+  for (std::size_t p = 0; p < drop.size(); ++p) drop[p] = !open[p];
+  return drop_parts_marked(mesh, part, part_size, drop, survivor, face_to);
+}
+
+DroppedParts drop_detached_parts(Mesh& mesh, const std::vector<std::uint8_t>& may_drop,
+                                         const QualityGates& gates, std::vector<std::int64_t>& survivor,
+                                         std::vector<std::int64_t>& face_to) {
+  const std::size_t nc = mesh.cell_count(), nf = mesh.face_count();
+  const CellFaces cf = cell_faces(mesh);
+  std::vector<std::size_t> part_size;
+  const std::vector<std::int64_t> part = mesh_parts(mesh, cf, part_size);
   DroppedParts dropped;
   survivor.clear();
   face_to.clear();
@@ -119,22 +168,19 @@ DroppedParts drop_detached_parts(Mesh& mesh, const std::vector<std::uint8_t>& ma
   // carry no flow, and make a solver's system singular there.
   for (std::size_t p = 0; p < part_size.size(); ++p)
     if (std::int64_t(p) != main_part && part_size[p] <= kSpeckCells) failing_part[p] = 1;
-  std::vector<std::uint8_t> cell_alive(nc, 1), face_alive(nf, 1);
-  for (std::size_t p = 0; p < part_size.size(); ++p)
-    if (failing_part[p]) ++dropped.parts, dropped.cells += part_size[p];
-  if (dropped.parts == 0) return dropped;
-  for (std::size_t c = 0; c < nc; ++c) cell_alive[c] = !failing_part[std::size_t(part[c])];
-  for (std::size_t f = 0; f < nf; ++f) face_alive[f] = cell_alive[std::size_t(mesh.face_owner[f])];
-  compact(mesh, cell_alive, face_alive, survivor, face_to);
-  return dropped;
+  return drop_parts_marked(mesh, part, part_size, failing_part, survivor, face_to);
 }
 
 FilledCells fill_outside_cells(Mesh& mesh, std::vector<std::uint8_t> thin, std::vector<std::uint8_t> fillable,
                                std::vector<std::int32_t> zone_of_cell,
                                const QualityGates& gates, int max_rounds, std::uint64_t max_cells,
                                std::vector<std::int64_t>& survivor, std::vector<std::int64_t>& face_to,
-                               std::vector<std::uint64_t>& filled_per_zone) {
+                               std::vector<std::uint64_t>& filled_per_zone,
+                               std::vector<std::uint8_t> in_solid) {
   FilledCells filled;
+  in_solid.resize(mesh.cell_count(), 0);
+  for (std::size_t c = 0; c < in_solid.size(); ++c)
+    if (in_solid[c]) fillable[c] = 1;
   // The maps of the whole sequence: input cell of each current cell, current
   // face of each input face.
   std::vector<std::int64_t> origin(mesh.cell_count()), face_now(mesh.face_count());
@@ -143,14 +189,15 @@ FilledCells fill_outside_cells(Mesh& mesh, std::vector<std::uint8_t> thin, std::
   const auto compose = [&](const std::vector<std::int64_t>& round_survivor, const std::vector<std::int64_t>& round_face_to) {
     std::vector<std::int64_t> o;
     std::vector<std::int32_t> z;
-    std::vector<std::uint8_t> fl, th;
+    std::vector<std::uint8_t> fl, th, so;
     for (std::int64_t c : round_survivor) {
       o.push_back(origin[std::size_t(c)]);
       fl.push_back(fillable[std::size_t(c)]);
       th.push_back(thin[std::size_t(c)]);
+      so.push_back(in_solid[std::size_t(c)]);
       z.push_back(zone_of_cell[std::size_t(c)]);
     }
-    origin = std::move(o), fillable = std::move(fl), thin = std::move(th);
+    origin = std::move(o), fillable = std::move(fl), thin = std::move(th), in_solid = std::move(so);
     zone_of_cell = std::move(z);
     for (std::int64_t& f : face_now)
       if (f >= 0) f = round_face_to[std::size_t(f)];
@@ -169,7 +216,7 @@ FilledCells fill_outside_cells(Mesh& mesh, std::vector<std::uint8_t> thin, std::
   struct Start {
     Mesh mesh;
     std::vector<std::int64_t> origin, face_now;
-    std::vector<std::uint8_t> fillable, thin;
+    std::vector<std::uint8_t> fillable, thin, in_solid;
     std::vector<std::int32_t> zone_of_cell;
   };
   std::optional<Start> start;
@@ -179,14 +226,15 @@ FilledCells fill_outside_cells(Mesh& mesh, std::vector<std::uint8_t> thin, std::
     std::vector<std::uint8_t> cell_alive(nc, 1), face_alive(nf, 1);
     std::uint64_t taken = 0;
     for (std::size_t c = 0; c < nc; ++c)
-      if (bad[c] && fillable[c]) {
+      if ((bad[c] || in_solid[c]) && fillable[c]) {
         cell_alive[c] = 0, ++taken;
+        filled.in_solid += in_solid[c];
         const std::size_t z = std::size_t(std::max(zone_of_cell[c], 0));
         if (z >= filled_per_zone.size()) filled_per_zone.resize(z + 1, 0);
         ++filled_per_zone[z];
       }
     if (taken == 0) break;
-    if (!start) start = Start{mesh, origin, face_now, fillable, thin, zone_of_cell};
+    if (!start) start = Start{mesh, origin, face_now, fillable, thin, in_solid, zone_of_cell};
     filled.cells += taken;
     for (std::size_t f = 0; f < nf; ++f) {
       const std::size_t a = std::size_t(mesh.face_owner[f]);
@@ -218,9 +266,9 @@ FilledCells fill_outside_cells(Mesh& mesh, std::vector<std::uint8_t> thin, std::
     // Not a few cells where a slot tapers out, but a mesh the gates do not
     // suit (a quality floor no cell keeps): it stays as it was.
     mesh = std::move(start->mesh), origin = std::move(start->origin), face_now = std::move(start->face_now);
-    fillable = std::move(start->fillable), thin = std::move(start->thin);
+    fillable = std::move(start->fillable), thin = std::move(start->thin), in_solid = std::move(start->in_solid);
     zone_of_cell = std::move(start->zone_of_cell);
-    filled.gave_up_after = filled.cells, filled.cells = 0, filled.rounds = 0;
+    filled.gave_up_after = filled.cells, filled.cells = 0, filled.rounds = 0, filled.in_solid = 0;
     filled_per_zone.clear();
   }
   // Cells taken out may have cut a part off from the rest.

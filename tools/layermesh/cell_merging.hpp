@@ -54,6 +54,17 @@ DroppedParts drop_detached_parts(Mesh& mesh, const std::vector<std::uint8_t>& ma
                                          const QualityGates& gates, std::vector<std::int64_t>& survivor,
                                          std::vector<std::int64_t>& face_to);
 
+// The parts of MESH sealed off from the domain: when some part has a
+// boundary face outside the body (a zone Z with BODY_ZONE[Z] == 0, or beyond
+// BODY_ZONE's size: a side of octmesh's domain), every part with none goes
+// whole. octmesh keeps one region, joined to the domain; a part of it that the
+// cells taken out here cut off (a cavity whose holes are narrower than the
+// cells) carries no flow from the domain, and with an inlet of its own it
+// would make the solver's system unsolvable. A mesh with no such face at all
+// (only the body's walls: the solid side of a part) is left as it is.
+DroppedParts drop_sealed_parts(Mesh& mesh, const std::vector<std::uint8_t>& body_zone,
+                               std::vector<std::int64_t>& survivor, std::vector<std::int64_t>& face_to);
+
 // The very last resort, for cells still outside GATES after nodes moved and
 // cells merged: those with FILLABLE[c] != 0 (the caller's choice: cells in a
 // slot or hole narrower than the cells, where the slot tapers out or the
@@ -71,10 +82,13 @@ DroppedParts drop_detached_parts(Mesh& mesh, const std::vector<std::uint8_t>& ma
 // (no slot tapering out holds that many): no cell is taken out, only the
 // parts go, and GAVE_UP_AFTER says how many would have been. SURVIVOR
 // and FACE_TO as below, for the whole sequence; FILLED_PER_ZONE counts the
-// cells taken out by the zone given for them.
+// cells taken out by the zone given for them. Cells with IN_SOLID[c] != 0 (empty:
+// none; the caller's judgement that a cell lies in the body, not the fluid)
+// go in the first round whatever the gates, as if outside them and fillable.
 struct FilledCells {
   int rounds = 0;
   std::uint64_t cells = 0;           // cells taken out in the rounds
+  std::uint64_t in_solid = 0;        // of them, cells of IN_SOLID (taken out whatever the gates)
   std::uint64_t parts = 0;           // detached parts dropped after them
   std::uint64_t part_cells = 0;      // and their cells
   std::uint64_t outside_after = 0;   // cells still outside the gates
@@ -84,7 +98,8 @@ FilledCells fill_outside_cells(Mesh& mesh, std::vector<std::uint8_t> thin, std::
                                std::vector<std::int32_t> zone_of_cell,
                                const QualityGates& gates, int max_rounds, std::uint64_t max_cells,
                                std::vector<std::int64_t>& survivor, std::vector<std::int64_t>& face_to,
-                               std::vector<std::uint64_t>& filled_per_zone);
+                               std::vector<std::uint64_t>& filled_per_zone,
+                               std::vector<std::uint8_t> in_solid = {});
 
 CellMerging merge_outside_cells(Mesh& mesh, const std::vector<std::uint8_t>& may_merge, const QualityGates& gates,
                                 int max_rounds, std::vector<std::int64_t>& survivor, std::vector<std::int64_t>& face_to);

@@ -935,15 +935,35 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     // Only wanted when some cell is outside the gates: else the step only
     // drops detached specks.
     std::vector<std::int32_t> zone_of_cell(layered.cell_count(), fallback_zone);
-    if (failing_left > 0) {
-      std::vector<Vec> centre(layered.cell_count(), Vec{0, 0, 0});
-      std::vector<double> count(layered.cell_count(), 0);
-      for (std::size_t f = 0; f < layered.face_count(); ++f)
-        for (std::uint64_t k = layered.face_offsets[f]; k < layered.face_offsets[f + 1]; ++k) {
-          const Vec& p = layered.nodes[layered.face_nodes[k]];
-          for (const std::int64_t c : {layered.face_owner[f], layered.face_neighbour[f]})
-            if (c >= 0) centre[std::size_t(c)] = add(centre[std::size_t(c)], p), count[std::size_t(c)] += 1;
-        }
+    std::vector<Vec> centre(layered.cell_count(), Vec{0, 0, 0});
+    std::vector<double> count(layered.cell_count(), 0);
+    for (std::size_t f = 0; f < layered.face_count(); ++f)
+      for (std::uint64_t k = layered.face_offsets[f]; k < layered.face_offsets[f + 1]; ++k) {
+        const Vec& p = layered.nodes[layered.face_nodes[k]];
+        for (const std::int64_t c : {layered.face_owner[f], layered.face_neighbour[f]})
+          if (c >= 0) centre[std::size_t(c)] = add(centre[std::size_t(c)], p), count[std::size_t(c)] += 1;
+      }
+    for (std::size_t c = 0; c < layered.cell_count(); ++c)
+      if (count[c] > 0) centre[c] = scaled(centre[c], 1 / count[c]);
+    // A cell in the body: its centre more than a voxel inside the surface.
+    // Every cell of a sound mesh has its centre on the fluid side (wall nodes
+    // lie on the surface, cells are convex or nearly), so such a cell is a
+    // fault, however good its shape: where a wall thinner than a few cells
+    // lies between two surfaces (the blade study's 0.4 mm floor between the
+    // passage and the trench, pierced by the holes), front nodes of one cell
+    // can be projected onto different surfaces, and the cell spans the solid.
+    // It goes, as if it were solid, before anything else is taken out.
+    std::vector<std::uint8_t> in_solid(layered.cell_count(), 0);
+    {
+      const double voxel = file.voxel_size();
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, layered.cell_count(), 4096), [&](const auto& range) {
+        Field::Probe& p = probe();
+        for (std::size_t c = range.begin(); c != range.end(); ++c)
+          in_solid[c] = count[c] > 0 && p.known(centre[c]) && side * p.value(centre[c]) < -voxel;
+      });
+    }
+    const bool any_in_solid = std::any_of(in_solid.begin(), in_solid.end(), [](std::uint8_t x) { return x != 0; });
+    if (failing_left > 0 || any_in_solid) {
       openvdb::Int32Grid::ConstAccessor zone_access = file.zone->getConstAccessor();
       openvdb::FloatGrid::ConstAccessor phi_access = file.surface->getConstAccessor();
       for (std::size_t c = 0; c < layered.cell_count(); ++c) {
@@ -951,8 +971,8 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
           zone_of_cell[c] = spec.wall_zone[std::size_t(info.column[c])];
           continue;
         }
-        if (!fillable[c] || count[c] == 0) continue;
-        const Vec s{centre[c][0] / count[c], centre[c][1] / count[c], centre[c][2] / count[c]};
+        if (!(fillable[c] || in_solid[c]) || count[c] == 0) continue;
+        const Vec& s = centre[c];
         const openvdb::Coord ijk = openvdb::Coord::round(file.surface->worldToIndex(openvdb::Vec3d(s[0], s[1], s[2])));
         const std::int32_t z = zone_near_voxel(zone_access, phi_access, ijk);
         if (z >= 0) zone_of_cell[c] = z;
@@ -960,7 +980,8 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     }
     // At most 1% of the cells: a slot tapering out holds far fewer.
     const std::uint64_t budget = std::max<std::uint64_t>(100, layered.cell_count() / 100);
-    filled = fill_outside_cells(layered, thin, fillable, zone_of_cell, gates, o.fill, budget, survivor, face_to, filled_per_zone);
+    filled = fill_outside_cells(layered, thin, fillable, zone_of_cell, gates, o.fill, budget, survivor, face_to,
+                                filled_per_zone, in_solid);
     // The zones given to the new boundary faces join the mesh's table, which
     // stays in the order of the full one.
     {
@@ -977,6 +998,21 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
       log::debug("took out " + std::to_string(filled.cells) + " thin cells outside the gates in " +
                  std::to_string(filled.rounds) + " rounds, and " + std::to_string(filled.parts) +
                  " detached parts of " + std::to_string(filled.part_cells) + " cells");
+    }
+  }
+  // What the filling cut off from the domain goes (drop_sealed_parts says why);
+  // the warning names the walls it held.
+  DroppedParts sealed;
+  std::map<std::int32_t, std::uint64_t> sealed_walls;
+  {
+    const std::vector<std::int32_t> zone_before = layered.face_zone;
+    const std::vector<std::int64_t> neighbour_before = layered.face_neighbour;
+    std::vector<std::int64_t> survivor, face_to;
+    sealed = drop_sealed_parts(layered, body_zone_ids, survivor, face_to);
+    if (sealed.parts > 0) {
+      for (std::size_t f = 0; f < face_to.size(); ++f)
+        if (face_to[f] < 0 && neighbour_before[f] < 0) ++sealed_walls[zone_before[f]];
+      follow(survivor, face_to);
     }
   }
   seconds["thin_parts"] = clock.seconds();
@@ -1100,9 +1136,14 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     for (std::size_t z = 0; z < filled_per_zone.size(); ++z)
       if (filled_per_zone[z]) by_zone[zone_name(std::int32_t(z))] = filled_per_zone[z];
     r["thin_cells_filled"] = {{"rounds", filled.rounds}, {"cells", filled.cells}, {"by_zone", by_zone},
-                              {"gave_up_after", filled.gave_up_after}};
+                              {"in_solid", filled.in_solid}, {"gave_up_after", filled.gave_up_after}};
   }
   r["detached_parts_dropped"] = {{"parts", filled.parts}, {"cells", filled.part_cells}};
+  {
+    Report walls = Report::object();
+    for (const auto& [zone, faces] : sealed_walls) walls[zone_name(zone)] = faces;
+    r["sealed_parts_dropped"] = {{"parts", sealed.parts}, {"cells", sealed.cells}, {"wall_faces_by_zone", walls}};
+  }
   r["cell_merging"] = {{"rounds", merging.rounds},
                        {"cells_merged", merging.merges},
                        {"cells_outside_before", merging.outside_before},
@@ -1161,7 +1202,9 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
           table << (first_zone ? "" : ", ") << zone_name(std::int32_t(z)) << " " << filled_per_zone[z];
           first_zone = false;
         }
-      table << ")\n";
+      table << ")";
+      if (filled.in_solid > 0) table << ", of them " << filled.in_solid << " lying in the body (centre over a voxel inside)";
+      table << "\n";
     }
     if (!where.empty()) {
       table << "  cells outside the gates, by the wall zone of their column:";
@@ -1178,6 +1221,14 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     log::warning(std::to_string(filled.gave_up_after) + " thin cells outside the gates would have had to be taken out, "
                  "more than 1% of the mesh: the gates do not suit this mesh, so none were (look at the quality floor, "
                  "or refine where the cells fail)");
+  if (sealed.parts > 0) {
+    std::string walls;
+    for (const auto& [zone, faces] : sealed_walls) walls += (walls.empty() ? "" : ", ") + zone_name(zone);
+    log::warning(std::to_string(sealed.cells) + " cells in " + std::to_string(sealed.parts) +
+                 (sealed.parts == 1 ? " part" : " parts") + " sealed off from the domain's sides by the cells "
+                 "taken out (their walls: " + walls + ") were dropped: what joined them to the rest is narrower "
+                 "than the cells; refine it (octmesh --level ZONE=N) to keep them");
+  }
   if (zone_misses > 0)
     log::warning(std::to_string(zone_misses) + " wall faces found no zone in the field and were given '" +
                  zone_name(fallback_zone) + "'");

@@ -335,6 +335,57 @@ TEST(LayermeshRepair, ACellLeftAtTheWallByTheFillingMayGoInTheNextRound) {
   EXPECT_EQ(mesh_problem(m), "");
 }
 
+TEST(LayermeshRepair, ACellLyingInTheBodyGoesWhateverTheGates) {
+  // Every cell passes the gates, but the caller found the first one in the
+  // body: it goes in the first round, as if solid, and the rest stay.
+  Mesh m = test::block(4, 1, 1);
+  const QualityGates gates;
+  ASSERT_EQ(outside(m, gates), 0u);
+  const std::vector<std::uint8_t> none(4, 0);
+  const std::vector<std::int32_t> zone(4, test::kWall);
+  std::vector<std::int64_t> survivor, face_to;
+  std::vector<std::uint64_t> per_zone;
+  const FilledCells r = fill_outside_cells(m, none, none, zone, gates, 6, 100, survivor, face_to, per_zone,
+                                           std::vector<std::uint8_t>{1, 0, 0, 0});
+  EXPECT_EQ(r.cells, 1u);
+  EXPECT_EQ(r.in_solid, 1u);
+  EXPECT_EQ(r.outside_after, 0u);
+  EXPECT_EQ(survivor, (std::vector<std::int64_t>{1, 2, 3}));
+  EXPECT_EQ(mesh_problem(m), "");
+  // Without the judgement nothing goes.
+  Mesh kept = test::block(4, 1, 1);
+  EXPECT_EQ(fill_outside_cells(kept, none, none, zone, gates, 6, 100, survivor, face_to, per_zone).cells, 0u);
+  EXPECT_EQ(kept.cell_count(), 4u);
+}
+
+TEST(LayermeshRepair, APartSealedOffFromTheDomainGoes) {
+  // Two blocks apart: the first has a face on a side of the domain (zone 5,
+  // not the body's), the second only the body's walls: the second goes.
+  Mesh m = side_by_side(test::block(2, 2, 2), test::block(1, 1, 2, [](const Vec& p) { return Vec{5 + p[0], p[1], p[2]}; }));
+  ASSERT_EQ(m.cell_count(), 10u);
+  std::vector<std::uint8_t> body(std::size_t(test::kWall) + 1, 0);
+  body[std::size_t(test::kWall)] = 1;
+  std::vector<std::int64_t> survivor, face_to;
+  // Only the body's walls anywhere: nothing to tell the domain by, all stays.
+  Mesh walls_only = m;
+  EXPECT_EQ(drop_sealed_parts(walls_only, body, survivor, face_to).parts, 0u);
+  EXPECT_EQ(walls_only.cell_count(), 10u);
+  m.zones.push_back({5, ZoneKind::Boundary, "side", "symmetry"});
+  for (std::size_t f = 0; f < m.face_count(); ++f)
+    if (m.face_neighbour[f] < 0 && m.face_owner[f] == 0) {
+      m.face_zone[f] = 5;
+      break;
+    }
+  const DroppedParts d = drop_sealed_parts(m, body, survivor, face_to);
+  EXPECT_EQ(d.parts, 1u);
+  EXPECT_EQ(d.cells, 2u);
+  EXPECT_EQ(m.cell_count(), 8u);
+  EXPECT_EQ(survivor, (std::vector<std::int64_t>{0, 1, 2, 3, 4, 5, 6, 7}));
+  EXPECT_EQ(mesh_problem(m), "");
+  // One part: nothing to drop.
+  EXPECT_EQ(drop_sealed_parts(m, body, survivor, face_to).parts, 0u);
+}
+
 TEST(LayermeshRepair, FillingOverItsBudgetTakesNothingOut) {
   // Under a floor no cell keeps, taking out every failing cell would empty
   // the mesh: over the budget nothing is taken out and the mesh stays.
