@@ -8,6 +8,10 @@
 #                                  what a case must make, in its folder, to pass,
 #                                  and what it keeps (a file between steps that is
 #                                  not listed is deleted once used, as Make does)
+#   (STUDY_TARGETS := base/blade_before.png
+#                                  files of the study as a whole, made with the
+#                                  cases; one failing fails no case; set, like
+#                                  CASE_TARGETS, before this file is included)
 #
 # and the rule that puts each case's first file in its folder, with the values
 # taken from the folder's name by $(call param,NAME,$*), e.g.
@@ -60,8 +64,13 @@ CASE_DONE := $(foreach c,$(CASES),$(CASES_DIR)/$(c)/case.done)
 # The study's own Makefile, for the inner makes (it may be given by -f).
 STUDY_MAKEFILE := $(firstword $(MAKEFILE_LIST))
 
+STUDY_TARGETS ?=
+.PHONY: study-files
+study-files: $(STUDY_TARGETS)
+	@:
+
 study:
-	@$(MAKE) --no-print-directory -f $(STUDY_MAKEFILE) -k $(CASE_DONE) || true
+	@$(MAKE) --no-print-directory -f $(STUDY_MAKEFILE) -k study-files $(CASE_DONE) || true
 	@$(MAKE) --no-print-directory -f $(STUDY_MAKEFILE) results
 
 # SURFACES: columns of results.csv to fit a response surface to (rsfit: the

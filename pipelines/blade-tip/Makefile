@@ -44,7 +44,10 @@ OCTMESH_FLAGS += --domain=-16.7,-10,95.3,17.4,13.1,150.3 \
   --boundary xmin=inlet:velocity-inlet,xmax=outlet:pressure-outlet,ymin=side:symmetry,ymax=side:symmetry,zmin=hub:wall,zmax=casing:wall
 
 CASE_TARGETS := trench.vdb blade.vdb blade.oct.lmsh blade.layers.lmsh blade.check.ok blade.msh blade.foam.ok blade.flow.ok \
-  tip_field_z.png tip_field_x.png tip_mesh_z.png tip_mesh_x.png
+  tip_field_z.png tip_field_x.png tip_mesh_z.png tip_mesh_x.png cooling_mesh_y.png flow_speed_y.png flow_speed_x.png
+# The study's own pictures: the field before the edit (the shipped blade's, the
+# same for every case), cut as each case's field is.
+STUDY_TARGETS := base/tip_field_z.png base/tip_field_x.png
 # The response surfaces: cells, the worst orthogonal quality, the share of the
 # wall under all five layers, and the wetted area of the tip and of the holes.
 SURFACES := cells min_orthogonal_quality coverage_full_percent wall_area_tip wall_area_dust_hole
@@ -59,8 +62,8 @@ LAYERMESH_FLAGS := --layers 5
 
 # The blade and the tools made from it, shared by every case: the trench is the
 # blade shrunk by its wall (0.4 mm) above the floor of the 0.7 mm trench (z 147.6,
-# the flat tip at 148.3); the passage the blade shrunk by 0.5 mm between z 122
-# and 147.
+# the flat tip at 148.3); the cooling passage the blade shrunk by 0.5 mm between
+# z 122 and 147, fed through the root by a supply channel (below).
 BLADE_STL := $(SOURCE)/tests/data/geometry/turbine_blade_vtk.stl.gz
 base/blade.vdb: $(BLADE_STL) $(STL2SDF)
 	@$(STEP) stl2sdf $@ $(STL2SDF) $<:wall_blade:wall --resolution $(VOXELS) --report base/blade.stl2sdf.json -o $@
@@ -81,9 +84,18 @@ $(CASES_DIR)/%/trench.vdb: base/trench_tool.vdb $(FFD)
 # vertical, along the cubic of examples/blade_tip_holes.sdfedit.
 hole_radius = $(shell python3 -c "print(round(0.25 * (7 / $(1)) ** 0.5, 6))")
 CAMBER := -7,2.9,147.1;-4.5,3.29,147.1;-1.5,3.06,147.1;1.5,2.29,147.1;4.5,0.97,147.1;6.5,-0.35,147.1
+#
+# The supply channel: radius 0.9 mm, vertical, from z 109.2 in the root up into
+# the passage, where the blade is at least 1.45 mm thick all the way (x -4, y 2.4),
+# so its wall is 0.55 mm or more. Its bottom, the coolant's way in, is the face
+# of a plug put back into it (--union: the plug's top at z 109.2 becomes the
+# surface there, with the plug's zone): the coolant inlet, a velocity inlet that
+# foam_solve feeds like the main one (its name starts with inlet).
+SUPPLY := --subtract 'cylinder r=0.9 h=14.5 at=-4,2.4,116.25 zone=supply' \
+  --union 'cylinder r=1 h=0.6 at=-4,2.4,108.9 zone=inlet_coolant:velocity-inlet'
 $(CASES_DIR)/%/blade.vdb: base/blade.vdb $(CASES_DIR)/%/trench.vdb base/passage_tool.vdb $(SDFEDIT)
 	@$(STEP) sdfedit $@ $(SDFEDIT) $< --intersect 'halfspace at=0,0,148.3 zone=tip' \
-	  --subtract 'vdb $(@D)/trench.vdb zone=trench_floor' --subtract 'vdb base/passage_tool.vdb zone=passage' \
+	  --subtract 'vdb $(@D)/trench.vdb zone=trench_floor' --subtract 'vdb base/passage_tool.vdb zone=passage' $(SUPPLY) \
 	  --subtract 'cylinder r=$(call hole_radius,$(call param,holes,$*)) h=2 zone=dust_hole pattern count=$(call param,holes,$*) degree=3 align=0,0,1 fit=$(CAMBER)' \
 	  --report $(@D)/blade.sdfedit.json -o $@
 
@@ -91,13 +103,29 @@ $(CASES_DIR)/%/blade.vdb: base/blade.vdb $(CASES_DIR)/%/trench.vdb base/passage_
 # tip (the paper's Figure 11), and the layered mesh cut the same ways (Figure 12).
 SDFSLICE := $(BIN)/sdfslice
 MESHSLICE := $(BIN)/meshslice
-TIP_Z := --axis z --at 147.1 --window=-12,-10,14,8 --width 1200
-TIP_X := --axis x --at 0 --window=-1,142,6,150 --width 700
+TIP_z := --axis z --at 147.1 --window=-12,-10,14,8 --width 1200
+TIP_x := --axis x --at 0 --window=-1,142,6,150 --width 700
+# The field before the edit, the same for every case: the shipped blade's.
+base/tip_field_%.png: base/blade.vdb $(SDFSLICE)
+	@$(STEP) sdfslice $@ $(SDFSLICE) $< $(TIP_$*) -o $@
 $(CASES_DIR)/%/tip_field_z.png: $(CASES_DIR)/%/blade.vdb $(SDFSLICE)
-	@$(STEP) sdfslice $@ $(SDFSLICE) $< $(TIP_Z) -o $@
+	@$(STEP) sdfslice $@ $(SDFSLICE) $< $(TIP_z) -o $@
 $(CASES_DIR)/%/tip_field_x.png: $(CASES_DIR)/%/blade.vdb $(SDFSLICE)
-	@$(STEP) sdfslice $@ $(SDFSLICE) $< $(TIP_X) -o $@
+	@$(STEP) sdfslice $@ $(SDFSLICE) $< $(TIP_x) -o $@
 $(CASES_DIR)/%/tip_mesh_z.png: $(CASES_DIR)/%/blade.layers.lmsh $(MESHSLICE)
-	@$(STEP) meshslice $@ $(MESHSLICE) $< $(TIP_Z) -o $@
+	@$(STEP) meshslice $@ $(MESHSLICE) $< $(TIP_z) -o $@
 $(CASES_DIR)/%/tip_mesh_x.png: $(CASES_DIR)/%/blade.layers.lmsh $(MESHSLICE)
-	@$(STEP) meshslice $@ $(MESHSLICE) $< $(TIP_X) -o $@
+	@$(STEP) meshslice $@ $(MESHSLICE) $< $(TIP_x) -o $@
+# The cooling: the supply channel from its inlet up into the passage, cut
+# along the blade (y 2.4, through the channel's axis).
+COOLING_y := --axis y --at 2.4 --window=-12,104,12,150.3 --width 600
+$(CASES_DIR)/%/cooling_mesh_y.png: $(CASES_DIR)/%/blade.layers.lmsh $(MESHSLICE)
+	@$(STEP) meshslice $@ $(MESHSLICE) $< $(COOLING_y) -o $@
+# The flow's speed (foam_solve's speed.txt, per cell of the mesh, as a multiple
+# of the stream's) on the same cut, and across the tip up to the casing; blue
+# still, red three times the stream or more.
+SPEED = --values $(@D)/blade.flow/speed.txt --range 0,3
+$(CASES_DIR)/%/flow_speed_y.png: $(CASES_DIR)/%/blade.flow.ok $(CASES_DIR)/%/blade.layers.lmsh $(MESHSLICE)
+	@$(STEP) meshslice $@ $(MESHSLICE) $(@D)/blade.layers.lmsh $(SPEED) $(COOLING_y) -o $@
+$(CASES_DIR)/%/flow_speed_x.png: $(CASES_DIR)/%/blade.flow.ok $(CASES_DIR)/%/blade.layers.lmsh $(MESHSLICE)
+	@$(STEP) meshslice $@ $(MESHSLICE) $(@D)/blade.layers.lmsh $(SPEED) --axis x --at 0 --window=-10,140,14,150.3 --width 900 -o $@
