@@ -128,4 +128,4 @@ SPEED = --values $(@D)/blade.flow/speed.txt --range 0,3
 $(CASES_DIR)/%/flow_speed_y.png: $(CASES_DIR)/%/blade.flow.ok $(CASES_DIR)/%/blade.layers.lmsh $(MESHSLICE)
 	@$(STEP) meshslice $@ $(MESHSLICE) $(@D)/blade.layers.lmsh $(SPEED) $(COOLING_y) -o $@
 $(CASES_DIR)/%/flow_speed_x.png: $(CASES_DIR)/%/blade.flow.ok $(CASES_DIR)/%/blade.layers.lmsh $(MESHSLICE)
-	@$(STEP) meshslice $@ $(MESHSLICE) $(@D)/blade.layers.lmsh $(SPEED) --axis x --at 0 --window=-10,140,14,150.3 --width 900 -o $@
+	@$(STEP) meshslice $@ $(MESHSLICE) $(@D)/blade.layers.lmsh $(SPEED) --axis x --at 0 --window=-2,143,6,150.3 --width 700 -o $@
