@@ -109,7 +109,10 @@ DroppedParts drop_parts_marked(Mesh& mesh, const std::vector<std::int64_t>& part
   if (dropped.parts == 0) return dropped;
   std::vector<std::uint8_t> cell_alive(mesh.cell_count(), 1), face_alive(mesh.face_count(), 1);
   for (std::size_t c = 0; c < cell_alive.size(); ++c) cell_alive[c] = !drop[std::size_t(part[c])];
-  for (std::size_t f = 0; f < face_alive.size(); ++f) face_alive[f] = cell_alive[std::size_t(mesh.face_owner[f])];
+  for (std::size_t f = 0; f < face_alive.size(); ++f) {
+    face_alive[f] = cell_alive[std::size_t(mesh.face_owner[f])];
+    if (!face_alive[f] && mesh.face_neighbour[f] < 0) ++dropped.boundary_faces_by_zone[mesh.face_zone[f]];
+  }
   compact(mesh, cell_alive, face_alive, survivor, face_to);
   return dropped;
 }

@@ -7,6 +7,7 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <vector>
 
 #include "formats/lmsh.hpp"
@@ -49,6 +50,7 @@ struct CellMerging {
 constexpr std::size_t kSpeckCells = 27;
 struct DroppedParts {
   std::uint64_t parts = 0, cells = 0;
+  std::map<std::int32_t, std::uint64_t> boundary_faces_by_zone;  // the boundary faces that went with them
 };
 DroppedParts drop_detached_parts(Mesh& mesh, const std::vector<std::uint8_t>& may_drop,
                                          const QualityGates& gates, std::vector<std::int64_t>& survivor,

@@ -1003,17 +1003,10 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   // What the filling cut off from the domain goes (drop_sealed_parts says why);
   // the warning names the walls it held.
   DroppedParts sealed;
-  std::map<std::int32_t, std::uint64_t> sealed_walls;
   {
-    const std::vector<std::int32_t> zone_before = layered.face_zone;
-    const std::vector<std::int64_t> neighbour_before = layered.face_neighbour;
     std::vector<std::int64_t> survivor, face_to;
     sealed = drop_sealed_parts(layered, body_zone_ids, survivor, face_to);
-    if (sealed.parts > 0) {
-      for (std::size_t f = 0; f < face_to.size(); ++f)
-        if (face_to[f] < 0 && neighbour_before[f] < 0) ++sealed_walls[zone_before[f]];
-      follow(survivor, face_to);
-    }
+    if (sealed.parts > 0) follow(survivor, face_to);
   }
   seconds["thin_parts"] = clock.seconds();
 
@@ -1141,7 +1134,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   r["detached_parts_dropped"] = {{"parts", filled.parts}, {"cells", filled.part_cells}};
   {
     Report walls = Report::object();
-    for (const auto& [zone, faces] : sealed_walls) walls[zone_name(zone)] = faces;
+    for (const auto& [zone, faces] : sealed.boundary_faces_by_zone) walls[zone_name(zone)] = faces;
     r["sealed_parts_dropped"] = {{"parts", sealed.parts}, {"cells", sealed.cells}, {"wall_faces_by_zone", walls}};
   }
   r["cell_merging"] = {{"rounds", merging.rounds},
@@ -1223,7 +1216,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
                  "or refine where the cells fail)");
   if (sealed.parts > 0) {
     std::string walls;
-    for (const auto& [zone, faces] : sealed_walls) walls += (walls.empty() ? "" : ", ") + zone_name(zone);
+    for (const auto& [zone, faces] : sealed.boundary_faces_by_zone) walls += (walls.empty() ? "" : ", ") + zone_name(zone);
     log::warning(std::to_string(sealed.cells) + " cells in " + std::to_string(sealed.parts) +
                  (sealed.parts == 1 ? " part" : " parts") + " sealed off from the domain's sides by the cells "
                  "taken out (their walls: " + walls + ") were dropped: what joined them to the rest is narrower "

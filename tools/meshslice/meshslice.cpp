@@ -464,6 +464,7 @@ int run_meshslice(const MeshSliceOptions& o, RunContext& ctx) {
   const int height = static_cast<int>(rows);
 
   clock = log::Stopwatch();
+  const bool by_value = !o.values.empty() || !o.colour.empty();
   const double* colour_range = given_range.empty() ? nullptr : given_range.data();
   SliceColouring colouring;
   if (!o.values.empty()) colouring = colour_by_values(slice, values, display_name(o.values), colour_range);
@@ -474,7 +475,7 @@ int run_meshslice(const MeshSliceOptions& o, RunContext& ctx) {
   if (shown == 0)
     log::warning("the window shows none of the " + std::to_string(slice.cells.size()) +
                  " cells cut; widen --window");
-  if (colouring.by != "state")
+  if (by_value)
     log::debug("colour: " + colouring.by + " from " + shown_number(colouring.lo) + " (blue) to " + shown_number(colouring.hi) +
                " (red)");
   const std::string png = encode_png(
@@ -502,7 +503,7 @@ int run_meshslice(const MeshSliceOptions& o, RunContext& ctx) {
   r["segments"] = slice.segments.size();
   r["cells_shown"] = shown;
   r["colour"] = {{"by", colouring.by}};
-  if (colouring.by != "state") r["colour"]["range"] = {colouring.lo, colouring.hi};
+  if (by_value) r["colour"]["range"] = {colouring.lo, colouring.hi};
   return 0;
 }
 
