@@ -9,8 +9,8 @@
 // nodes.
 #include "tools/octmesh/conformal_mesh.hpp"
 
-#include <malloc.h>
 #include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
 
 #include <algorithm>
 #include <atomic>
@@ -144,12 +144,45 @@ std::array<double, 3> lattice_position(const ConformalMeshSpec& spec, const std:
   return x;
 }
 
-// Faces made by one block of leaves, concatenated afterwards in block order.
+// Faces made by one block of leaves, appended to the mesh in block order.
+// Cleared, not freed, between waves of blocks: the same few megabytes serve
+// every wave, so only the mesh's own arrays are ever first touched.
 struct FaceBlock {
   std::vector<std::uint64_t> sizes;
-  std::vector<std::uint32_t> nodes;  // provisional node ids
+  std::vector<std::uint32_t> nodes;
   std::vector<std::int64_t> owner, neighbour;
   std::vector<std::int32_t> zone;
+  void clear() {
+    sizes.clear();
+    nodes.clear();
+    owner.clear();
+    neighbour.clear();
+    zone.clear();
+  }
+};
+
+// The node ids of one leaf's 27 lattice points, each found on first use: a
+// cell's sides share their corners and edge midpoints, so each point is
+// looked up once per cell instead of once per side that uses it.
+class CellLattice {
+ public:
+  CellLattice(const NodeTable& nodes, const Neighbourhood& n) : nodes_(nodes), n_(n) { id_.fill(kUnknown); }
+  // Id of the node at slot BIT, or -1 when that point is not a node.
+  std::int64_t id(int bit) {
+    if (id_[bit] == kUnknown) {
+      const int idx[3] = {bit % 3, (bit / 3) % 3, bit / 9};
+      Point p;
+      for (int a = 0; a < 3; ++a) p[a] = 2 * n_.anchor[a] + U64(idx[a]) * n_.w;
+      id_[bit] = nodes_.find(n_, p);
+    }
+    return id_[bit];
+  }
+
+ private:
+  static constexpr std::int64_t kUnknown = -2;
+  const NodeTable& nodes_;
+  const Neighbourhood& n_;
+  std::array<std::int64_t, 27> id_;
 };
 
 }  // namespace
@@ -321,14 +354,30 @@ void build_slice_mesh(const LinearOctree& view, const std::vector<std::uint8_t>&
 
   const std::size_t block = 4096;
   const std::size_t blocks = (end - begin + block - 1) / block;
-  std::vector<FaceBlock> parts(blocks);
   std::vector<std::size_t> first_cell_of_block(blocks + 1, 0);  // local cell index of each block's first kept leaf
   for (std::size_t b = 0, c = 0; b < blocks; ++b) {
     first_cell_of_block[b] = c;
     for (std::size_t i = begin + b * block; i < std::min(end, begin + (b + 1) * block); ++i) c += keep[i];
   }
-  tbb::parallel_for(std::size_t(0), blocks, [&](std::size_t b) {
-    FaceBlock& out = parts[b];
+  // The mesh's face arrays, reserved for about 3.3 faces of 4.3 nodes per
+  // cell (the blade's figures) with room to spare: reserved pages that are
+  // never written cost nothing, and where a mesh needs more the arrays grow.
+  part = Mesh();
+  part.face_offsets.clear();
+  const std::size_t faces_expected = cells * 4 + 64;
+  reserve_huge(part.face_offsets, faces_expected + 1);
+  part.face_offsets.push_back(0);
+  reserve_huge(part.face_nodes, faces_expected * 9 / 2);
+  reserve_huge(part.face_owner, faces_expected);
+  reserve_huge(part.face_neighbour, faces_expected);
+  reserve_huge(part.face_zone, faces_expected);
+  // Blocks are made in parallel a wave at a time and appended in order after
+  // each wave, so the output is the same whatever the number of threads.
+  const std::size_t wave = std::min<std::size_t>(blocks, 8 * std::size_t(std::max(1, tbb::this_task_arena::max_concurrency())));
+  std::vector<FaceBlock> parts(wave);
+  const auto make_block = [&](std::size_t b) {
+    FaceBlock& out = parts[b % wave];
+    out.clear();
     {
       // About three faces of four or five nodes per cell: reserve once.
       const std::size_t n = std::min(end, begin + (b + 1) * block) - (begin + b * block);
@@ -353,8 +402,8 @@ void build_slice_mesh(const LinearOctree& view, const std::vector<std::uint8_t>&
       out.sizes.push_back(loop.size());
       out.nodes.insert(out.nodes.end(), loop.begin(), loop.end());
     };
-    const auto need = [&](const Neighbourhood& n, const Point& p) -> std::uint32_t {
-      const std::int64_t id = nodes.find(n, p);
+    const auto need = [&](CellLattice& lattice, int bit) -> std::uint32_t {
+      const std::int64_t id = lattice.id(bit);
       if (id < 0) throw InternalError("build_conformal_mesh: a cell corner is not a node (octree not balanced?)");
       return std::uint32_t(id);
     };
@@ -365,8 +414,8 @@ void build_slice_mesh(const LinearOctree& view, const std::vector<std::uint8_t>&
       const std::int64_t self = cell_id[i];
       bool poly = false;
       const Neighbourhood n = neighbourhood(view, nodes.extent, i);
+      CellLattice lattice(nodes, n);
       const auto& anchor = n.anchor;
-      const U64 w = n.w;
       const int l = n.level;
       for (int s = 0; s < 6; ++s) {
         const int a = s / 2, u = (a + 1) % 3, v = (a + 2) % 3;
@@ -378,14 +427,15 @@ void build_slice_mesh(const LinearOctree& view, const std::vector<std::uint8_t>&
           static const int ring[8][2] = {{0, 0}, {1, 0}, {2, 0}, {2, 1}, {2, 2}, {1, 2}, {0, 2}, {0, 1}};
           loop.clear();
           for (const auto& q : ring) {
-            Point p;
-            p[a] = 2 * anchor[a] + U64(ia) * w;
-            p[u] = 2 * anchor[u] + U64(q[0]) * w;
-            p[v] = 2 * anchor[v] + U64(q[1]) * w;
+            int idx[3];
+            idx[a] = ia;
+            idx[u] = q[0];
+            idx[v] = q[1];
+            const int bit = slot(idx[0], idx[1], idx[2]);
             if (q[0] != 1 && q[1] != 1) {
-              loop.push_back(need(n, p));
+              loop.push_back(need(lattice, bit));
             } else {
-              const std::int64_t id = nodes.find(n, p);
+              const std::int64_t id = lattice.id(bit);
               if (id >= 0) loop.push_back(std::uint32_t(id));
             }
           }
@@ -399,12 +449,24 @@ void build_slice_mesh(const LinearOctree& view, const std::vector<std::uint8_t>&
           continue;
         }
         U64 probe[3] = {anchor[0], anchor[1], anchor[2]};
-        probe[a] = positive ? anchor[a] + w : anchor[a] - 1;
+        probe[a] = positive ? anchor[a] + n.w : anchor[a] - 1;
         const std::size_t j = positive ? n.leaf[1 << a] : view.locate(probe[0], probe[1], probe[2], i);
         const int lj = view.level[j];
         if (lj == l) {
+          if (keep[j] && !positive) {
+            // The neighbour makes the face; it still makes this cell a
+            // polyhedron when an edge midpoint of the side is a node.
+            static const int middles[4][2] = {{1, 0}, {2, 1}, {1, 2}, {0, 1}};
+            for (int k = 0; k < 4 && !poly; ++k) {
+              int idx[3];
+              idx[a] = ia;
+              idx[u] = middles[k][0];
+              idx[v] = middles[k][1];
+              poly = lattice.id(slot(idx[0], idx[1], idx[2])) >= 0;
+            }
+            continue;
+          }
           full_side();
-          if (keep[j] && !positive) continue;  // the neighbour makes it
           emit(self, keep[j] ? cell_id[j] : -1, keep[j] ? spec.interior_zone : spec.wall_zone);
         } else if (lj < l) {
           if (keep[j]) continue;  // the coarser neighbour makes the face, a quadrilateral
@@ -413,7 +475,7 @@ void build_slice_mesh(const LinearOctree& view, const std::vector<std::uint8_t>&
         } else {
           // Four finer neighbours (balance: exactly one level finer).
           poly = true;
-          const U64 half = w / 2;
+          const U64 half = n.w / 2;
           for (int q = 0; q < 4; ++q) {
             const int qu = q & 1, qv = q >> 1;
             U64 g[3];
@@ -425,11 +487,11 @@ void build_slice_mesh(const LinearOctree& view, const std::vector<std::uint8_t>&
             static const int square[4][2] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
             loop.clear();
             for (const auto& sq : square) {
-              Point p;
-              p[a] = 2 * anchor[a] + U64(ia) * w;
-              p[u] = 2 * anchor[u] + U64(qu + sq[0]) * w;
-              p[v] = 2 * anchor[v] + U64(qv + sq[1]) * w;
-              loop.push_back(need(n, p));
+              int idx[3];
+              idx[a] = ia;
+              idx[u] = qu + sq[0];
+              idx[v] = qv + sq[1];
+              loop.push_back(need(lattice, slot(idx[0], idx[1], idx[2])));
             }
             if (!positive) std::reverse(loop.begin(), loop.end());
             emit(self, keep[c] ? cell_id[c] : -1, keep[c] ? spec.interior_zone : spec.wall_zone);
@@ -438,35 +500,35 @@ void build_slice_mesh(const LinearOctree& view, const std::vector<std::uint8_t>&
       }
       polyhedron[local_cell++] = poly;
     }
-  });
-
-  // Assemble the blocks in order.
-  std::size_t face_total = 0, index_total = 0;
-  for (const auto& p : parts) {
-    face_total += p.sizes.size();
-    index_total += p.nodes.size();
-  }
-  part = Mesh();
-  part.face_offsets.clear();
-  reserve_huge(part.face_offsets, face_total + 1);
-  part.face_offsets.push_back(0);
-  reserve_huge(part.face_nodes, index_total);
-  reserve_huge(part.face_owner, face_total);
-  reserve_huge(part.face_neighbour, face_total);
-  reserve_huge(part.face_zone, face_total);
-  for (std::size_t k = 0; k < parts.size(); ++k) {
-    FaceBlock& p = parts[k];
-    // The blocks live in the heap, the mesh's arrays in their own mappings:
-    // hand the freed blocks' pages back as we go, or the process would hold
-    // both copies at the end.
-    if (k % 64 == 63) malloc_trim(0);
+  };
+  // Appends one block to the mesh, growing its arrays (on huge pages) when
+  // the reservation was too small.
+  const auto grow_for = [](auto& v, std::size_t more) {
+    if (v.size() + more > v.capacity()) {
+      auto bigger = std::remove_reference_t<decltype(v)>();
+      reserve_huge(bigger, std::max(2 * v.capacity(), v.size() + more));
+      bigger.insert(bigger.end(), v.begin(), v.end());
+      v.swap(bigger);
+    }
+  };
+  const auto append_block = [&](const FaceBlock& p) {
+    grow_for(part.face_offsets, p.sizes.size());
+    grow_for(part.face_nodes, p.nodes.size());
+    grow_for(part.face_owner, p.owner.size());
+    grow_for(part.face_neighbour, p.neighbour.size());
+    grow_for(part.face_zone, p.zone.size());
     for (std::uint64_t sz : p.sizes) part.face_offsets.push_back(part.face_offsets.back() + sz);
     part.face_nodes.insert(part.face_nodes.end(), p.nodes.begin(), p.nodes.end());
     part.face_owner.insert(part.face_owner.end(), p.owner.begin(), p.owner.end());
     part.face_neighbour.insert(part.face_neighbour.end(), p.neighbour.begin(), p.neighbour.end());
     part.face_zone.insert(part.face_zone.end(), p.zone.begin(), p.zone.end());
-    p = FaceBlock();
+  };
+  for (std::size_t first = 0; first < blocks; first += wave) {
+    const std::size_t last = std::min(blocks, first + wave);
+    tbb::parallel_for(first, last, make_block);
+    for (std::size_t b = first; b < last; ++b) append_block(parts[b % wave]);
   }
+  parts.clear();
 
   // The local leaves' nodes, in id order, from their owners' lattice points.
   U64 local_nodes = 0;

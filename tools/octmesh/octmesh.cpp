@@ -778,6 +778,13 @@ int run_octmesh(const OctmeshOptions& o, RunContext& ctx, const Comm& comm) {
   std::vector<std::int64_t> cell_id(leaves, -1);
   std::uint64_t first_node = 0;
   std::int64_t first_cell = 0;
+  // The mesh phase's steps, timed apart (the report's mesh_step_seconds).
+  Report step_seconds;
+  log::Stopwatch step_clock;
+  const auto step_done = [&](const char* name) {
+    step_seconds[name] = step_clock.seconds();
+    step_clock = log::Stopwatch();
+  };
   {
     const std::vector<std::uint32_t> local_masks = local_node_masks(tree, selection.keep, view.begin, view.end);
     std::uint64_t local_nodes = 0, local_cells = 0;
@@ -799,9 +806,11 @@ int run_octmesh(const OctmeshOptions& o, RunContext& ctx, const Comm& comm) {
   halo.share(masks);
   halo.share(node_base);
   halo.share(cell_id);
+  step_done("numbering");
   Mesh mesh;  // this rank's slice: its cells, the faces they make, its leaves' nodes
   std::vector<std::uint32_t> cell_leaf;
   build_slice_mesh(tree, selection.keep, masks, node_base, cell_id, spec, view.begin, view.end, mesh, cell_leaf);
+  step_done("faces");
   const std::uint64_t cells_total = comm.sum(std::uint64_t(mesh.cell_count()));
   if (cells_total == 0)
     throw BadInputError(display_name(input) + ": no cell is on the kept (" + o.keep + ") side of the surface");
@@ -830,6 +839,7 @@ int run_octmesh(const OctmeshOptions& o, RunContext& ctx, const Comm& comm) {
         box_hi = world(d, tree.finest_level, g[0] + w, g[1] + w, g[2] + w);
       });
   const std::uint64_t zone_misses = comm.sum(zone_misses_here);
+  step_done("wall_zones");
   // The numbering is in the faces now; its arrays go before the fields come.
   std::vector<std::uint32_t>().swap(masks);
   std::vector<std::uint64_t>().swap(node_base);
@@ -879,6 +889,7 @@ int run_octmesh(const OctmeshOptions& o, RunContext& ctx, const Comm& comm) {
   boundary_faces = comm.sum(boundary_faces);
   const LmshCounts counts{comm.sum(std::uint64_t(mesh.nodes.size())), comm.sum(std::uint64_t(mesh.face_count())),
                           comm.sum(std::uint64_t(mesh.face_nodes.size())), cells_total};
+  step_done("fields");
   phase_done("mesh");
 
   clock = log::Stopwatch();
@@ -945,6 +956,7 @@ int run_octmesh(const OctmeshOptions& o, RunContext& ctx, const Comm& comm) {
   seconds["total"] = total_clock.seconds();
   r["phase_seconds"] = seconds;
   r["phase_peak_mib"] = peak_mib;
+  r["mesh_step_seconds"] = step_seconds;
   r["seconds"] = total_clock.seconds();
   if (zone_misses > 0)
     log::warning(std::to_string(zone_misses) + " wall faces found no zone in the field near them and were given '" +

@@ -213,12 +213,17 @@ std::size_t distinct_corners(const LinearOctree& tree) {
 TEST(ConformalMesh, EveryCellClosedAndTheBoundaryWatertight) {
   for (unsigned seed = 1; seed <= 3; ++seed) {
     const Brick brick{2, seed, 1};
-    const LinearOctree tree = build_balanced_octree(brick, random_seeds(brick, 5, 25, seed), 1);
-    for (int pass = 0; pass < 2; ++pass) {
+    const LinearOctree tree = build_balanced_octree(brick, random_seeds(brick, 6, 400, seed), 1);
+    ASSERT_GT(tree.size(), 2 * 4096u) << "the face pass works in blocks of 4096 leaves: test several";
+    for (int pass = 0; pass < 3; ++pass) {
       std::vector<std::uint8_t> keep(tree.size(), 1);
       std::mt19937 rng(seed);
       if (pass == 1)
         for (auto& k : keep) k = rng() % 4 != 0;  // drop a quarter: walls inside the domain
+      // Every other leaf: most cells stand alone, with more faces per cell
+      // than the face arrays are first reserved for, so they must grow.
+      if (pass == 2)
+        for (std::size_t i = 0; i < keep.size(); ++i) keep[i] = i % 2;
       ConformalMeshSpec spec;
       spec.origin = {-1.0, 0.5, 2.0};
       spec.root_extent = {0.7, 0.9, 1.1};
@@ -242,6 +247,25 @@ TEST(ConformalMesh, EveryCellClosedAndTheBoundaryWatertight) {
       // odd count: that would be a hole.
       if (pass == 0) {
         EXPECT_EQ(check.open_boundary_edges, 0u);
+      }
+      if (pass == 2) {
+        EXPECT_GT(mesh.face_count(), 4 * mesh.cell_count());
+      }
+      // A cell is a hexahedron exactly when it has six faces of four nodes;
+      // a node on the middle of a side's edge makes it a polyhedron, whether
+      // this cell or its neighbour makes that face.
+      std::vector<int> faces_of(mesh.cell_count(), 0), quads_of(mesh.cell_count(), 0);
+      for (std::size_t f = 0; f < mesh.face_count(); ++f) {
+        const bool quad = mesh.face_offsets[f + 1] - mesh.face_offsets[f] == 4;
+        for (std::int64_t c : {mesh.face_owner[f], mesh.face_neighbour[f]}) {
+          if (c < 0) continue;
+          ++faces_of[std::size_t(c)];
+          quads_of[std::size_t(c)] += quad;
+        }
+      }
+      for (std::size_t c = 0; c < mesh.cell_count(); ++c) {
+        const bool hex = faces_of[c] == 6 && quads_of[c] == 6;
+        EXPECT_EQ(mesh.cell_type[c] == CellType::Hex, hex) << "cell " << c << " pass " << pass;
       }
       EXPECT_EQ(check.odd_boundary_edges, 0u);
       double expected = 0;
