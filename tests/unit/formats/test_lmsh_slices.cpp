@@ -23,6 +23,9 @@ TEST(Crc32, KnownValueAndCombination) {
     EXPECT_EQ(crc32_combine(crc32(a.data(), a.size()), crc32(b.data(), b.size()), b.size()),
               crc32(data.data(), data.size()))
         << "cut " << cut;
+    // The running state carried over a cut is the state of the whole.
+    const std::uint32_t state = crc32_update(crc32_update(0xFFFFFFFFU, a.data(), a.size()), b.data(), b.size());
+    EXPECT_EQ(state ^ 0xFFFFFFFFU, crc32(data.data(), data.size())) << "cut " << cut;
   }
 }
 
