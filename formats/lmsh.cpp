@@ -470,19 +470,44 @@ class ChunkWriter {
   void array(const T* data, std::size_t count) {
 #if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
     const char* bytes = reinterpret_cast<const char*>(data);
-    std::size_t left = count * sizeof(T);
-    while (left > 0) {
-      const std::size_t n = std::min(left, kBuffer - std::min(kBuffer, buffer_.size()) + 1);
-      buffer_.append(bytes, n);
-      bytes += n;
-      left -= n;
-      if (buffer_.size() >= kBuffer) flush();
+    const std::size_t size = count * sizeof(T);
+    if (size >= kBuffer) {
+      // A big array goes to the stream as it lies in memory, a megabyte at a
+      // time (the CRC of a piece is taken while it is still in cache): no
+      // copy through the buffer.
+      flush();
+      for (std::size_t at = 0; at < size; at += kBuffer) {
+        const std::size_t n = std::min(kBuffer, size - at);
+        crc_ = crc32_update(crc_, bytes + at, n);
+        out_.write(bytes + at, static_cast<std::streamsize>(n));
+      }
+      written_ += size;
+      return;
     }
+    buffer_.append(bytes, size);
+    if (buffer_.size() >= kBuffer) flush();
 #else
     for (std::size_t i = 0; i < count; ++i) {
       if constexpr (std::is_floating_point_v<T>) f64(data[i]); else le(static_cast<std::uint64_t>(data[i]), sizeof(T));
     }
 #endif
+  }
+  // COUNT values VALUE(0 .. COUNT-1) of type T (an unsigned integer), staged
+  // in blocks: a column of a struct array, without a call per byte.
+  template <typename T, typename Value>
+  void column(std::size_t count, const Value& value) {
+    constexpr std::size_t kBlock = 4096;
+    T block[kBlock];
+    for (std::size_t first = 0; first < count; first += kBlock) {
+      const std::size_t n = std::min(kBlock, count - first);
+      for (std::size_t i = 0; i < n; ++i) block[i] = value(first + i);
+#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
+      buffer_.append(reinterpret_cast<const char*>(block), n * sizeof(T));
+      if (buffer_.size() >= kBuffer) flush();
+#else
+      for (std::size_t i = 0; i < n; ++i) le(block[i], sizeof(T));
+#endif
+    }
   }
   void finish() {
     flush();
@@ -546,10 +571,10 @@ void write_lmsh(const Mesh& m, std::ostream& out) {
   {
     ChunkWriter c(out, "CELL", 8 + 18 * cells);
     c.u64(cells);
-    for (CellType t : m.cell_type) c.u8(static_cast<std::uint8_t>(t));
-    for (const OctKey& k : m.cell_key) c.u32(k.tree);
-    for (const OctKey& k : m.cell_key) c.u64(k.morton);
-    for (const OctKey& k : m.cell_key) c.u8(k.level);
+    c.column<std::uint8_t>(cells, [&](std::size_t i) { return static_cast<std::uint8_t>(m.cell_type[i]); });
+    c.column<std::uint32_t>(cells, [&](std::size_t i) { return m.cell_key[i].tree; });
+    c.column<std::uint64_t>(cells, [&](std::size_t i) { return m.cell_key[i].morton; });
+    c.column<std::uint8_t>(cells, [&](std::size_t i) { return m.cell_key[i].level; });
     c.array(m.cell_zone.data(), cells);
     c.finish();
   }
