@@ -6,6 +6,8 @@
 #include <cctype>
 #include <charconv>
 #include <cstring>
+#include <map>
+#include <memory>
 #include <ostream>
 #include <set>
 
@@ -16,44 +18,101 @@ namespace {
 
 // Text and bytes gathered in a block and handed to the stream a block at a
 // time: formatting is the cost, and a block keeps it out of the stream's way.
+// The block is a plain byte array written through a cursor (a std::string's
+// append per four-byte number was a tenth of the binary export).
 class Emitter {
  public:
-  explicit Emitter(std::ostream& out) : out_(out) { buffer_.reserve(kBlock + 256); }
-  ~Emitter() = default;
-  void text(const char* s) { buffer_.append(s); maybe_flush(); }
-  void text(const std::string& s) { buffer_.append(s); maybe_flush(); }
-  void ch(char c) { buffer_.push_back(c); }
+  explicit Emitter(std::ostream& out) : out_(out), buffer_(new char[kCapacity]) {}
+  void text(const char* s) { append(s, std::strlen(s)); }
+  void text(const std::string& s) { append(s.data(), s.size()); }
+  void ch(char c) {
+    room(1);
+    buffer_[size_++] = c;
+  }
   void hex(std::uint64_t v) { number(v, 16); }
   void dec(std::uint64_t v) { number(v, 10); }
   void real(double v) {
-    char tmp[32];
-    const auto r = std::to_chars(tmp, tmp + sizeof tmp, v);
-    buffer_.append(tmp, r.ptr);
+    room(32);
+    size_ = std::size_t(std::to_chars(buffer_.get() + size_, buffer_.get() + size_ + 32, v).ptr - buffer_.get());
   }
   template <typename T>
   void raw(T v) {  // little-endian: the machines this runs on are
-    char tmp[sizeof(T)];
-    std::memcpy(tmp, &v, sizeof(T));
-    buffer_.append(tmp, sizeof(T));
+    room(sizeof(T));
+    std::memcpy(buffer_.get() + size_, &v, sizeof(T));
+    size_ += sizeof(T);
   }
   void maybe_flush() {
-    if (buffer_.size() >= kBlock) flush();
+    if (size_ >= kBlock) flush();
   }
   void flush() {
-    out_.write(buffer_.data(), std::streamsize(buffer_.size()));
+    out_.write(buffer_.get(), std::streamsize(size_));
     if (!out_) throw ResourceError("writing the FLUENT file failed (disk full?)");
-    buffer_.clear();
+    size_ = 0;
   }
 
  private:
+  // Room for N more bytes (N at most kCapacity - kBlock, the slack).
+  void room(std::size_t n) {
+    if (size_ + n > kCapacity) flush();
+  }
+  void append(const char* data, std::size_t n) {
+    if (size_ + n > kCapacity) flush();
+    if (n > kCapacity) {
+      out_.write(data, std::streamsize(n));
+      if (!out_) throw ResourceError("writing the FLUENT file failed (disk full?)");
+      return;
+    }
+    std::memcpy(buffer_.get() + size_, data, n);
+    size_ += n;
+    maybe_flush();
+  }
   void number(std::uint64_t v, int base) {
-    char tmp[24];
-    const auto r = std::to_chars(tmp, tmp + sizeof tmp, v, base);
-    buffer_.append(tmp, r.ptr);
+    room(24);
+    size_ = std::size_t(std::to_chars(buffer_.get() + size_, buffer_.get() + size_ + 24, v, base).ptr - buffer_.get());
   }
   static constexpr std::size_t kBlock = 1 << 20;
+  static constexpr std::size_t kCapacity = kBlock + 4096;
   std::ostream& out_;
-  std::string buffer_;
+  std::unique_ptr<char[]> buffer_;
+  std::size_t size_ = 0;
+};
+
+// Dense numbers for the mesh's zone ids (the zone table's, and -1 for cells
+// without a zone), so that per-face and per-cell counts are array updates,
+// not map lookups (two of those per face were a fifth of the export).
+class ZoneSlots {
+ public:
+  explicit ZoneSlots(const Mesh& mesh) {
+    lo_ = -1;
+    std::int32_t hi = -1;
+    for (const MeshZone& z : mesh.zones) lo_ = std::min(lo_, z.id), hi = std::max(hi, z.id);
+    if (std::int64_t(hi) - lo_ < (std::int64_t{1} << 20)) {
+      dense_.assign(std::size_t(std::int64_t(hi) - lo_ + 1), -1);
+      const auto add = [&](std::int32_t id) {
+        int& slot = dense_[std::size_t(std::int64_t(id) - lo_)];
+        if (slot < 0) slot = int(ids_.size()), ids_.push_back(id);
+      };
+      add(-1);
+      for (const MeshZone& z : mesh.zones) add(z.id);
+    } else {
+      sparse_[-1] = 0;
+      ids_.push_back(-1);
+      for (const MeshZone& z : mesh.zones)
+        if (sparse_.emplace(z.id, int(ids_.size())).second) ids_.push_back(z.id);
+    }
+  }
+  std::size_t size() const { return ids_.size(); }
+  // Slot of ID (a zone of the table, or -1; mesh_problem has checked).
+  int operator()(std::int32_t id) const {
+    return dense_.empty() ? sparse_.at(id) : dense_[std::size_t(std::int64_t(id) - lo_)];
+  }
+  std::int32_t id(std::size_t slot) const { return ids_[slot]; }
+
+ private:
+  std::int32_t lo_ = 0;
+  std::vector<int> dense_;
+  std::map<std::int32_t, int> sparse_;
+  std::vector<std::int32_t> ids_;
 };
 
 std::string comment_text(const std::string& s) {
@@ -149,8 +208,14 @@ void write_fluent_msh(const Mesh& mesh, std::ostream& out, const FluentWriteOpti
   // Cell zones: the mesh's cell zones in id order, then "fluid" for cells without one.
   std::map<std::int32_t, const MeshZone*> zone_of;
   for (const MeshZone& z : mesh.zones) zone_of[z.id] = &z;
+  const ZoneSlots slots(mesh);
   std::map<std::int32_t, std::uint64_t> cells_in;
-  for (std::int32_t z : mesh.cell_zone) ++cells_in[z];
+  {
+    std::vector<std::uint64_t> count(slots.size(), 0);
+    for (std::int32_t z : mesh.cell_zone) ++count[std::size_t(slots(z))];
+    for (std::size_t k = 0; k < count.size(); ++k)
+      if (count[k]) cells_in[slots.id(k)] = count[k];
+  }
   // FLUENT ids: 1 the nodes, then cell zones, then face zones.
   std::uint64_t next_id = 2;
   std::vector<FileZone> cell_zones;
@@ -205,12 +270,18 @@ void write_fluent_msh(const Mesh& mesh, std::ostream& out, const FluentWriteOpti
   // Face zones: interior ones first, each a range of FLUENT face numbers.
   std::map<std::int32_t, std::uint64_t> faces_in;
   std::map<std::int32_t, std::pair<std::uint64_t, std::uint64_t>> sizes;  // min, max nodes per face
-  for (std::size_t f = 0; f < faces; ++f) {
-    const std::int32_t z = mesh.face_zone[f];
-    const std::uint64_t k = mesh.face_offsets[f + 1] - mesh.face_offsets[f];
-    auto [it, fresh] = sizes.emplace(z, std::make_pair(k, k));
-    if (!fresh) it->second = {std::min(it->second.first, k), std::max(it->second.second, k)};
-    ++faces_in[z];
+  {
+    std::vector<std::uint64_t> count(slots.size(), 0), fewest(slots.size(), ~std::uint64_t{0}),
+        most(slots.size(), 0);
+    for (std::size_t f = 0; f < faces; ++f) {
+      const std::size_t z = std::size_t(slots(mesh.face_zone[f]));
+      const std::uint64_t k = mesh.face_offsets[f + 1] - mesh.face_offsets[f];
+      fewest[z] = std::min(fewest[z], k);
+      most[z] = std::max(most[z], k);
+      ++count[z];
+    }
+    for (std::size_t z = 0; z < count.size(); ++z)
+      if (count[z]) faces_in[slots.id(z)] = count[z], sizes[slots.id(z)] = {fewest[z], most[z]};
   }
   std::vector<FileZone> face_zones;
   for (int pass = 0; pass < 2; ++pass)

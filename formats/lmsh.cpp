@@ -423,8 +423,9 @@ Mesh read_lmsh(const std::string& path) {
 
 Mesh read_lmsh(const std::string& path, Provenance& provenance) {
   const std::string bytes = read_input_bytes(path);
-  provenance.add_input(path, bytes);
-  return read_lmsh_bytes(bytes, display_name(path));
+  Mesh mesh;
+  provenance.add_input_while(path, bytes, [&] { mesh = read_lmsh_bytes(bytes, display_name(path)); });
+  return mesh;
 }
 
 namespace {

@@ -2,6 +2,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include <system_error>
+#include <thread>
+
 #include "libcommon/errors.hpp"
 #include "libcommon/sha256.hpp"
 
@@ -9,6 +12,28 @@ namespace lm {
 
 void Provenance::add_input(const std::string& path, const std::string& bytes) {
   inputs.push_back({path.empty() ? std::string("-") : path, sha256_hex(bytes.data(), bytes.size())});
+}
+
+void Provenance::add_input_while(const std::string& path, const std::string& bytes,
+                                 const std::function<void()>& work) {
+  std::string digest;
+  std::thread hasher;
+  try {
+    hasher = std::thread([&] { digest = sha256_hex(bytes.data(), bytes.size()); });
+  } catch (const std::system_error&) {
+    // No thread to be had: one after the other, as add_input does.
+    work();
+    add_input(path, bytes);
+    return;
+  }
+  try {
+    work();
+  } catch (...) {
+    hasher.join();
+    throw;
+  }
+  hasher.join();
+  inputs.push_back({path.empty() ? std::string("-") : path, digest});
 }
 
 std::string Provenance::to_json() const {

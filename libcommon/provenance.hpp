@@ -4,6 +4,7 @@
 // chain (stl2sdf → sdfedit → octmesh …) can be traced from the last file.
 #pragma once
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -24,6 +25,11 @@ struct Provenance {
   std::vector<std::string> history;
 
   void add_input(const std::string& path, const std::string& bytes);
+  // The same, with the digest taken on a second thread while WORK (parsing
+  // BYTES, say) runs on this one: a gigabyte mesh costs about a second of
+  // SHA-256, hidden so behind the parse. WORK's exception, if any, is
+  // rethrown after the digest is done (the input is then not recorded).
+  void add_input_while(const std::string& path, const std::string& bytes, const std::function<void()>& work);
 
   std::string to_json() const;                         // deterministic: no time stamps
   static Provenance from_json(const std::string& json);  // throws BadInputError when malformed

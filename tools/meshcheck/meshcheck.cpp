@@ -533,9 +533,10 @@ int run_meshcheck(const MeshcheckOptions& o, RunContext& ctx) {
   bool lmsh = false;
   {
     const std::string bytes = read_input_bytes(o.input);
-    provenance.add_input(o.input, bytes);
     lmsh = bytes.compare(0, 4, "LMSH") == 0;
-    mesh = lmsh ? read_lmsh_bytes(bytes, name) : read_fluent_msh_bytes(bytes, name);
+    provenance.add_input_while(o.input, bytes, [&] {
+      mesh = lmsh ? read_lmsh_bytes(bytes, name) : read_fluent_msh_bytes(bytes, name);
+    });
   }
   if (mesh.cell_count() == 0) throw BadInputError(name + ": the mesh has no cells to check");
   const double read_seconds = clock.seconds();

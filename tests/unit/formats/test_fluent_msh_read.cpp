@@ -600,6 +600,19 @@ TEST(FluentMshRead, RoundTripBinary) {
   expect_round_trip(m, read_fluent_msh_bytes(bytes, "rt_bin.msh"));
 }
 
+// Zone ids far apart (the writer then counts per zone through a map, not an
+// array) give the same file as the sample's small ones, in the same order.
+TEST(FluentMshRead, ZoneIdsFarApartWriteTheSameFile) {
+  const Mesh m = sample_mesh();
+  Mesh far = m;
+  const auto spread = [](std::int32_t id) { return id < 0 ? id : id * 40000000; };
+  for (MeshZone& z : far.zones) z.id = spread(z.id);
+  for (std::int32_t& z : far.face_zone) z = spread(z);
+  for (std::int32_t& z : far.cell_zone) z = spread(z);
+  ASSERT_EQ(mesh_problem(far), "");
+  for (bool binary : {false, true}) EXPECT_EQ(write_fluent(far, binary), write_fluent(m, binary)) << binary;
+}
+
 // ---- Conversions ------------------------------------------------------------
 
 TEST(FluentMshRead, ZoneNamesDefaultsAndRenames) {

@@ -116,6 +116,25 @@ TEST(Provenance, RoundTripsThroughJsonWithHistory) {
   EXPECT_THROW(Provenance::from_json("not json"), BadInputError);
 }
 
+// The digest taken beside the parse is the one add_input takes; a parse that
+// throws leaves no input recorded and its error comes out unchanged.
+TEST(Provenance, DigestTakenWhileTheInputIsParsed) {
+  const std::string bytes(3 << 20, 'x');
+  Provenance p;
+  bool parsed = false;
+  p.add_input_while("big.lmsh", bytes, [&] { parsed = true; });
+  EXPECT_TRUE(parsed);
+  ASSERT_EQ(p.inputs.size(), 1u);
+  EXPECT_EQ(p.inputs[0].path, "big.lmsh");
+  EXPECT_EQ(p.inputs[0].sha256, sha256_hex(bytes.data(), bytes.size()));
+  EXPECT_THROW(p.add_input_while("bad.lmsh", bytes, [] { throw BadInputError("bad.lmsh: truncated"); }),
+               BadInputError);
+  EXPECT_EQ(p.inputs.size(), 1u);
+  p.add_input_while("", "", [] {});
+  EXPECT_EQ(p.inputs.back().path, "-");
+  EXPECT_EQ(p.inputs.back().sha256, sha256_hex("", 0));
+}
+
 TEST(Zones, SpecsTablesAndTypes) {
   const SurfaceSpec s = parse_surface_spec("blade.stl.gz:dust_hole:velocity-inlet");
   EXPECT_EQ(s.path, "blade.stl.gz");
