@@ -3,6 +3,7 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_sort.h>
 
 #include <algorithm>
 #include <cmath>
@@ -190,7 +191,9 @@ TopologyCheck check_topology(const Mesh& mesh, const QualityMetrics& q) {
       edges.push_back({std::min(u, v), std::max(u, v), std::uint32_t(u < v)});
     }
   }
-  std::sort(edges.begin(), edges.end());
+  // The sorts run on every core: the answers are counts, the same whatever
+  // order equal keys end up in.
+  tbb::parallel_sort(edges.begin(), edges.end());
   for (std::size_t i = 0; i < edges.size();) {
     std::size_t j = i;
     while (j < edges.size() && edges[j][0] == edges[i][0] && edges[j][1] == edges[i][1]) ++j;
@@ -212,16 +215,16 @@ TopologyCheck check_topology(const Mesh& mesh, const QualityMetrics& q) {
     std::sort(out.begin(), out.end());
   };
   std::vector<std::pair<std::uint64_t, std::uint32_t>> keyed(mesh.face_count());
-  {
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mesh.face_count(), 1 << 14), [&](const auto& r) {
     std::vector<std::uint32_t> nodes_of;
-    for (std::size_t f = 0; f < mesh.face_count(); ++f) {
+    for (std::size_t f = r.begin(); f != r.end(); ++f) {
       sorted_nodes(f, nodes_of);
       std::uint64_t h = 1469598103934665603ull;  // FNV-1a over the sorted ids
       for (std::uint32_t v : nodes_of) h = (h ^ v) * 1099511628211ull;
       keyed[f] = {h, std::uint32_t(f)};
     }
-  }
-  std::sort(keyed.begin(), keyed.end());
+  });
+  tbb::parallel_sort(keyed.begin(), keyed.end());
   {
     std::vector<std::uint32_t> a, b;
     for (std::size_t k = 1; k < keyed.size(); ++k) {
@@ -241,7 +244,8 @@ TopologyCheck check_topology(const Mesh& mesh, const QualityMetrics& q) {
   // Duplicate and unused nodes.
   std::vector<std::uint32_t> nodes(mesh.nodes.size());
   std::iota(nodes.begin(), nodes.end(), 0u);
-  std::sort(nodes.begin(), nodes.end(), [&](std::uint32_t a, std::uint32_t b) { return mesh.nodes[a] < mesh.nodes[b]; });
+  tbb::parallel_sort(nodes.begin(), nodes.end(),
+                     [&](std::uint32_t a, std::uint32_t b) { return mesh.nodes[a] < mesh.nodes[b]; });
   // Each coincident node gets its group (the first node at that position).
   std::vector<std::int64_t> group(mesh.nodes.size(), -1);
   for (std::size_t k = 1; k < nodes.size(); ++k)
