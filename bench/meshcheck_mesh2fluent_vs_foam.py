@@ -12,11 +12,16 @@ commands (reading the input included). Targets (issue 5): meshcheck >= 2M
 cells/s, ASCII >= 50 MB/s, binary >= 200 MB/s, on at least 5M cells.
 
     /usr/bin/python3 bench/meshcheck_mesh2fluent_vs_foam.py --bin build/bin [--levels 7,8] [--foam-levels 7,8]
+        [--repeats N]
+
+Our tools run N times each (median wall time: single runs on a shared machine
+vary by up to 3x); the peers, minutes per run, once.
 """
 import argparse
 import glob
 import json
 import os
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -35,6 +40,7 @@ def main():
     parser.add_argument("--levels", default="7,8", help="octmesh surface levels (blade: 7 ~ 1.2M, 8 ~ 6M cells)")
     parser.add_argument("--foam-levels", default="7", help="levels at which foamMeshToFluent runs too")
     parser.add_argument("--resolution", type=int, default=512, help="voxels across the blade for the field")
+    parser.add_argument("--repeats", type=int, default=1, help="runs of each of our commands (median reported)")
     parser.add_argument("--workdir", default=None, help="keep files here (default: a temporary directory)")
     args = parser.parse_args()
     foam_env()
@@ -45,14 +51,20 @@ def main():
     subprocess.run([os.path.join(args.bin, "stl2sdf"), stl, "--resolution", str(args.resolution), "-q",
                     "-o", field], check=True)
     foam_levels = {int(x) for x in args.foam_levels.split(",") if x}
-    print("mesh2fluent and foamMeshToFluent on the blade (%d triangles), one run\n" % triangles)
+    print("mesh2fluent and foamMeshToFluent on the blade (%d triangles); ours: median of %d runs, the peers: one\n"
+          % (triangles, args.repeats))
+
+    def median_timed(cmd):
+        runs = [timed(cmd) for _ in range(max(1, args.repeats))]
+        return statistics.median(r[0] for r in runs), None, max(r[2] for r in runs)
+
     print("| level | cells | tool | what | MB written | wall s | rate | peak MiB |")
     print("|---|---|---|---|---|---|---|---|")
     for level in [int(x) for x in args.levels.split(",")]:
         lmsh = os.path.join(work, "blade%d.lmsh" % level)
         subprocess.run([os.path.join(args.bin, "octmesh"), field, "--level", str(level), "-q", "-o", lmsh], check=True)
         report = os.path.join(work, "mc.json")
-        wall, _, rss = timed([os.path.join(args.bin, "meshcheck"), lmsh, "-q", "--report", report])
+        wall, _, rss = median_timed([os.path.join(args.bin, "meshcheck"), lmsh, "-q", "--report", report])
         cells = json.load(open(report))["cells"]
         print("| %d | %d | meshcheck | check | - | %.2f | %.2fM cells/s | %.0f |"
               % (level, cells, wall, cells / wall / 1e6, rss / 2**20))
@@ -60,8 +72,8 @@ def main():
         for form, extra in [("ASCII", []), ("binary", ["--binary"])]:
             msh = os.path.join(work, "blade%d_%s.msh" % (level, form))
             report = os.path.join(work, "m2f.json")
-            wall, _, rss = timed([os.path.join(args.bin, "mesh2fluent"), lmsh, "-q", "--report", report, "-o", msh]
-                                 + extra)
+            wall, _, rss = median_timed([os.path.join(args.bin, "mesh2fluent"), lmsh, "-q", "--report", report,
+                                         "-o", msh] + extra)
             cells = json.load(open(report))["cells"]
             size = os.path.getsize(msh) / 1e6
             outputs[form] = msh
