@@ -1,7 +1,7 @@
 # Fuzz targets, one per reader, built with clang's libFuzzer + AddressSanitizer
 # and run for a bounded time over the seed corpus (corpus/<target>/). Any crash,
 # leak or sanitizer report fails the test and leaves the input in the scratch
-# folder. Set LM_FUZZ_SECONDS to fuzz longer.
+# folder. Set LM_FUZZ_SECONDS to fuzz longer. The LMSH readers need zlib (its crc32).
 find_program(LM_CLANGXX NAMES clang++ clang++-14)
 if(NOT LM_CLANGXX)
   message(WARNING "clang++ not found: fuzz tests are not built (apt-get install clang libclang-rt-14-dev)")
@@ -40,7 +40,7 @@ set(fluent_msh_sources ${PROJECT_SOURCE_DIR}/formats/fluent_msh_read.cpp ${PROJE
   ${lmsh_sources})
 
 lm_fuzz_test(surface "-lz" ${surface_sources})
-lm_fuzz_test(fluent_msh "" ${fluent_msh_sources})
-lm_fuzz_test(lmsh "" ${lmsh_sources})
+lm_fuzz_test(fluent_msh "-lz" ${fluent_msh_sources})
+lm_fuzz_test(lmsh "-lz" ${lmsh_sources})
 lm_fuzz_test(edit_text "-I/usr/include/eigen3" ${edit_text_sources})
 lm_fuzz_test(vdb "-lopenvdb -ltbb -lblosc -lz -lImath-3_1" ${vdb_sources})
