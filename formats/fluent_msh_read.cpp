@@ -136,7 +136,7 @@ struct Header {
 
 class Parser {
  public:
-  Parser(const std::string& bytes, const std::string& name)
+  Parser(std::string_view bytes, const std::string& name)
       : b_(bytes.data()), p_(b_), e_(b_ + bytes.size()), name_(name) {}
 
   Mesh run() {
@@ -1020,7 +1020,7 @@ class Parser {
 
 }  // namespace
 
-Mesh read_fluent_msh_bytes(const std::string& bytes, const std::string& name) {
+Mesh read_fluent_msh_bytes(std::string_view bytes, const std::string& name) {
   try {
     Parser parser(bytes, name);
     return parser.run();

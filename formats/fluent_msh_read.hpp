@@ -62,6 +62,6 @@ namespace lm {
 // size before anything is allocated for them, so memory stays a small multiple
 // of the bytes given. Only lm::Error types escape (ResourceError when memory
 // runs out anyway).
-Mesh read_fluent_msh_bytes(const std::string& bytes, const std::string& name);
+Mesh read_fluent_msh_bytes(std::string_view bytes, const std::string& name);
 
 }  // namespace lm

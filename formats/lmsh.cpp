@@ -55,7 +55,7 @@ std::string fourcc_text(const std::string& id) {
 // name the file, the chunk and the offset.
 class In {
  public:
-  In(const std::string& bytes, std::size_t begin, std::size_t end, const std::string& name,
+  In(std::string_view bytes, std::size_t begin, std::size_t end, const std::string& name,
      const std::string& chunk)
       : bytes_(bytes), pos_(begin), end_(end), name_(name), chunk_(chunk) {}
 
@@ -93,7 +93,7 @@ class In {
   }
   std::string raw(std::uint64_t n, const char* what) {
     need(n, what);
-    std::string s = bytes_.substr(pos_, static_cast<std::size_t>(n));
+    std::string s(bytes_.substr(pos_, static_cast<std::size_t>(n)));
     pos_ += static_cast<std::size_t>(n);
     return s;
   }
@@ -129,7 +129,7 @@ class In {
            " at offset " + std::to_string(pos_);
   }
 
-  const std::string& bytes_;
+  std::string_view bytes_;
   std::size_t pos_;
   std::size_t end_;
   const std::string& name_;
@@ -350,10 +350,10 @@ std::string mesh_problem(const Mesh& m) {
   return "";
 }
 
-Mesh read_lmsh_bytes(const std::string& bytes, const std::string& name) {
+Mesh read_lmsh_bytes(std::string_view bytes, const std::string& name) {
   In head(bytes, 0, bytes.size(), name, "");
   const std::size_t magic_len = std::min<std::size_t>(4, bytes.size());
-  if (bytes.compare(0, magic_len, std::string("LMSH", magic_len)) != 0 || bytes.empty())
+  if (bytes.compare(0, magic_len, std::string_view("LMSH", magic_len)) != 0 || bytes.empty())
     head.fail("not an LMSH mesh (it does not start with \"LMSH\"); give a .lmsh file written by levelmesh");
   head.raw(4, "the magic");
   const std::uint16_t major = head.u16("the major version");
@@ -418,13 +418,14 @@ Mesh read_lmsh_bytes(const std::string& bytes, const std::string& name) {
 }
 
 Mesh read_lmsh(const std::string& path) {
-  return read_lmsh_bytes(read_input_bytes(path), display_name(path));
+  const InputBytes bytes(path);
+  return read_lmsh_bytes(bytes.view(), display_name(path));
 }
 
 Mesh read_lmsh(const std::string& path, Provenance& provenance) {
-  const std::string bytes = read_input_bytes(path);
+  const InputBytes bytes(path);
   Mesh mesh;
-  provenance.add_input_while(path, bytes, [&] { mesh = read_lmsh_bytes(bytes, display_name(path)); });
+  provenance.add_input_while(path, bytes.view(), [&] { mesh = read_lmsh_bytes(bytes.view(), display_name(path)); });
   return mesh;
 }
 

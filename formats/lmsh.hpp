@@ -17,6 +17,7 @@
 #include <initializer_list>
 #include <iosfwd>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "libcommon/morton.hpp"
@@ -103,7 +104,7 @@ struct Mesh {
 // justify), a missing required or duplicated chunk, bytes after the last chunk,
 // and every violation of mesh_problem(). Chunks it does not know are skipped;
 // a newer minor version is read.
-Mesh read_lmsh_bytes(const std::string& bytes, const std::string& name);
+Mesh read_lmsh_bytes(std::string_view bytes, const std::string& name);
 
 // Reads the LMSH file PATH ("-": stdin) via read_input_bytes; as read_lmsh_bytes.
 Mesh read_lmsh(const std::string& path);

@@ -1,6 +1,7 @@
 #include "libcommon/io.hpp"
 
 #include <fcntl.h>
+#include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -94,6 +95,34 @@ std::string read_input_bytes(const std::string& path) {
   bytes.resize(used);
   if (in.bad()) throw BadInputError(path + ": read failed: " + errno_text());
   return bytes;
+}
+
+InputBytes::InputBytes(const std::string& path) {
+  struct stat st {};
+  if (!is_std_stream(path) && ::stat(path.c_str(), &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0) {
+    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) throw BadInputError(path + ": cannot open: " + errno_text() + "; check permissions");
+    if (::fstat(fd, &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0) {
+      const std::size_t size = static_cast<std::size_t>(st.st_size);
+      // MAP_POPULATE maps the pages up front: a fault per page would cost
+      // more than the copy the mapping saves.
+      void* map = ::mmap(nullptr, size, PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd, 0);
+      if (map != MAP_FAILED) {
+        map_ = map;
+        data_ = static_cast<const char*>(map);
+        size_ = size;
+      }
+    }
+    ::close(fd);
+    if (map_) return;
+  }
+  read_ = read_input_bytes(path);  // not a mappable file, or the mapping was refused
+  data_ = read_.data();
+  size_ = read_.size();
+}
+
+InputBytes::~InputBytes() {
+  if (map_) ::munmap(map_, size_);
 }
 
 void install_output_cleanup_handlers() {

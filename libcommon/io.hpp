@@ -12,6 +12,7 @@
 #include <memory>
 #include <ostream>
 #include <string>
+#include <string_view>
 
 namespace lm {
 
@@ -21,6 +22,30 @@ inline bool is_std_stream(const std::string& path) { return path.empty() || path
 // Whole content of PATH ("-" or "": stdin). Throws BadInputError naming the path
 // when it cannot be opened or read, and when it is a directory.
 std::string read_input_bytes(const std::string& path);
+
+// The whole content of an input, for the readers of big files (meshes of
+// gigabytes). A regular file is mapped, not read into memory: its pages are
+// the page cache's, so nothing is allocated, zeroed or copied for it — on this
+// kind of virtual machine the kernel's zeroing of fresh pages was half of
+// reading a mesh. Stdin, pipes and empty files are read as read_input_bytes
+// reads them. Same errors as read_input_bytes. The bytes stay valid while the
+// object lives; a file replaced by rename (as every levelmesh output is)
+// keeps its old pages, but one truncated in place by another program while it
+// is being read ends the process (SIGBUS).
+class InputBytes {
+ public:
+  explicit InputBytes(const std::string& path);
+  ~InputBytes();
+  InputBytes(const InputBytes&) = delete;
+  InputBytes& operator=(const InputBytes&) = delete;
+  std::string_view view() const { return {data_, size_}; }
+
+ private:
+  std::string read_;  // what was read when the file could not be mapped
+  const char* data_ = nullptr;
+  std::size_t size_ = 0;
+  void* map_ = nullptr;
+};
 
 // Name to show in messages: the path, or "<stdin>".
 std::string display_name(const std::string& path);

@@ -10,11 +10,11 @@
 
 namespace lm {
 
-void Provenance::add_input(const std::string& path, const std::string& bytes) {
+void Provenance::add_input(const std::string& path, std::string_view bytes) {
   inputs.push_back({path.empty() ? std::string("-") : path, sha256_hex(bytes.data(), bytes.size())});
 }
 
-void Provenance::add_input_while(const std::string& path, const std::string& bytes,
+void Provenance::add_input_while(const std::string& path, std::string_view bytes,
                                  const std::function<void()>& work) {
   std::string digest;
   std::thread hasher;

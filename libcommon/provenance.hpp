@@ -6,6 +6,7 @@
 
 #include <functional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace lm {
@@ -24,12 +25,12 @@ struct Provenance {
   // here; formats store and return them unchanged).
   std::vector<std::string> history;
 
-  void add_input(const std::string& path, const std::string& bytes);
+  void add_input(const std::string& path, std::string_view bytes);
   // The same, with the digest taken on a second thread while WORK (parsing
   // BYTES, say) runs on this one: a gigabyte mesh costs about a second of
   // SHA-256, hidden so behind the parse. WORK's exception, if any, is
   // rethrown after the digest is done (the input is then not recorded).
-  void add_input_while(const std::string& path, const std::string& bytes, const std::function<void()>& work);
+  void add_input_while(const std::string& path, std::string_view bytes, const std::function<void()>& work);
 
   std::string to_json() const;                         // deterministic: no time stamps
   static Provenance from_json(const std::string& json);  // throws BadInputError when malformed

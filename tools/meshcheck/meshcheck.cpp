@@ -536,8 +536,9 @@ int run_meshcheck(const MeshcheckOptions& o, RunContext& ctx) {
   Mesh mesh;
   bool lmsh = false;
   {
-    const std::string bytes = read_input_bytes(o.input);
-    lmsh = bytes.compare(0, 4, "LMSH") == 0;
+    const InputBytes input(o.input);
+    const std::string_view bytes = input.view();
+    lmsh = bytes.substr(0, 4) == "LMSH";
     provenance.add_input_while(o.input, bytes, [&] {
       mesh = lmsh ? read_lmsh_bytes(bytes, name) : read_fluent_msh_bytes(bytes, name);
     });
