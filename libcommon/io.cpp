@@ -98,10 +98,13 @@ std::string read_input_bytes(const std::string& path) {
 }
 
 InputBytes::InputBytes(const std::string& path) {
+  // Only a non-empty regular file is opened here (a FIFO is never opened
+  // twice); anything else, or a file that cannot be opened or mapped, goes to
+  // read_input_bytes, which reads it or says what is wrong.
   struct stat st {};
-  if (!is_std_stream(path) && ::stat(path.c_str(), &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0) {
-    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-    if (fd < 0) throw BadInputError(path + ": cannot open: " + errno_text() + "; check permissions");
+  const bool mappable = !is_std_stream(path) && ::stat(path.c_str(), &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0;
+  const int fd = mappable ? ::open(path.c_str(), O_RDONLY | O_CLOEXEC) : -1;
+  if (fd >= 0) {
     if (::fstat(fd, &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0) {
       const std::size_t size = static_cast<std::size_t>(st.st_size);
       // MAP_POPULATE maps the pages up front: a fault per page would cost
@@ -116,7 +119,7 @@ InputBytes::InputBytes(const std::string& path) {
     ::close(fd);
     if (map_) return;
   }
-  read_ = read_input_bytes(path);  // not a mappable file, or the mapping was refused
+  read_ = read_input_bytes(path);
   data_ = read_.data();
   size_ = read_.size();
 }

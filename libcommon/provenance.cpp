@@ -10,8 +10,13 @@
 
 namespace lm {
 
+namespace {
+// The name an input is recorded under ("-" for stdin).
+std::string input_name(const std::string& path) { return path.empty() ? std::string("-") : path; }
+}  // namespace
+
 void Provenance::add_input(const std::string& path, std::string_view bytes) {
-  inputs.push_back({path.empty() ? std::string("-") : path, sha256_hex(bytes.data(), bytes.size())});
+  inputs.push_back({input_name(path), sha256_hex(bytes.data(), bytes.size())});
 }
 
 void Provenance::add_input_while(const std::string& path, std::string_view bytes,
@@ -33,7 +38,7 @@ void Provenance::add_input_while(const std::string& path, std::string_view bytes
     throw;
   }
   hasher.join();
-  inputs.push_back({path.empty() ? std::string("-") : path, digest});
+  inputs.push_back({input_name(path), digest});
 }
 
 std::string Provenance::to_json() const {

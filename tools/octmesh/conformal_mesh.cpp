@@ -421,17 +421,21 @@ void build_slice_mesh(const LinearOctree& view, const std::vector<std::uint8_t>&
         const int a = s / 2, u = (a + 1) % 3, v = (a + 2) % 3;
         const bool positive = s % 2 == 1;
         const int ia = positive ? 2 : 0;
+        // Slot of the side's lattice point (iu, iv) in its (u, v) plane.
+        const auto side_slot = [&](int iu, int iv) {
+          int idx[3];
+          idx[a] = ia;
+          idx[u] = iu;
+          idx[v] = iv;
+          return slot(idx[0], idx[1], idx[2]);
+        };
         // The full side of this cell: corners and the edge midpoints that are
         // nodes, counter-clockwise in (u, v), so the normal is +a.
         const auto full_side = [&]() {
           static const int ring[8][2] = {{0, 0}, {1, 0}, {2, 0}, {2, 1}, {2, 2}, {1, 2}, {0, 2}, {0, 1}};
           loop.clear();
           for (const auto& q : ring) {
-            int idx[3];
-            idx[a] = ia;
-            idx[u] = q[0];
-            idx[v] = q[1];
-            const int bit = slot(idx[0], idx[1], idx[2]);
+            const int bit = side_slot(q[0], q[1]);
             if (q[0] != 1 && q[1] != 1) {
               loop.push_back(need(lattice, bit));
             } else {
@@ -457,13 +461,7 @@ void build_slice_mesh(const LinearOctree& view, const std::vector<std::uint8_t>&
             // The neighbour makes the face; it still makes this cell a
             // polyhedron when an edge midpoint of the side is a node.
             static const int middles[4][2] = {{1, 0}, {2, 1}, {1, 2}, {0, 1}};
-            for (int k = 0; k < 4 && !poly; ++k) {
-              int idx[3];
-              idx[a] = ia;
-              idx[u] = middles[k][0];
-              idx[v] = middles[k][1];
-              poly = lattice.id(slot(idx[0], idx[1], idx[2])) >= 0;
-            }
+            for (int k = 0; k < 4 && !poly; ++k) poly = lattice.id(side_slot(middles[k][0], middles[k][1])) >= 0;
             continue;
           }
           full_side();
@@ -486,13 +484,7 @@ void build_slice_mesh(const LinearOctree& view, const std::vector<std::uint8_t>&
             if (view.level[c] != l + 1) throw InternalError("build_conformal_mesh: octree is not 2:1 balanced");
             static const int square[4][2] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
             loop.clear();
-            for (const auto& sq : square) {
-              int idx[3];
-              idx[a] = ia;
-              idx[u] = qu + sq[0];
-              idx[v] = qv + sq[1];
-              loop.push_back(need(lattice, slot(idx[0], idx[1], idx[2])));
-            }
+            for (const auto& sq : square) loop.push_back(need(lattice, side_slot(qu + sq[0], qv + sq[1])));
             if (!positive) std::reverse(loop.begin(), loop.end());
             emit(self, keep[c] ? cell_id[c] : -1, keep[c] ? spec.interior_zone : spec.wall_zone);
           }
