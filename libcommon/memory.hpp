@@ -9,6 +9,9 @@
 #pragma once
 
 #include <cstddef>
+#include <memory>
+#include <type_traits>
+#include <utility>
 #include <vector>
 
 namespace lm {
@@ -30,6 +33,34 @@ void advise_huge_pages(void* data, std::size_t bytes);
 // the tunable is already there, when LM_NO_HUGE_PAGES is set, or when the exec
 // fails (the process then goes on with small pages).
 void restart_with_huge_page_malloc();
+
+// An allocator whose construct() without arguments default-initialises, so
+// that resize() leaves elements of trivial types unwritten. Why: on this
+// class of virtual machine the first touch of fresh memory costs about a
+// second per GB in the kernel, and resize()'s zeroing touches it all on one
+// thread; left unwritten, the pages are first touched by the loop that fills
+// them, on every core. Only for arrays that are filled completely before
+// they are read.
+template <typename T>
+struct FillLaterAllocator : std::allocator<T> {
+  template <typename U>
+  struct rebind {
+    using other = FillLaterAllocator<U>;
+  };
+  FillLaterAllocator() = default;
+  template <typename U>
+  FillLaterAllocator(const FillLaterAllocator<U>&) noexcept {}
+  template <typename U>
+  void construct(U* p) noexcept(std::is_nothrow_default_constructible_v<U>) {
+    ::new (static_cast<void*>(p)) U;
+  }
+  template <typename U, typename... Args>
+  void construct(U* p, Args&&... args) {
+    ::new (static_cast<void*>(p)) U(std::forward<Args>(args)...);
+  }
+};
+template <typename T>
+using FillLaterVector = std::vector<T, FillLaterAllocator<T>>;
 
 // V.reserve(COUNT), then the advice on the new buffer (when it is fresh).
 template <typename T>

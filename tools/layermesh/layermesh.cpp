@@ -1012,8 +1012,8 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
 
   // ---- The judgement, the report, the file --------------------------------
   clock = log::Stopwatch();
-  const Assessment assessment = assess(layered, gates);
-  const QualityMetrics& q = assessment.metrics;
+  const Assessment assessment = assess(layered, gates, 5);
+  const FaceGeometry& judged = assessment.faces;
   // Coverage per wall zone: the share of surface area under full and partial stacks.
   struct Coverage {
     double area = 0, full = 0, some = 0;
@@ -1021,7 +1021,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   std::map<std::int32_t, Coverage> coverage;
   Coverage all;
   for (std::size_t f = 0; f < front_faces; ++f) {
-    const double a = info.wall_face[f] == kNoWallFace ? 0.0 : q.face_area[info.wall_face[f]];
+    const double a = info.wall_face[f] == kNoWallFace ? 0.0 : norm(judged.area[info.wall_face[f]]);
     Coverage& c = coverage[spec.wall_zone[f]];
     c.area += a, all.area += a;
     if (spec.layers[f] == o.layers && o.layers > 0) c.full += a, all.full += a;
@@ -1051,11 +1051,11 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
         continue;
       ++full_columns;
       const std::uint64_t wall = info.wall_face[f];
-      const Vec n = q.face_area_vector[wall];
+      const Vec n = judged.area[wall];
       const double area = norm(n);
-      Vec below = q.face_centre[wall];
+      Vec below = judged.centre[wall];
       for (std::size_t k = 0; k < stack; ++k) {
-        const Vec above = q.face_centre[caps[f * stack + k]];
+        const Vec above = judged.centre[caps[f * stack + k]];
         measured[k] += -dot(add(above, below, -1), n) / area;  // the wall face's normal points into the body
         below = above;
       }
@@ -1147,12 +1147,12 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   r["wall_faces_folded"] = {{"after_projection", folded_first}, {"after_untangling", folded_left}};
   r["wall_nodes_max_phi_voxels"] = wall_offset_voxels;
   r["wall_faces_without_zone"] = zone_misses;
-  r["quality"] = assessment_report(layered, assessment, 5);
+  r["quality"] = assessment_report(layered, assessment);
   // Where the cells outside the gates are: by the wall zone of their column
   // (octree cells apart), so a user sees which surface the mesh cannot follow.
   std::map<std::string, std::uint64_t> where;
   {
-    const std::vector<std::uint8_t> bad = cells_outside_gates(layered, q, gates);
+    const std::vector<std::uint8_t> bad = cells_outside_gates(layered, judged, assessment.cells, assessment.cell_faces, gates);
     for (std::size_t c = 0; c < layered.cell_count(); ++c)
       if (bad[c]) ++where[info.column[c] >= 0 ? zone_name(spec.wall_zone[info.column[c]]) : std::string("(octree cells)")];
     r["failing_cells_by_zone"] = where;

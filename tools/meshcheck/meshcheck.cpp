@@ -3,11 +3,14 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_reduce.h>
 #include <tbb/parallel_sort.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
+#include <functional>
 #include <iostream>
 #include <limits>
 #include <numeric>
@@ -18,6 +21,7 @@
 #include "libcommon/errors.hpp"
 #include "libcommon/io.hpp"
 #include "libcommon/log.hpp"
+#include "libcommon/memory.hpp"
 #include "libcommon/numbers.hpp"
 #include "libcommon/provenance.hpp"
 
@@ -26,39 +30,46 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-// min, mean and max of the finite values of V picked by USE (NaN when none).
-struct Summary {
-  double min = kNaN, mean = kNaN, max = kNaN;
+// A metric's running min, max and sum over its finite values, one per block
+// of entities, merged in block order.
+struct Tally {
+  double min = kNaN, max = kNaN, sum = 0;
   std::uint64_t count = 0;
-};
-template <typename Use>
-Summary summarise(const std::vector<double>& v, const Use& use) {
-  Summary s;
-  double sum = 0;
-  for (std::size_t i = 0; i < v.size(); ++i) {
-    if (!use(i) || !std::isfinite(v[i])) continue;
-    if (s.count == 0) s.min = s.max = v[i];
-    s.min = std::min(s.min, v[i]);
-    s.max = std::max(s.max, v[i]);
-    sum += v[i];
-    ++s.count;
+  void take(double x) {
+    if (!std::isfinite(x)) return;
+    if (count == 0) min = max = x;
+    min = std::min(min, x);
+    max = std::max(max, x);
+    sum += x;
+    ++count;
   }
-  if (s.count) s.mean = sum / double(s.count);
-  return s;
-}
+  void merge(const Tally& o) {
+    if (o.count == 0) return;
+    if (count == 0) min = o.min, max = o.max;
+    min = std::min(min, o.min);
+    max = std::max(max, o.max);
+    sum += o.sum;
+    count += o.count;
+  }
+  MetricSummary summary() const {
+    MetricSummary s;
+    s.count = count;
+    if (count) s.min = min, s.mean = sum / double(count), s.max = max;
+    return s;
+  }
+};
 
-Report summary_json(const Summary& s) {
+Report summary_json(const MetricSummary& s) {
   const auto number = [](double x) { return std::isfinite(x) ? Report(x) : Report(nullptr); };
   return {{"min", number(s.min)}, {"mean", number(s.mean)}, {"max", number(s.max)}, {"count", s.count}};
 }
 
 // Ten bins over [0, 1] (values outside go to the end bins), NaN skipped.
-Report histogram(const std::vector<double>& v) {
-  std::vector<std::uint64_t> bins(10, 0);
-  for (double x : v) {
-    if (!std::isfinite(x)) continue;
-    ++bins[std::size_t(std::clamp(int(std::floor(x * 10)), 0, 9))];
-  }
+using Histogram = std::array<std::uint64_t, 10>;
+void count_in(Histogram& bins, double x) {
+  if (std::isfinite(x)) ++bins[std::size_t(std::clamp(int(std::floor(x * 10)), 0, 9))];
+}
+Report histogram_json(const Histogram& bins) {
   Report out = Report::array();
   for (int b = 0; b < 10; ++b) out.push_back({{"from", b / 10.0}, {"to", (b + 1) / 10.0}, {"cells", bins[b]}});
   return out;
@@ -75,30 +86,43 @@ const char* type_name(CellType t) {
   return "unknown";
 }
 
-// A gate over per-entity VALUES: entity i fails when BAD(value); the worst is
-// the extreme in the direction of WORSE(a, b) (a worse than b).
-template <typename Use, typename Bad, typename Worse, typename CellOf>
-GateResult gate(const std::string& name, const std::vector<double>& values, const Use& use, const Bad& bad,
-                const Worse& worse, const CellOf& cell_of) {
-  GateResult g;
-  g.name = name;
-  g.worst = kNaN;
-  for (std::size_t i = 0; i < values.size(); ++i) {
-    if (!use(i)) continue;
-    const double x = values[i];
-    if (bad(x)) ++g.failing;
-    if (std::isnan(x)) continue;
-    if (std::isnan(g.worst) || worse(x, g.worst)) {
-      g.worst = x;
-      g.worst_cell = cell_of(i);
-    }
+// One gate over a stream of entities: an entity fails unless its value is
+// above (Above), at least (AtLeast) or at most (AtMost) the threshold; the
+// worst value is the lowest for the first two and the highest for the last,
+// the first entity in index order on a tie (blocks merge in order).
+struct GateTally {
+  enum Sense { Above, AtLeast, AtMost };
+  Sense sense = Above;
+  double threshold = 0;
+  std::uint64_t failing = 0;
+  double worst = kNaN;
+  std::int64_t worst_cell = -1;
+  GateTally(Sense s, double t) : sense(s), threshold(t) {}
+  bool worse(double x, double than) const { return sense == AtMost ? x > than : x < than; }
+  void take(double x, std::int64_t cell) {
+    const bool good = sense == Above ? x > threshold : sense == AtLeast ? x >= threshold : x <= threshold;
+    failing += !good;  // NaN fails every gate
+    if (std::isnan(x)) return;
+    if (std::isnan(worst) || worse(x, worst)) worst = x, worst_cell = cell;
   }
-  return g;
+  void merge(const GateTally& o) {
+    failing += o.failing;
+    if (!std::isnan(o.worst) && (std::isnan(worst) || worse(o.worst, worst))) worst = o.worst, worst_cell = o.worst_cell;
+  }
+  GateResult result(std::string name) const { return {std::move(name), worst, failing, worst_cell}; }
+};
+
+// Worst-cell order: NaN orthogonal quality before any number, then lower, then the lower index.
+bool worse_cell(const std::pair<double, std::size_t>& a, const std::pair<double, std::size_t>& b) {
+  const bool na = std::isnan(a.first), nb = std::isnan(b.first);
+  if (na != nb) return na;
+  if (!na && a.first != b.first) return a.first < b.first;
+  return a.second < b.second;
 }
 
 // The worst cells and their face neighbours as a mesh of their own, with the
 // metrics as cell fields, for ParaView.
-void write_worst_cells(const Mesh& mesh, const QualityMetrics& q, const std::vector<std::size_t>& worst,
+void write_worst_cells(const Mesh& mesh, const Assessment& a, const std::vector<std::size_t>& worst,
                        const std::string& path) {
   std::vector<std::int64_t> picked(mesh.cell_count(), -1);
   std::vector<std::size_t> cells(worst.begin(), worst.end());
@@ -146,12 +170,13 @@ void write_worst_cells(const Mesh& mesh, const QualityMetrics& q, const std::vec
     sub.cell_key.push_back(mesh.cell_key[c]);
     sub.cell_zone.push_back(-1);
     source.values.push_back(double(c));
-    oq.values.push_back(q.fluent_orthogonal_quality[c]);
-    eas.values.push_back(q.fluent_equiangle_skewness[c]);
-    nonorth.values.push_back(q.cell_non_orthogonality_deg[c]);
-    skew.values.push_back(q.cell_skewness[c]);
-    volume.values.push_back(q.volume[c]);
-    aspect.values.push_back(q.fluent_aspect_ratio[c]);
+    const CellFigures x = cell_figures(mesh, a, c);
+    oq.values.push_back(x.orthogonal_quality);
+    eas.values.push_back(x.equiangle_skewness);
+    nonorth.values.push_back(x.non_orthogonality_deg);
+    skew.values.push_back(x.skewness);
+    volume.values.push_back(x.volume);
+    aspect.values.push_back(x.fluent_aspect_ratio);
     is_worst.values.push_back(std::binary_search(worst.begin(), worst.end(), c) ? 1 : 0);
   }
   write_vtu(sub, path, {source, is_worst, oq, eas, nonorth, skew, volume, aspect});
@@ -174,91 +199,270 @@ bool Assessment::passed() const {
   return true;
 }
 
-TopologyCheck check_topology(const Mesh& mesh, const QualityMetrics& q) {
-  TopologyCheck t;
-  for (double o : q.openness) t.open_cells += o > kClosedThreshold;
-  for (double b : q.boundary_openness) t.boundary_open = t.boundary_open || std::fabs(b) > kClosedThreshold;
-  t.wrongly_oriented_faces = q.pyramid_error_faces;
+namespace {
 
-  // Boundary edges: each must be used once in each direction (watertight and
-  // consistently oriented).
-  std::vector<std::array<std::uint32_t, 3>> edges;  // low, high, direction (1: low -> high)
-  for (std::size_t f = 0; f < mesh.face_count(); ++f) {
-    if (mesh.face_neighbour[f] >= 0) continue;
-    const std::uint64_t b = mesh.face_offsets[f], e = mesh.face_offsets[f + 1];
-    for (std::uint64_t k = b; k < e; ++k) {
-      const std::uint32_t u = mesh.face_nodes[k], v = mesh.face_nodes[k + 1 < e ? k + 1 : b];
-      edges.push_back({std::min(u, v), std::max(u, v), std::uint32_t(u < v)});
-    }
-  }
-  // The sorts run on every core: the answers are counts, the same whatever
-  // order equal keys end up in.
-  tbb::parallel_sort(edges.begin(), edges.end());
-  for (std::size_t i = 0; i < edges.size();) {
-    std::size_t j = i;
-    while (j < edges.size() && edges[j][0] == edges[i][0] && edges[j][1] == edges[i][1]) ++j;
-    // Used as often one way as the other: two faces, or 2k where kept cells
-    // meet only along the edge (checkMesh's "multiply connected" patches).
-    std::size_t forward = 0;
-    for (std::size_t k = i; k < j; ++k) forward += edges[k][2];
-    const bool paired = 2 * forward == j - i;
-    t.unmatched_boundary_edges += !paired;
-    i = j;
-  }
+// splitmix64's finaliser: every input bit moves the top bits, which pick the bucket.
+std::uint64_t mixed(std::uint64_t h) {
+  h ^= h >> 30;
+  h *= 0xbf58476d1ce4e5b9ull;
+  h ^= h >> 27;
+  h *= 0x94d049bb133111ebull;
+  return h ^ (h >> 31);
+}
 
-  // Duplicate faces: the same node set twice. Faces are sorted by a hash of
-  // their sorted nodes (one word each, not a list each) and only equal hashes
-  // are compared node by node.
-  const auto sorted_nodes = [&](std::size_t f, std::vector<std::uint32_t>& out) {
-    out.assign(mesh.face_nodes.begin() + std::ptrdiff_t(mesh.face_offsets[f]),
-               mesh.face_nodes.begin() + std::ptrdiff_t(mesh.face_offsets[f + 1]));
-    std::sort(out.begin(), out.end());
-  };
-  std::vector<std::pair<std::uint64_t, std::uint32_t>> keyed(mesh.face_count());
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mesh.face_count(), 1 << 14), [&](const auto& r) {
-    std::vector<std::uint32_t> nodes_of;
-    for (std::size_t f = r.begin(); f != r.end(); ++f) {
-      sorted_nodes(f, nodes_of);
-      std::uint64_t h = 1469598103934665603ull;  // FNV-1a over the sorted ids
-      for (std::uint32_t v : nodes_of) h = (h ^ v) * 1099511628211ull;
-      keyed[f] = {h, std::uint32_t(f)};
-    }
+// Items 0 .. n-1 with their 64-bit hashes, sorted by hash and then item: a
+// counting sort on the hash's top bits into a thousand buckets, then each
+// bucket sorted on its own, in cache and on every core. Items of equal hash
+// end up side by side, in index order, within one bucket.
+struct HashedItems {
+  std::vector<std::size_t> offsets;  // bucket b holds entries[offsets[b] .. offsets[b + 1])
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> entries;
+  std::size_t buckets() const { return offsets.size() - 1; }
+};
+HashedItems sorted_by_hash(const FillLaterVector<std::uint64_t>& hash) {
+  constexpr int kBits = 10;
+  constexpr int kShift = 64 - kBits;
+  HashedItems h;
+  h.offsets.assign((std::size_t(1) << kBits) + 1, 0);
+  for (const std::uint64_t x : hash) ++h.offsets[(x >> kShift) + 1];
+  for (std::size_t b = 1; b < h.offsets.size(); ++b) h.offsets[b] += h.offsets[b - 1];
+  std::vector<std::size_t> next(h.offsets.begin(), h.offsets.end() - 1);
+  h.entries.resize(hash.size());
+  for (std::size_t i = 0; i < hash.size(); ++i) h.entries[next[hash[i] >> kShift]++] = {hash[i], std::uint32_t(i)};
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, h.buckets(), 1), [&](const auto& r) {
+    for (std::size_t b = r.begin(); b != r.end(); ++b)
+      std::sort(h.entries.begin() + std::ptrdiff_t(h.offsets[b]), h.entries.begin() + std::ptrdiff_t(h.offsets[b + 1]));
   });
-  tbb::parallel_sort(keyed.begin(), keyed.end());
+  return h;
+}
+
+// Sums COUNT(first, last) over every run entries[first .. last) of equal
+// hashes, on every core (a count: the same whatever order the runs are
+// visited in).
+template <typename Count>
+std::uint64_t sum_over_runs(const HashedItems& h, const Count& count) {
+  return tbb::parallel_reduce(
+      tbb::blocked_range<std::size_t>(0, h.buckets(), 8), std::uint64_t(0),
+      [&](const tbb::blocked_range<std::size_t>& r, std::uint64_t n) {
+        for (std::size_t b = r.begin(); b != r.end(); ++b)
+          for (std::size_t i = h.offsets[b], end = h.offsets[b + 1]; i < end;) {
+            std::size_t j = i + 1;
+            while (j < end && h.entries[j].first == h.entries[i].first) ++j;
+            n += count(i, j);
+            i = j;
+          }
+        return n;
+      },
+      std::plus<>());
+}
+
+// Among N items (ITEM(k) for k < N: one hash's run, or one node's bucket),
+// those of equal KEY, each with the first of them (its representative): calls
+// SAME(item, representative) for every item that is not the first of its kind
+// and returns how many. Each item is compared with the representatives only,
+// so many equal items cost one comparison each.
+template <typename Item, typename Equal, typename Same>
+std::uint64_t repeats_among(std::size_t n, const Item& item_at, const Equal& equal, const Same& same) {
+  if (n < 2) return 0;
+  thread_local std::vector<std::uint32_t> representatives;  // one allocation per thread, not per call
+  representatives.clear();
+  std::uint64_t repeats = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::uint32_t item = item_at(k);
+    bool found = false;
+    for (const std::uint32_t rep : representatives)
+      if (equal(rep, item)) {
+        same(item, rep);
+        ++repeats;
+        found = true;
+        break;
+      }
+    if (!found) representatives.push_back(item);
+  }
+  return repeats;
+}
+
+// Items 0 .. n-1 grouped by a node id, KEY(i) < NODES: a counting sort, so
+// that each node's items stand together, in index order. Linear, and local:
+// a mesh numbers the nodes of neighbouring faces close together.
+struct NodeBuckets {
+  std::vector<std::uint32_t> offsets;  // node v's items: items[offsets[v] .. offsets[v + 1])
+  std::vector<std::uint32_t> items;
+};
+template <typename Key>
+NodeBuckets bucket_by_node(std::size_t nodes, std::size_t n, const Key& key) {
+  NodeBuckets nb;
+  nb.offsets.assign(nodes + 1, 0);
+  for (std::size_t i = 0; i < n; ++i) ++nb.offsets[key(i) + 1];
+  for (std::size_t v = 0; v < nodes; ++v) nb.offsets[v + 1] += nb.offsets[v];
+  nb.items.resize(n);
+  // Fill each bucket from its start, then shift the starts back into place.
+  for (std::size_t i = 0; i < n; ++i) nb.items[nb.offsets[key(i)]++] = std::uint32_t(i);
+  for (std::size_t v = nodes; v > 0; --v) nb.offsets[v] = nb.offsets[v - 1];
+  nb.offsets[0] = 0;
+  return nb;
+}
+
+// Sums COUNT(first, n) over every node's bucket of two or more items (FIRST:
+// its first item's place in NB.items), on every core: a count, the same
+// whatever order the nodes are visited in.
+template <typename Count>
+std::uint64_t sum_over_buckets(const NodeBuckets& nb, const Count& count) {
+  return tbb::parallel_reduce(
+      tbb::blocked_range<std::size_t>(0, nb.offsets.size() - 1, 1 << 14), std::uint64_t(0),
+      [&](const tbb::blocked_range<std::size_t>& r, std::uint64_t total) {
+        for (std::size_t v = r.begin(); v != r.end(); ++v) {
+          const std::size_t n = nb.offsets[v + 1] - nb.offsets[v];
+          if (n >= 2) total += count(nb.offsets[v], n);
+        }
+        return total;
+      },
+      std::plus<>());
+}
+
+}  // namespace
+
+ClosureFigures closure_figures(const QualityMetrics& q) {
+  ClosureFigures c;
+  for (double o : q.openness) c.open_cells += o > kClosedThreshold;
+  c.boundary_openness = q.boundary_openness;
+  c.pyramid_error_faces = q.pyramid_error_faces;
+  return c;
+}
+
+TopologyCheck check_topology(const Mesh& mesh, const ClosureFigures& closure) {
+  TopologyCheck t;
+  t.open_cells = closure.open_cells;
+  for (double b : closure.boundary_openness) t.boundary_open = t.boundary_open || std::fabs(b) > kClosedThreshold;
+  t.wrongly_oriented_faces = closure.pyramid_error_faces;
+  const std::size_t nf = mesh.face_count(), nn = mesh.nodes.size();
+  log::Stopwatch clock;
+  const auto lap = [&](const char* what) {
+    log::debug(std::string("topology: ") + what + " " + std::to_string(clock.seconds()) + " s");
+    clock = log::Stopwatch();
+  };
+
+  // Boundary edges: each must be used as often one way as the other (two
+  // faces, or 2k where kept cells meet only along the edge: checkMesh's
+  // "multiply connected" patches), so the boundary is watertight and
+  // consistently oriented. Grouped by their lower node, then by the other.
   {
-    std::vector<std::uint32_t> a, b;
-    for (std::size_t k = 1; k < keyed.size(); ++k) {
-      if (keyed[k].first != keyed[k - 1].first) continue;
-      sorted_nodes(keyed[k].second, a);
-      // Any earlier face with the same hash and the same nodes makes this one a duplicate.
-      for (std::size_t j = k; j-- > 0 && keyed[j].first == keyed[k].first;) {
-        sorted_nodes(keyed[j].second, b);
-        if (a == b) {
-          ++t.duplicate_faces;
-          break;
+    std::vector<std::uint64_t> first_edge(1, 0);  // per boundary face, where its edges start
+    std::vector<std::uint32_t> boundary;
+    for (std::size_t f = 0; f < nf; ++f)
+      if (mesh.face_neighbour[f] < 0) {
+        boundary.push_back(std::uint32_t(f));
+        first_edge.push_back(first_edge.back() + (mesh.face_offsets[f + 1] - mesh.face_offsets[f]));
+      }
+    FillLaterVector<std::array<std::uint32_t, 2>> edges(first_edge.back());  // low, high
+    FillLaterVector<std::uint8_t> forward(edges.size());                      // 1: low -> high
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, boundary.size(), 1 << 12), [&](const auto& r) {
+      for (std::size_t i = r.begin(); i != r.end(); ++i) {
+        const std::size_t f = boundary[i];
+        const std::uint64_t b = mesh.face_offsets[f], e = mesh.face_offsets[f + 1];
+        for (std::uint64_t k = b; k < e; ++k) {
+          const std::uint32_t u = mesh.face_nodes[k], v = mesh.face_nodes[k + 1 < e ? k + 1 : b];
+          const std::size_t at = first_edge[i] + (k - b);
+          edges[at] = {std::min(u, v), std::max(u, v)};
+          forward[at] = u < v;
         }
       }
-    }
+    });
+    lap("boundary edges listed");
+    const NodeBuckets by_low = bucket_by_node(nn, edges.size(), [&](std::size_t i) { return edges[i][0]; });
+    // An edge alone at its lower node is used once: unmatched. The others are
+    // counted per representative (uses, forward uses).
+    std::uint64_t alone = 0;
+    for (std::size_t v = 0; v < nn; ++v) alone += by_low.offsets[v + 1] - by_low.offsets[v] == 1;
+    std::vector<std::uint32_t> uses(edges.size(), 1), ahead(edges.size(), 0);
+    t.unmatched_boundary_edges = alone + sum_over_buckets(by_low, [&](std::size_t first, std::size_t n) {
+      const auto item = [&](std::size_t k) { return by_low.items[first + k]; };
+      for (std::size_t k = 0; k < n; ++k) ahead[item(k)] = forward[item(k)];
+      repeats_among(
+          n, item, [&](std::uint32_t x, std::uint32_t y) { return edges[x][1] == edges[y][1]; },
+          [&](std::uint32_t e, std::uint32_t rep) {
+            ++uses[rep], ahead[rep] += forward[e];
+            uses[e] = 0;
+          });
+      std::uint64_t unmatched = 0;
+      for (std::size_t k = 0; k < n; ++k) {
+        const std::uint32_t e = item(k);
+        unmatched += uses[e] > 0 && 2 * ahead[e] != uses[e];
+      }
+      return unmatched;
+    });
   }
+  lap("boundary edges");
 
-  // Duplicate and unused nodes.
-  std::vector<std::uint32_t> nodes(mesh.nodes.size());
-  std::iota(nodes.begin(), nodes.end(), 0u);
-  tbb::parallel_sort(nodes.begin(), nodes.end(),
-                     [&](std::uint32_t a, std::uint32_t b) { return mesh.nodes[a] < mesh.nodes[b]; });
-  // Each coincident node gets its group (the first node at that position).
-  std::vector<std::int64_t> group(mesh.nodes.size(), -1);
-  for (std::size_t k = 1; k < nodes.size(); ++k)
-    if (mesh.nodes[nodes[k]] == mesh.nodes[nodes[k - 1]]) {
-      ++t.duplicate_nodes;
-      const std::int64_t g = group[nodes[k - 1]] >= 0 ? group[nodes[k - 1]] : std::int64_t(nodes[k - 1]);
-      group[nodes[k - 1]] = group[nodes[k]] = g;
-    }
+  // Duplicate faces: the same node set as an earlier face. Two such faces
+  // share their lowest node, so only the faces of one lowest node are compared.
+  {
+    FillLaterVector<std::uint32_t> low(nf);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nf, 1 << 14), [&](const auto& r) {
+      for (std::size_t f = r.begin(); f != r.end(); ++f)
+        low[f] = *std::min_element(mesh.face_nodes.begin() + std::ptrdiff_t(mesh.face_offsets[f]),
+                                   mesh.face_nodes.begin() + std::ptrdiff_t(mesh.face_offsets[f + 1]));
+    });
+    const NodeBuckets by_low = bucket_by_node(nn, nf, [&](std::size_t f) { return low[f]; });
+    lap("faces by lowest node");
+    const auto sorted_nodes = [&](std::size_t f, std::vector<std::uint32_t>& out) {
+      out.assign(mesh.face_nodes.begin() + std::ptrdiff_t(mesh.face_offsets[f]),
+                 mesh.face_nodes.begin() + std::ptrdiff_t(mesh.face_offsets[f + 1]));
+      std::sort(out.begin(), out.end());
+    };
+    // Node count, and the sum and exclusive-or of the ids: what must agree
+    // before two faces are worth sorting.
+    const auto signature = [&](std::size_t f) {
+      std::array<std::uint64_t, 3> sig{mesh.face_offsets[f + 1] - mesh.face_offsets[f], 0, 0};
+      for (std::uint64_t k = mesh.face_offsets[f]; k < mesh.face_offsets[f + 1]; ++k)
+        sig[1] += mesh.face_nodes[k], sig[2] ^= mesh.face_nodes[k];
+      return sig;
+    };
+    t.duplicate_faces = sum_over_buckets(by_low, [&](std::size_t first, std::size_t n) {
+      thread_local std::vector<std::uint32_t> x, y;
+      return repeats_among(
+          n, [&](std::size_t k) { return by_low.items[first + k]; },
+          [&](std::uint32_t f, std::uint32_t g) {
+            if (signature(f) != signature(g)) return false;
+            sorted_nodes(f, x);
+            sorted_nodes(g, y);
+            return x == y;
+          },
+          [](std::uint32_t, std::uint32_t) {});
+    });
+  }
+  lap("duplicate faces");
+
+  // Coincident nodes: each gets its group, the first node at that position.
+  std::vector<std::int64_t> group(nn, -1);
+  {
+    FillLaterVector<std::uint64_t> hash(nn);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nn, 1 << 14), [&](const auto& r) {
+      for (std::size_t i = r.begin(); i != r.end(); ++i) {
+        std::uint64_t h = 0;
+        for (int k = 0; k < 3; ++k) {
+          const double x = mesh.nodes[i][k] + 0.0;  // -0 and +0 are one position
+          std::uint64_t bits;
+          std::memcpy(&bits, &x, sizeof bits);
+          h = mixed(h ^ bits);
+        }
+        hash[i] = h;
+      }
+    });
+    const HashedItems h = sorted_by_hash(hash);
+    t.duplicate_nodes = sum_over_runs(h, [&](std::size_t first, std::size_t last) -> std::uint64_t {
+      return repeats_among(
+          last - first, [&](std::size_t k) { return h.entries[first + k].second; },
+          [&](std::uint32_t u, std::uint32_t v) { return mesh.nodes[u] == mesh.nodes[v]; },
+          [&](std::uint32_t item, std::uint32_t rep) { group[item] = group[rep] = rep; });
+    });
+  }
+  lap("coincident nodes");
   if (t.duplicate_nodes) {
     // (group, cell, node) for every use of a coincident node: a cell that uses
     // two different nodes of one group is collapsed.
     std::vector<std::array<std::int64_t, 3>> uses;
-    for (std::size_t f = 0; f < mesh.face_count(); ++f)
+    for (std::size_t f = 0; f < nf; ++f)
       for (std::uint64_t k = mesh.face_offsets[f]; k < mesh.face_offsets[f + 1]; ++k) {
         const std::uint32_t v = mesh.face_nodes[k];
         if (group[v] < 0) continue;
@@ -273,35 +477,192 @@ TopologyCheck check_topology(const Mesh& mesh, const QualityMetrics& q) {
     std::sort(collapsed.begin(), collapsed.end());
     t.collapsed_cells = std::uint64_t(std::unique(collapsed.begin(), collapsed.end()) - collapsed.begin());
   }
-  std::vector<bool> used(mesh.nodes.size(), false);
+  std::vector<bool> used(nn, false);
   for (std::uint32_t v : mesh.face_nodes) used[v] = true;
   t.unused_nodes = std::uint64_t(std::count(used.begin(), used.end(), false));
+  lap("unused nodes");
   return t;
 }
 
-Assessment assess(const Mesh& mesh, const QualityGates& g) {
+namespace {
+
+// One block's share of assess()'s figures; blocks are fixed (kFaceBlock
+// faces, kCellBlock cells) and merged in order, so nothing depends on threads.
+constexpr std::size_t kFaceBlock = 4096, kCellBlock = 2048;
+
+struct FaceBlockTally {
+  Tally non_orthogonality, skewness, boundary_skewness, flatness, volume_ratio;
+  GateTally non_orthogonality_gate, skewness_gate, boundary_skewness_gate;
+  std::uint64_t pyramid_error_faces = 0;
+  explicit FaceBlockTally(const QualityGates& g)
+      : non_orthogonality_gate(GateTally::AtMost, g.max_non_orthogonality),
+        skewness_gate(GateTally::AtMost, g.max_skewness),
+        boundary_skewness_gate(GateTally::AtMost, g.max_boundary_skewness) {}
+  void merge(const FaceBlockTally& o) {
+    non_orthogonality.merge(o.non_orthogonality), skewness.merge(o.skewness);
+    boundary_skewness.merge(o.boundary_skewness), flatness.merge(o.flatness), volume_ratio.merge(o.volume_ratio);
+    non_orthogonality_gate.merge(o.non_orthogonality_gate), skewness_gate.merge(o.skewness_gate);
+    boundary_skewness_gate.merge(o.boundary_skewness_gate);
+    pyramid_error_faces += o.pyramid_error_faces;
+  }
+};
+
+struct CellBlockTally {
+  Tally volume, orthogonal_quality, equiangle_skewness, equivolume_skewness, fluent_aspect_ratio, aspect_ratio;
+  double total_volume = 0;
+  Histogram oq_bins{}, eas_bins{};
+  GateTally volume_gate, orthogonal_quality_gate;
+  std::uint64_t open_cells = 0;
+  std::vector<std::pair<double, std::size_t>> worst;  // the block's worst cells, at most as many as kept
+  explicit CellBlockTally(const QualityGates& g)
+      : volume_gate(GateTally::Above, g.min_volume), orthogonal_quality_gate(GateTally::AtLeast, g.min_orthogonal_quality) {}
+  void merge(const CellBlockTally& o) {
+    volume.merge(o.volume), orthogonal_quality.merge(o.orthogonal_quality);
+    equiangle_skewness.merge(o.equiangle_skewness), equivolume_skewness.merge(o.equivolume_skewness);
+    fluent_aspect_ratio.merge(o.fluent_aspect_ratio), aspect_ratio.merge(o.aspect_ratio);
+    total_volume += o.total_volume;
+    for (std::size_t b = 0; b < 10; ++b) oq_bins[b] += o.oq_bins[b], eas_bins[b] += o.eas_bins[b];
+    volume_gate.merge(o.volume_gate), orthogonal_quality_gate.merge(o.orthogonal_quality_gate);
+    open_cells += o.open_cells;
+    worst.insert(worst.end(), o.worst.begin(), o.worst.end());
+  }
+};
+
+// Keeps the KEEP worst of CANDIDATES, in worst-cell order.
+void keep_worst(std::vector<std::pair<double, std::size_t>>& candidates, std::size_t keep) {
+  const std::size_t n = std::min(keep, candidates.size());
+  std::partial_sort(candidates.begin(), candidates.begin() + std::ptrdiff_t(n), candidates.end(), worse_cell);
+  candidates.resize(n);
+}
+
+}  // namespace
+
+Assessment assess(const Mesh& mesh, const QualityGates& g, std::size_t worst_cells) {
   Assessment a;
-  a.metrics = compute_quality(mesh);
-  const QualityMetrics& q = a.metrics;
-  a.topology = check_topology(mesh, q);
-  const auto all = [](std::size_t) { return true; };
-  const auto internal = [&](std::size_t f) { return mesh.face_neighbour[f] >= 0; };
-  const auto boundary = [&](std::size_t f) { return mesh.face_neighbour[f] < 0; };
-  const auto self = [](std::size_t c) { return std::int64_t(c); };
-  const auto owner = [&](std::size_t f) { return mesh.face_owner[f]; };
-  const auto lower = [](double x, double y) { return x < y; };
-  const auto higher = [](double x, double y) { return x > y; };
-  a.gates.push_back(gate("volume > " + shown_number(g.min_volume), q.volume, all,
-                         [&](double x) { return !(x > g.min_volume); }, lower, self));
-  a.gates.push_back(gate("orthogonal quality >= " + shown_number(g.min_orthogonal_quality), q.fluent_orthogonal_quality,
-                         all, [&](double x) { return !(x >= g.min_orthogonal_quality); }, lower, self));
-  a.gates.push_back(gate("non-orthogonality <= " + shown_number(g.max_non_orthogonality), q.non_orthogonality_deg,
-                         internal, [&](double x) { return !(x <= g.max_non_orthogonality); }, higher, owner));
-  a.gates.push_back(gate("internal skewness <= " + shown_number(g.max_skewness), q.skewness, internal,
-                         [&](double x) { return !(x <= g.max_skewness); }, higher, owner));
-  a.gates.push_back(gate("boundary skewness <= " + shown_number(g.max_boundary_skewness), q.skewness, boundary,
-                         [&](double x) { return !(x <= g.max_boundary_skewness); }, higher, owner));
+  log::Stopwatch clock;
+  const std::size_t nf = mesh.face_count(), nc = mesh.cell_count();
+  a.faces = face_geometry(mesh);
+  log::debug("geometry: faces " + std::to_string(clock.seconds()) + " s");
+  a.cell_faces = cell_faces(mesh);
+  log::debug("geometry: cell faces " + std::to_string(clock.seconds()) + " s");
+  a.cells = cell_geometry(mesh, a.faces, a.cell_faces);
+  const FaceGeometry& fg = a.faces;
+  const CellGeometry& cg = a.cells;
+  const CellFaces& cf = a.cell_faces;
+
+  a.seconds[0] = clock.seconds();
+  clock = log::Stopwatch();
+  // Faces: every face metric reduced in its block; the orthogonality kept, for
+  // checkMesh's serial statistics.
+  std::vector<double> orthogonality(nf);
+  std::vector<FaceBlockTally> face_blocks((nf + kFaceBlock - 1) / kFaceBlock, FaceBlockTally(g));
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, face_blocks.size(), 1), [&](const auto& r) {
+    for (std::size_t blk = r.begin(); blk != r.end(); ++blk) {
+      FaceBlockTally& t = face_blocks[blk];
+      for (std::size_t f = blk * kFaceBlock, end = std::min(nf, f + kFaceBlock); f < end; ++f) {
+        const FaceQuality q = face_quality(mesh, fg, cg, f);
+        orthogonality[f] = q.orthogonality;
+        const std::int64_t owner = mesh.face_owner[f];
+        if (mesh.face_neighbour[f] >= 0) {
+          t.non_orthogonality.take(q.non_orthogonality_deg);
+          t.skewness.take(q.skewness);
+          t.volume_ratio.take(q.volume_ratio);
+          t.non_orthogonality_gate.take(q.non_orthogonality_deg, owner);
+          t.skewness_gate.take(q.skewness, owner);
+        } else {
+          t.boundary_skewness.take(q.skewness);
+          t.boundary_skewness_gate.take(q.skewness, owner);
+        }
+        t.flatness.take(q.flatness);
+        t.pyramid_error_faces += q.pyramid_errors != 0;
+      }
+    }
+  }, tbb::simple_partitioner());
+
+  a.seconds[1] = clock.seconds();
+  clock = log::Stopwatch();
+  std::vector<CellBlockTally> cell_blocks((nc + kCellBlock - 1) / kCellBlock, CellBlockTally(g));
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, cell_blocks.size(), 1), [&](const auto& r) {
+    CellQualityScratch scratch;
+    for (std::size_t blk = r.begin(); blk != r.end(); ++blk) {
+      CellBlockTally& t = cell_blocks[blk];
+      for (std::size_t c = blk * kCellBlock, end = std::min(nc, c + kCellBlock); c < end; ++c) {
+        const CellQuality q = cell_quality(mesh, fg, cg, c, cf.of(c), scratch);
+        const double v = cg.volume[c];
+        t.volume.take(v);
+        t.total_volume += v;
+        t.volume_gate.take(v, std::int64_t(c));
+        t.orthogonal_quality.take(q.orthogonal_quality);
+        t.orthogonal_quality_gate.take(q.orthogonal_quality, std::int64_t(c));
+        count_in(t.oq_bins, q.orthogonal_quality);
+        t.equiangle_skewness.take(q.equiangle_skewness);
+        count_in(t.eas_bins, q.equiangle_skewness);
+        if (mesh.cell_type[c] == CellType::Tet) t.equivolume_skewness.take(q.equivolume_skewness);
+        t.fluent_aspect_ratio.take(q.fluent_aspect_ratio);
+        t.aspect_ratio.take(q.aspect_ratio);
+        t.open_cells += q.openness > kClosedThreshold;
+        t.worst.emplace_back(q.orthogonal_quality, c);
+      }
+      keep_worst(t.worst, worst_cells);
+    }
+  }, tbb::simple_partitioner());
+
+  a.seconds[2] = clock.seconds();
+  clock = log::Stopwatch();
+  FaceBlockTally faces(g);
+  for (const FaceBlockTally& t : face_blocks) faces.merge(t);
+  CellBlockTally cells(g);
+  for (const CellBlockTally& t : cell_blocks) cells.merge(t);
+  keep_worst(cells.worst, worst_cells);
+
+  QualitySummary& s = a.summary;
+  s.volume = cells.volume.summary();
+  s.orthogonal_quality = cells.orthogonal_quality.summary();
+  s.equiangle_skewness = cells.equiangle_skewness.summary();
+  s.equivolume_skewness = cells.equivolume_skewness.summary();
+  s.fluent_aspect_ratio = cells.fluent_aspect_ratio.summary();
+  s.checkmesh_aspect_ratio = cells.aspect_ratio.summary();
+  s.non_orthogonality = faces.non_orthogonality.summary();
+  s.skewness = faces.skewness.summary();
+  s.boundary_skewness = faces.boundary_skewness.summary();
+  s.face_flatness = faces.flatness.summary();
+  s.volume_ratio = faces.volume_ratio.summary();
+  s.non_orthogonality_stats = non_orthogonality_stats(mesh, orthogonality);
+  s.total_volume = cells.total_volume;
+  s.orthogonal_quality_histogram = cells.oq_bins;
+  s.equiangle_skewness_histogram = cells.eas_bins;
+  for (const auto& w : cells.worst) s.worst_cells.push_back(w.second);
+  s.closure.open_cells = cells.open_cells;
+  s.closure.boundary_openness = boundary_openness(mesh, fg);
+  s.closure.pyramid_error_faces = faces.pyramid_error_faces;
+
+  a.topology = check_topology(mesh, s.closure);
+  a.seconds[3] = clock.seconds();
+  a.gates.push_back(cells.volume_gate.result("volume > " + shown_number(g.min_volume)));
+  a.gates.push_back(
+      cells.orthogonal_quality_gate.result("orthogonal quality >= " + shown_number(g.min_orthogonal_quality)));
+  a.gates.push_back(faces.non_orthogonality_gate.result("non-orthogonality <= " + shown_number(g.max_non_orthogonality)));
+  a.gates.push_back(faces.skewness_gate.result("internal skewness <= " + shown_number(g.max_skewness)));
+  a.gates.push_back(
+      faces.boundary_skewness_gate.result("boundary skewness <= " + shown_number(g.max_boundary_skewness)));
   return a;
+}
+
+CellFigures cell_figures(const Mesh& mesh, const Assessment& a, std::size_t c) {
+  CellFigures x;
+  const FaceList faces = a.cell_faces.of(c);
+  for (const std::size_t f : faces) {
+    const FaceQuality q = face_quality(mesh, a.faces, a.cells, f);
+    x.non_orthogonality_deg = std::max(x.non_orthogonality_deg, q.non_orthogonality_deg);
+    x.skewness = std::max(x.skewness, q.skewness);
+  }
+  CellQualityScratch scratch;
+  const CellQuality q = cell_quality(mesh, a.faces, a.cells, c, faces, scratch);
+  x.orthogonal_quality = q.orthogonal_quality;
+  x.equiangle_skewness = q.equiangle_skewness;
+  x.fluent_aspect_ratio = q.fluent_aspect_ratio;
+  x.volume = a.cells.volume[c];
+  return x;
 }
 
 double orthogonal_quality_margin(double oq, const QualityGates& g) {
@@ -342,8 +703,12 @@ std::vector<std::uint8_t> cells_outside_gates(const Mesh& mesh, const QualityMet
 
 std::vector<std::uint8_t> cells_outside_gates(const Mesh& mesh, const QualityGates& g) {
   const FaceGeometry fg = face_geometry(mesh);
-  const CellGeometry cg = cell_geometry(mesh, fg);
   const CellFaces cf = cell_faces(mesh);
+  return cells_outside_gates(mesh, fg, cell_geometry(mesh, fg, cf), cf, g);
+}
+
+std::vector<std::uint8_t> cells_outside_gates(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg,
+                                              const CellFaces& cf, const QualityGates& g) {
   std::vector<std::uint8_t> bad(mesh.cell_count(), 0);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mesh.cell_count(), 2048), [&](const auto& range) {
     for (std::size_t c = range.begin(); c != range.end(); ++c)
@@ -370,8 +735,8 @@ GateStanding cell_standing(const Mesh& mesh, const FaceGeometry& fg, const CellG
   return s;
 }
 
-Report assessment_report(const Mesh& mesh, const Assessment& a, int worst) {
-  const QualityMetrics& q = a.metrics;
+Report assessment_report(const Mesh& mesh, const Assessment& a) {
+  const QualitySummary& q = a.summary;
   Report r;
   std::uint64_t internal_faces = 0;
   for (std::int64_t n : mesh.face_neighbour) internal_faces += n >= 0;
@@ -386,52 +751,40 @@ Report assessment_report(const Mesh& mesh, const Assessment& a, int worst) {
   r["boundary_faces"] = mesh.face_count() - internal_faces;
   r["cells"] = mesh.cell_count();
   r["cells_by_type"] = by_type;
-  double total = 0;
-  for (double v : q.volume) total += v;
-  r["total_volume"] = total;
-  const auto all = [](std::size_t) { return true; };
-  const auto internal = [&](std::size_t f) { return mesh.face_neighbour[f] >= 0; };
-  const auto boundary = [&](std::size_t f) { return mesh.face_neighbour[f] < 0; };
-  const auto tets = [&](std::size_t c) { return mesh.cell_type[c] == CellType::Tet; };
+  r["total_volume"] = q.total_volume;
   Report m;
-  m["volume"] = summary_json(summarise(q.volume, all));
-  m["orthogonal_quality"] = summary_json(summarise(q.fluent_orthogonal_quality, all));
-  m["equiangle_skewness"] = summary_json(summarise(q.fluent_equiangle_skewness, all));
-  m["equivolume_skewness"] = summary_json(summarise(q.fluent_equivolume_skewness, tets));
-  m["fluent_aspect_ratio"] = summary_json(summarise(q.fluent_aspect_ratio, all));
-  Report non_orthogonality = summary_json(summarise(q.non_orthogonality_deg, internal));
+  m["volume"] = summary_json(q.volume);
+  m["orthogonal_quality"] = summary_json(q.orthogonal_quality);
+  m["equiangle_skewness"] = summary_json(q.equiangle_skewness);
+  m["equivolume_skewness"] = summary_json(q.equivolume_skewness);
+  m["fluent_aspect_ratio"] = summary_json(q.fluent_aspect_ratio);
+  Report non_orthogonality = summary_json(q.non_orthogonality);
   // checkMesh's "average" is the angle of the mean cosine, not the mean angle.
   non_orthogonality["checkmesh_average"] =
-      q.non_orthogonality.faces ? Report(q.non_orthogonality.average_deg) : Report(nullptr);
+      q.non_orthogonality_stats.faces ? Report(q.non_orthogonality_stats.average_deg) : Report(nullptr);
   m["non_orthogonality"] = non_orthogonality;
-  m["skewness"] = summary_json(summarise(q.skewness, internal));
-  m["boundary_skewness"] = summary_json(summarise(q.skewness, boundary));
-  m["face_flatness"] = summary_json(summarise(q.flatness, all));
-  m["volume_ratio"] = summary_json(summarise(q.volume_ratio, internal));
-  m["checkmesh_aspect_ratio"] = summary_json(summarise(q.aspect_ratio, all));
+  m["skewness"] = summary_json(q.skewness);
+  m["boundary_skewness"] = summary_json(q.boundary_skewness);
+  m["face_flatness"] = summary_json(q.face_flatness);
+  m["volume_ratio"] = summary_json(q.volume_ratio);
+  m["checkmesh_aspect_ratio"] = summary_json(q.checkmesh_aspect_ratio);
   r["metrics"] = m;
-  r["histograms"] = {{"orthogonal_quality", histogram(q.fluent_orthogonal_quality)},
-                     {"equiangle_skewness", histogram(q.fluent_equiangle_skewness)}};
+  r["histograms"] = {{"orthogonal_quality", histogram_json(q.orthogonal_quality_histogram)},
+                     {"equiangle_skewness", histogram_json(q.equiangle_skewness_histogram)}};
   // The worst cells by orthogonal quality, with their centres.
-  std::vector<std::size_t> order(mesh.cell_count());
-  std::iota(order.begin(), order.end(), std::size_t(0));
-  const std::size_t shown_cells = std::min(order.size(), std::size_t(std::max(0, worst)));
-  std::partial_sort(order.begin(), order.begin() + std::ptrdiff_t(shown_cells), order.end(), [&](std::size_t x, std::size_t y) {
-    const double a_ = q.fluent_orthogonal_quality[x], b_ = q.fluent_orthogonal_quality[y];
-    return a_ < b_ || (a_ == b_ && x < y);
-  });
   Report worst_cells = Report::array();
-  for (std::size_t k = 0; k < shown_cells; ++k) {
-    const std::size_t c = order[k];
+  for (const std::size_t c : q.worst_cells) {
     const auto number = [](double x) { return std::isfinite(x) ? Report(x) : Report(nullptr); };
+    const CellFigures x = cell_figures(mesh, a, c);
+    const auto& centre = a.cells.centre[c];
     worst_cells.push_back({{"cell", c},
                            {"type", type_name(mesh.cell_type[c])},
-                           {"orthogonal_quality", number(q.fluent_orthogonal_quality[c])},
-                           {"equiangle_skewness", number(q.fluent_equiangle_skewness[c])},
-                           {"non_orthogonality", number(q.cell_non_orthogonality_deg[c])},
-                           {"skewness", number(q.cell_skewness[c])},
-                           {"volume", number(q.volume[c])},
-                           {"centre", {q.cell_centre[c][0], q.cell_centre[c][1], q.cell_centre[c][2]}}});
+                           {"orthogonal_quality", number(x.orthogonal_quality)},
+                           {"equiangle_skewness", number(x.equiangle_skewness)},
+                           {"non_orthogonality", number(x.non_orthogonality_deg)},
+                           {"skewness", number(x.skewness)},
+                           {"volume", number(x.volume)},
+                           {"centre", {centre[0], centre[1], centre[2]}}});
   }
   r["worst_cells"] = worst_cells;
   const TopologyCheck& t = a.topology;
@@ -452,8 +805,8 @@ Report assessment_report(const Mesh& mesh, const Assessment& a, int worst) {
                     {"worst_cell", g.worst_cell},
                     {"passed", g.failing == 0}};
     // Where it is, so that a failing gate can be found without a viewer.
-    if (g.worst_cell >= 0 && std::size_t(g.worst_cell) < q.cell_centre.size()) {
-      const auto& x = q.cell_centre[std::size_t(g.worst_cell)];
+    if (g.worst_cell >= 0 && std::size_t(g.worst_cell) < a.cells.centre.size()) {
+      const auto& x = a.cells.centre[std::size_t(g.worst_cell)];
       entry["worst_centre"] = {x[0], x[1], x[2]};
     }
     gates.push_back(entry);
@@ -546,22 +899,26 @@ int run_meshcheck(const MeshcheckOptions& o, RunContext& ctx) {
   if (mesh.cell_count() == 0) throw BadInputError(name + ": the mesh has no cells to check");
   const double read_seconds = clock.seconds();
   clock = log::Stopwatch();
-  const Assessment a = assess(mesh, o.gates);
+  const Assessment a = assess(mesh, o.gates, std::size_t(o.worst));
   const double check_seconds = clock.seconds();
-  Report report = assessment_report(mesh, a, o.worst);
+  Report report = assessment_report(mesh, a);
   std::cout << assessment_table(report);
   std::cout.flush();
   if (!o.vtk.empty()) {
     std::vector<std::size_t> worst;
     for (const auto& c : report["worst_cells"]) worst.push_back(c["cell"].get<std::size_t>());
     std::sort(worst.begin(), worst.end());
-    write_worst_cells(mesh, a.metrics, worst, o.vtk);
+    write_worst_cells(mesh, a, worst, o.vtk);
   }
   auto& r = ctx.report;
   r["input"] = {{"path", o.input}, {"sha256", provenance.inputs.front().sha256}};
   r["format"] = lmsh ? "lmsh" : "fluent";
   for (const auto& [key, value] : report.items()) r[key] = value;
   r["phase_seconds"] = {{"read", read_seconds}, {"check", check_seconds}};
+  r["check_step_seconds"] = {{"geometry", a.seconds[0]},
+                             {"face_metrics", a.seconds[1]},
+                             {"cell_metrics", a.seconds[2]},
+                             {"topology", a.seconds[3]}};
   r["cells_per_second"] = double(mesh.cell_count()) / std::max(check_seconds, 1e-9);
   if (!a.passed()) {
     log::warning("the mesh fails the gates (see the table)");

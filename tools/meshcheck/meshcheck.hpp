@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -53,7 +54,18 @@ struct TopologyCheck {
            duplicate_faces == 0 && collapsed_cells == 0 && unused_nodes == 0;
   }
 };
-TopologyCheck check_topology(const Mesh& mesh, const QualityMetrics& q);
+// What the metric pass finds about closure and orientation, which the
+// topology check reports beside its own findings.
+struct ClosureFigures {
+  std::uint64_t open_cells = 0;             // cells of openness > kClosedThreshold
+  std::array<double, 3> boundary_openness{0, 0, 0};  // QualityMetrics::boundary_openness
+  std::uint64_t pyramid_error_faces = 0;    // QualityMetrics::pyramid_error_faces
+};
+ClosureFigures closure_figures(const QualityMetrics& q);
+// Boundary edges, duplicate faces, coincident and unused nodes, with CLOSURE's
+// counts. Linear in the mesh's size: faces, nodes and edges are grouped by a
+// hash (a counting sort) and only equal hashes are compared exactly.
+TopologyCheck check_topology(const Mesh& mesh, const ClosureFigures& closure);
 
 // One gate's outcome: the worst value found and how many entities are outside.
 struct GateResult {
@@ -63,14 +75,60 @@ struct GateResult {
   std::int64_t worst_cell = -1;  // a cell where the worst value is (the face's owner for face metrics)
 };
 
+// A metric's finite values: min, mean, max (NaN when there are none).
+struct MetricSummary {
+  double min = std::numeric_limits<double>::quiet_NaN();
+  double mean = std::numeric_limits<double>::quiet_NaN();
+  double max = std::numeric_limits<double>::quiet_NaN();
+  std::uint64_t count = 0;
+};
+
+// The statistics of every metric of QualityMetrics, reduced as they are
+// computed: what the report shows, without keeping a value per face or cell.
+struct QualitySummary {
+  // Per cell, over every cell (equivolume skewness over tets only).
+  MetricSummary volume, orthogonal_quality, equiangle_skewness, equivolume_skewness, fluent_aspect_ratio,
+      checkmesh_aspect_ratio;
+  // Per face: non-orthogonality, skewness and volume ratio over internal
+  // faces, boundary skewness over boundary faces, flatness over all.
+  MetricSummary non_orthogonality, skewness, boundary_skewness, face_flatness, volume_ratio;
+  NonOrthogonalityStats non_orthogonality_stats;  // checkMesh's figures (its "average" is acos of the mean cosine)
+  double total_volume = 0;                        // every cell's signed volume summed
+  // Ten bins of 0.1 over [0, 1], values outside in the end bins, NaN left out.
+  std::array<std::uint64_t, 10> orthogonal_quality_histogram{}, equiangle_skewness_histogram{};
+  // The cells of lowest orthogonal quality, worst first (NaN before any
+  // number, ties by cell index): as many as assess() was asked for.
+  std::vector<std::size_t> worst_cells;
+  ClosureFigures closure;
+};
+
+// Everything assess() finds. The geometry is kept (centres, areas, volumes
+// and each cell's faces) for the callers that measure on the mesh afterwards
+// and for the figures of single cells (cell_figures).
 struct Assessment {
-  QualityMetrics metrics;
+  FaceGeometry faces;
+  CellGeometry cells;
+  CellFaces cell_faces;
+  QualitySummary summary;
   TopologyCheck topology;
   std::vector<GateResult> gates;
+  // Wall seconds of each step: the geometry, the face metrics, the cell metrics, the topology.
+  std::array<double, 4> seconds{0, 0, 0, 0};
   bool passed() const;
 };
-// Computes the metrics, the topology and the gates.
-Assessment assess(const Mesh& mesh, const QualityGates& gates);
+// Computes the metrics, the topology and the gates in fixed blocks on TBB's
+// threads: the same figures for any thread count. Keeps WORST_CELLS worst cells.
+// The metrics are compute_quality()'s, value for value (the same functions);
+// only the means' summation order differs from a serial sum.
+Assessment assess(const Mesh& mesh, const QualityGates& gates, std::size_t worst_cells = 10);
+
+// One cell's per-cell metrics (QualityMetrics' cell entries of the same names),
+// from the assessment's geometry.
+struct CellFigures {
+  double orthogonal_quality = 0, equiangle_skewness = 0, non_orthogonality_deg = 0, skewness = 0, volume = 0,
+         fluent_aspect_ratio = 0;
+};
+CellFigures cell_figures(const Mesh& mesh, const Assessment& a, std::size_t c);
 
 // Per cell, 1 when the cell is outside GATES by the same tests assess()
 // applies: its volume or orthogonal quality, or one of its internal faces'
@@ -82,6 +140,9 @@ std::vector<std::uint8_t> cells_outside_gates(const Mesh& mesh, const QualityMet
 // callers that judge a mesh again and again (layermesh's layer loop).
 // Parallel over cells; the result does not depend on the thread count.
 std::vector<std::uint8_t> cells_outside_gates(const Mesh& mesh, const QualityGates& gates);
+// The same from geometry the caller already has (an Assessment's, for one).
+std::vector<std::uint8_t> cells_outside_gates(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg,
+                                              const CellFaces& cf, const QualityGates& gates);
 
 // How far a value is inside its gate, scaled so that 0 is the gate and 1 the
 // ideal (a right angle, no skewness, orthogonal quality 1); negative outside,
@@ -113,8 +174,9 @@ struct GateStanding {
 GateStanding cell_standing(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t c,
                            FaceList faces, const QualityGates& gates);
 
-// The report's data (the JSON of --report and the table print the same).
-Report assessment_report(const Mesh& mesh, const Assessment& a, int worst);
+// The report's data (the JSON of --report and the table print the same),
+// listing the assessment's worst cells.
+Report assessment_report(const Mesh& mesh, const Assessment& a);
 // The plain table for stdout.
 std::string assessment_table(const Report& report);
 

@@ -59,6 +59,10 @@ CellFaces cell_faces(const Mesh& mesh) {
   }
   for (std::size_t c = 0; c < nc; ++c) cf.offsets[c + 1] += cf.offsets[c];
   cf.faces.resize(cf.offsets[nc]);
+  // The fill below is serial; its pages are touched for the first time here, on every core.
+  for_blocks(cf.faces.size(), std::size_t(1) << 16, [&](std::size_t begin, std::size_t end) {
+    std::fill(cf.faces.begin() + std::ptrdiff_t(begin), cf.faces.begin() + std::ptrdiff_t(end), 0);
+  });
   std::vector<std::size_t> next(cf.offsets.begin(), cf.offsets.end() - 1);
   for (std::size_t f = 0; f < nf; ++f) cf.faces[next[std::size_t(mesh.face_owner[f])]++] = f;
   for (std::size_t f = 0; f < nf; ++f)
@@ -215,6 +219,10 @@ CellGeometry cell_geometry(const Mesh& mesh, const FaceGeometry& faces) {
   return cell_geometry_from(mesh, faces, cell_faces(mesh));
 }
 
+CellGeometry cell_geometry(const Mesh& mesh, const FaceGeometry& faces, const CellFaces& cf) {
+  return cell_geometry_from(mesh, faces, cf);
+}
+
 double face_orthogonality(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t f) {
   // §2.1 (primitiveMeshTools::faceOrthogonality).
   if (mesh.face_neighbour[f] < 0) return 1;
@@ -257,6 +265,185 @@ double orthogonal_quality(const Mesh& mesh, const FaceGeometry& fg, const CellGe
   return oq;
 }
 
+FaceQuality face_quality(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t f) {
+  FaceQuality out;
+  const V3& fc = fg.centre[f];
+  const V3& area = fg.area[f];
+  const std::size_t own = std::size_t(mesh.face_owner[f]);
+  const bool internal = mesh.face_neighbour[f] >= 0;
+  const std::size_t nei = internal ? std::size_t(mesh.face_neighbour[f]) : 0;
+  const V3& co = cg.centre[own];
+  const double mag_area = mag(area);
+  out.area = mag_area;
+
+  const double cosine = face_orthogonality(mesh, fg, cg, f);
+  out.orthogonality = cosine;
+  out.non_orthogonality_deg = internal ? non_orthogonality_deg(cosine) : 0;
+  out.skewness = face_skewness(mesh, fg, cg, f);
+
+  // §2.8.
+  const std::size_t b = mesh.face_offsets[f], e = mesh.face_offsets[f + 1];
+  double flat = 1;
+  if (e - b > 3 && mag_area > kFoamRootVSmall) {
+    double sum_a = 0;
+    for (std::size_t k = b; k < e; ++k) {
+      const V3& p = node(mesh, k);
+      const V3& nx = node(mesh, k + 1 < e ? k + 1 : b);
+      sum_a += mag(mul(0.5, cross(sub(nx, p), sub(fc, p))));
+    }
+    flat = mag_area / (sum_a + kFoamRootVSmall);
+  }
+  out.flatness = flat;
+
+  // §2.5 (primitiveMeshTools::facePyramidVolume, checkFacePyramids with -SMALL).
+  V3 pc, pn;
+  foam_face_centre_and_normal(mesh, f, pc, pn);
+  const double vo = -((1.0 / 3.0) * dot(pn, sub(co, pc)));
+  out.owner_pyramid_volume = vo;
+  std::uint8_t bad = vo < -kFoamSmall;
+  if (internal) {
+    const double vn = (1.0 / 3.0) * dot(pn, sub(cg.centre[nei], pc));
+    out.neighbour_pyramid_volume = vn;
+    bad += vn < -kFoamSmall;
+  } else {
+    out.neighbour_pyramid_volume = kNaN;
+  }
+  out.pyramid_errors = bad;
+
+  // §2.11 (polyMeshTools::volRatio).
+  if (internal) {
+    const double vo_cell = cg.volume[own], vn_cell = cg.volume[nei];
+    out.volume_ratio = std::min(vo_cell, vn_cell) / (std::max(vo_cell, vn_cell) + kFoamVSmall);
+  } else {
+    out.volume_ratio = 1;
+  }
+  return out;
+}
+
+CellQuality cell_quality(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t c,
+                         FaceList faces, CellQualityScratch& scratch) {
+  CellQuality out;
+  const V3& cc = cg.centre[c];
+
+  // §2.3 / §2.4 (primitiveMeshTools::cellClosedness), 3-D.
+  V3 sum_closed{0, 0, 0}, sum_mag{0, 0, 0};
+  for (const std::size_t f : faces) {
+    const V3& a = fg.area[f];
+    if (std::size_t(mesh.face_owner[f]) == c)
+      add_to(sum_closed, a);
+    else
+      sum_closed = sub(sum_closed, a);
+    add_to(sum_mag, V3{std::abs(a[0]), std::abs(a[1]), std::abs(a[2])});
+  }
+  double openness = 0;
+  for (int k = 0; k < 3; ++k)
+    openness = std::max(openness, std::abs(sum_closed[k]) / (sum_mag[k] + kFoamRootVSmall));
+  out.openness = openness;
+  double min_cmpt = kVGreat, max_cmpt = -kVGreat;
+  for (int k = 0; k < 3; ++k) {
+    min_cmpt = std::min(min_cmpt, sum_mag[k]);
+    max_cmpt = std::max(max_cmpt, sum_mag[k]);
+  }
+  const double v = std::max(kFoamRootVSmall, cg.volume[c]);
+  out.aspect_ratio = std::max(max_cmpt / (min_cmpt + kFoamRootVSmall),
+                              1.0 / 6.0 * (sum_mag[0] + sum_mag[1] + sum_mag[2]) / std::pow(v, 2.0 / 3.0));
+
+  if (faces.count == 0) {  // no faces: no centre, nothing FLUENT could measure
+    out.orthogonal_quality = out.equiangle_skewness = kNaN;
+    out.equivolume_skewness = out.fluent_aspect_ratio = kNaN;
+    return out;
+  }
+
+  out.orthogonal_quality = orthogonal_quality(mesh, fg, cg, c, faces);
+
+  // §4.2.
+  double eas = 0;
+  if (mesh.cell_type[c] == CellType::Polyhedron) eas = kNaN;
+  for (const std::size_t f : faces) {
+    if (std::isnan(eas)) break;
+    const std::size_t n = mesh.face_offsets[f + 1] - mesh.face_offsets[f];
+    if (n != 3 && n != 4) {
+      eas = kNaN;
+      break;
+    }
+    const double theta_e = n == 3 ? 60.0 : 90.0;
+    corner_angles(mesh, f, scratch.angles);
+    const auto [lo, hi] = std::minmax_element(scratch.angles.begin(), scratch.angles.end());
+    eas = std::max({eas, (*hi - theta_e) / (180.0 - theta_e), (theta_e - *lo) / theta_e});
+  }
+  out.equiangle_skewness = eas;
+
+  std::vector<std::uint32_t>& cell_nodes = scratch.nodes;
+  cell_nodes.clear();
+  for (const std::size_t f : faces)
+    cell_nodes.insert(cell_nodes.end(), mesh.face_nodes.begin() + std::ptrdiff_t(mesh.face_offsets[f]),
+                      mesh.face_nodes.begin() + std::ptrdiff_t(mesh.face_offsets[f + 1]));
+  std::sort(cell_nodes.begin(), cell_nodes.end());
+  cell_nodes.erase(std::unique(cell_nodes.begin(), cell_nodes.end()), cell_nodes.end());
+
+  // §4.3.
+  double evs = kNaN;
+  if (mesh.cell_type[c] == CellType::Tet && cell_nodes.size() == 4) {
+    const double v_opt = equilateral_tet_volume(mesh.nodes[cell_nodes[0]], mesh.nodes[cell_nodes[1]],
+                                                mesh.nodes[cell_nodes[2]], mesh.nodes[cell_nodes[3]]);
+    evs = std::isfinite(v_opt) ? (v_opt - cg.volume[c]) / v_opt : 1.0;
+  }
+  out.equivolume_skewness = evs;
+
+  // §4.4.
+  double d_min = std::numeric_limits<double>::infinity(), d_max = 0;
+  for (const std::size_t f : faces) {
+    const double m = mag(fg.area[f]);
+    const double dist = m > kFoamRootVSmall ? std::abs(dot(div(fg.area[f], m), sub(fg.centre[f], cc))) : 0.0;
+    d_min = std::min(d_min, dist);
+    d_max = std::max(d_max, dist);
+  }
+  for (const std::uint32_t k : cell_nodes) {
+    const double dist = mag(sub(mesh.nodes[k], cc));
+    d_min = std::min(d_min, dist);
+    d_max = std::max(d_max, dist);
+  }
+  out.fluent_aspect_ratio = d_min > 0 ? d_max / d_min : std::numeric_limits<double>::infinity();
+  return out;
+}
+
+NonOrthogonalityStats non_orthogonality_stats(const Mesh& mesh, const std::vector<double>& face_orthogonality) {
+  NonOrthogonalityStats no;
+  double min_cos = kFoamGreat, sum_cos = 0;
+  const double severe_cos = std::cos(kNonOrthThresholdDeg * kPi / 180.0);  // degToRad: deg*pi/180
+  for (std::size_t f = 0; f < mesh.face_count(); ++f) {
+    if (mesh.face_neighbour[f] < 0) continue;
+    const double cosine = face_orthogonality[f];
+    if (cosine < severe_cos) {
+      if (cosine > kFoamSmall)
+        ++no.severe;
+      else
+        ++no.errors;
+    }
+    min_cos = std::min(min_cos, cosine);
+    sum_cos += cosine;
+    ++no.faces;
+  }
+  if (no.faces > 0) {
+    no.max_deg = rad_to_deg(std::acos(std::min(1.0, std::max(-1.0, min_cos))));
+    no.average_deg = rad_to_deg(std::acos(std::min(1.0, std::max(-1.0, sum_cos / double(no.faces)))));
+  } else {
+    no.max_deg = no.average_deg = kNaN;
+  }
+  return no;
+}
+
+std::array<double, 3> boundary_openness(const Mesh& mesh, const FaceGeometry& fg) {
+  V3 sum_closed{0, 0, 0};
+  double sum_mag_closed = 0;
+  for (std::size_t f = 0; f < mesh.face_count(); ++f) {
+    if (mesh.face_neighbour[f] >= 0) continue;
+    add_to(sum_closed, fg.area[f]);
+    sum_mag_closed += mag(fg.area[f]);
+  }
+  return div(sum_closed, sum_mag_closed + kFoamVSmall);
+}
+
 QualityMetrics compute_quality(const Mesh& mesh) {
   const std::size_t nf = mesh.face_count(), nc = mesh.cell_count();
   FaceGeometry fg = face_geometry(mesh);
@@ -273,59 +460,18 @@ QualityMetrics compute_quality(const Mesh& mesh) {
   q.neighbour_pyramid_volume.resize(nf);
   q.pyramid_errors.resize(nf);
   q.volume_ratio.resize(nf);
-
   for_blocks(nf, kFaceGrain, [&](std::size_t begin, std::size_t end) {
     for (std::size_t f = begin; f < end; ++f) {
-      const V3& fc = fg.centre[f];
-      const V3& area = fg.area[f];
-      const std::size_t own = std::size_t(mesh.face_owner[f]);
-      const bool internal = mesh.face_neighbour[f] >= 0;
-      const std::size_t nei = internal ? std::size_t(mesh.face_neighbour[f]) : 0;
-      const V3& co = cg.centre[own];
-      const double mag_area = mag(area);
-      q.face_area[f] = mag_area;
-
-      const double cosine = face_orthogonality(mesh, fg, cg, f);
-      q.face_orthogonality[f] = cosine;
-      q.non_orthogonality_deg[f] = internal ? non_orthogonality_deg(cosine) : 0;
-      q.skewness[f] = face_skewness(mesh, fg, cg, f);
-
-      // §2.8.
-      const std::size_t b = mesh.face_offsets[f], e = mesh.face_offsets[f + 1];
-      double flat = 1;
-      if (e - b > 3 && mag_area > kFoamRootVSmall) {
-        double sum_a = 0;
-        for (std::size_t k = b; k < e; ++k) {
-          const V3& p = node(mesh, k);
-          const V3& nx = node(mesh, k + 1 < e ? k + 1 : b);
-          sum_a += mag(mul(0.5, cross(sub(nx, p), sub(fc, p))));
-        }
-        flat = mag_area / (sum_a + kFoamRootVSmall);
-      }
-      q.flatness[f] = flat;
-
-      // §2.5 (primitiveMeshTools::facePyramidVolume, checkFacePyramids with -SMALL).
-      V3 pc, pn;
-      foam_face_centre_and_normal(mesh, f, pc, pn);
-      const double vo = -((1.0 / 3.0) * dot(pn, sub(co, pc)));
-      q.owner_pyramid_volume[f] = vo;
-      std::uint8_t bad = vo < -kFoamSmall;
-      if (internal) {
-        const double vn = (1.0 / 3.0) * dot(pn, sub(cg.centre[nei], pc));
-        q.neighbour_pyramid_volume[f] = vn;
-        bad += vn < -kFoamSmall;
-      } else {
-        q.neighbour_pyramid_volume[f] = kNaN;
-      }
-      q.pyramid_errors[f] = bad;
-
-      // §2.11 (polyMeshTools::volRatio).
-      if (internal) {
-        const double vo_cell = cg.volume[own], vn_cell = cg.volume[nei];
-        q.volume_ratio[f] = std::min(vo_cell, vn_cell) / (std::max(vo_cell, vn_cell) + kFoamVSmall);
-      } else {
-        q.volume_ratio[f] = 1;
-      }
+      const FaceQuality fq = face_quality(mesh, fg, cg, f);
+      q.face_area[f] = fq.area;
+      q.face_orthogonality[f] = fq.orthogonality;
+      q.non_orthogonality_deg[f] = fq.non_orthogonality_deg;
+      q.skewness[f] = fq.skewness;
+      q.flatness[f] = fq.flatness;
+      q.owner_pyramid_volume[f] = fq.owner_pyramid_volume;
+      q.neighbour_pyramid_volume[f] = fq.neighbour_pyramid_volume;
+      q.pyramid_errors[f] = fq.pyramid_errors;
+      q.volume_ratio[f] = fq.volume_ratio;
     }
   });
 
@@ -338,138 +484,31 @@ QualityMetrics compute_quality(const Mesh& mesh) {
   q.fluent_equiangle_skewness.resize(nc);
   q.fluent_equivolume_skewness.resize(nc);
   q.fluent_aspect_ratio.resize(nc);
-
   for_blocks(nc, kCellGrain, [&](std::size_t begin, std::size_t end) {
-    std::vector<std::uint32_t> cell_nodes;
-    std::vector<double> angles;
+    CellQualityScratch scratch;
     for (std::size_t c = begin; c < end; ++c) {
-      const std::size_t b = cf.offsets[c], e = cf.offsets[c + 1];
-      const V3& cc = cg.centre[c];
-
-      // §2.3 / §2.4 (primitiveMeshTools::cellClosedness), 3-D.
-      V3 sum_closed{0, 0, 0}, sum_mag{0, 0, 0};
       double max_non_orth = 0, max_skew = 0, min_ratio = 1;
-      for (std::size_t i = b; i < e; ++i) {
-        const std::size_t f = cf.faces[i];
-        const V3& a = fg.area[f];
-        if (std::size_t(mesh.face_owner[f]) == c)
-          add_to(sum_closed, a);
-        else
-          sum_closed = sub(sum_closed, a);
-        add_to(sum_mag, V3{std::abs(a[0]), std::abs(a[1]), std::abs(a[2])});
+      for (const std::size_t f : cf.of(c)) {
         max_non_orth = std::max(max_non_orth, q.non_orthogonality_deg[f]);
         max_skew = std::max(max_skew, q.skewness[f]);
         min_ratio = std::min(min_ratio, q.volume_ratio[f]);
       }
-      double openness = 0;
-      for (int k = 0; k < 3; ++k)
-        openness = std::max(openness, std::abs(sum_closed[k]) / (sum_mag[k] + kFoamRootVSmall));
-      q.openness[c] = openness;
-      double min_cmpt = kVGreat, max_cmpt = -kVGreat;
-      for (int k = 0; k < 3; ++k) {
-        min_cmpt = std::min(min_cmpt, sum_mag[k]);
-        max_cmpt = std::max(max_cmpt, sum_mag[k]);
-      }
-      const double v = std::max(kFoamRootVSmall, cg.volume[c]);
-      q.aspect_ratio[c] =
-          std::max(max_cmpt / (min_cmpt + kFoamRootVSmall),
-                   1.0 / 6.0 * (sum_mag[0] + sum_mag[1] + sum_mag[2]) / std::pow(v, 2.0 / 3.0));
       q.cell_non_orthogonality_deg[c] = max_non_orth;
       q.cell_skewness[c] = max_skew;
       q.cell_volume_ratio[c] = min_ratio;
-
-      if (b == e) {  // no faces: no centre, nothing FLUENT could measure
-        q.fluent_orthogonal_quality[c] = q.fluent_equiangle_skewness[c] = kNaN;
-        q.fluent_equivolume_skewness[c] = q.fluent_aspect_ratio[c] = kNaN;
-        continue;
-      }
-
-      q.fluent_orthogonal_quality[c] = orthogonal_quality(mesh, fg, cg, c, cf.of(c));
-
-      // §4.2.
-      double eas = 0;
-      if (mesh.cell_type[c] == CellType::Polyhedron) eas = kNaN;
-      for (std::size_t i = b; i < e && !std::isnan(eas); ++i) {
-        const std::size_t f = cf.faces[i];
-        const std::size_t n = mesh.face_offsets[f + 1] - mesh.face_offsets[f];
-        if (n != 3 && n != 4) {
-          eas = kNaN;
-          break;
-        }
-        const double theta_e = n == 3 ? 60.0 : 90.0;
-        corner_angles(mesh, f, angles);
-        const auto [lo, hi] = std::minmax_element(angles.begin(), angles.end());
-        eas = std::max({eas, (*hi - theta_e) / (180.0 - theta_e), (theta_e - *lo) / theta_e});
-      }
-      q.fluent_equiangle_skewness[c] = eas;
-
-      cell_nodes.clear();
-      for (std::size_t i = b; i < e; ++i) {
-        const std::size_t f = cf.faces[i];
-        cell_nodes.insert(cell_nodes.end(), mesh.face_nodes.begin() + mesh.face_offsets[f],
-                          mesh.face_nodes.begin() + mesh.face_offsets[f + 1]);
-      }
-      std::sort(cell_nodes.begin(), cell_nodes.end());
-      cell_nodes.erase(std::unique(cell_nodes.begin(), cell_nodes.end()), cell_nodes.end());
-
-      // §4.3.
-      double evs = kNaN;
-      if (mesh.cell_type[c] == CellType::Tet && cell_nodes.size() == 4) {
-        const double v_opt = equilateral_tet_volume(mesh.nodes[cell_nodes[0]], mesh.nodes[cell_nodes[1]],
-                                                    mesh.nodes[cell_nodes[2]], mesh.nodes[cell_nodes[3]]);
-        evs = std::isfinite(v_opt) ? (v_opt - cg.volume[c]) / v_opt : 1.0;
-      }
-      q.fluent_equivolume_skewness[c] = evs;
-
-      // §4.4.
-      double d_min = std::numeric_limits<double>::infinity(), d_max = 0;
-      for (std::size_t i = b; i < e; ++i) {
-        const std::size_t f = cf.faces[i];
-        const double m = q.face_area[f];
-        const double dist =
-            m > kFoamRootVSmall ? std::abs(dot(div(fg.area[f], m), sub(fg.centre[f], cc))) : 0.0;
-        d_min = std::min(d_min, dist);
-        d_max = std::max(d_max, dist);
-      }
-      for (const std::uint32_t k : cell_nodes) {
-        const double dist = mag(sub(mesh.nodes[k], cc));
-        d_min = std::min(d_min, dist);
-        d_max = std::max(d_max, dist);
-      }
-      q.fluent_aspect_ratio[c] = d_min > 0 ? d_max / d_min : std::numeric_limits<double>::infinity();
+      const CellQuality cq = cell_quality(mesh, fg, cg, c, cf.of(c), scratch);
+      q.openness[c] = cq.openness;
+      q.aspect_ratio[c] = cq.aspect_ratio;
+      q.fluent_orthogonal_quality[c] = cq.orthogonal_quality;
+      q.fluent_equiangle_skewness[c] = cq.equiangle_skewness;
+      q.fluent_equivolume_skewness[c] = cq.equivolume_skewness;
+      q.fluent_aspect_ratio[c] = cq.fluent_aspect_ratio;
     }
   });
 
   // Whole-mesh sums, serially in face order as checkMesh runs them.
-  V3 sum_closed{0, 0, 0};
-  double sum_mag_closed = 0;
-  double min_cos = kFoamGreat, sum_cos = 0;
-  const double severe_cos = std::cos(kNonOrthThresholdDeg * kPi / 180.0);  // degToRad: deg*pi/180
-  NonOrthogonalityStats& no = q.non_orthogonality;
-  for (std::size_t f = 0; f < nf; ++f) {
-    if (mesh.face_neighbour[f] < 0) {
-      add_to(sum_closed, fg.area[f]);
-      sum_mag_closed += q.face_area[f];
-      continue;
-    }
-    const double cosine = q.face_orthogonality[f];
-    if (cosine < severe_cos) {
-      if (cosine > kFoamSmall)
-        ++no.severe;
-      else
-        ++no.errors;
-    }
-    min_cos = std::min(min_cos, cosine);
-    sum_cos += cosine;
-    ++no.faces;
-  }
-  q.boundary_openness = div(sum_closed, sum_mag_closed + kFoamVSmall);
-  if (no.faces > 0) {
-    no.max_deg = rad_to_deg(std::acos(std::min(1.0, std::max(-1.0, min_cos))));
-    no.average_deg = rad_to_deg(std::acos(std::min(1.0, std::max(-1.0, sum_cos / double(no.faces)))));
-  } else {
-    no.max_deg = no.average_deg = kNaN;
-  }
+  q.boundary_openness = boundary_openness(mesh, fg);
+  q.non_orthogonality = non_orthogonality_stats(mesh, q.face_orthogonality);
   for (std::size_t f = 0; f < nf; ++f) {
     q.pyramid_error_count += q.pyramid_errors[f];
     q.pyramid_error_faces += q.pyramid_errors[f] != 0;

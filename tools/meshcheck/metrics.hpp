@@ -17,7 +17,7 @@
 // is what checkMesh reports for every lm::Mesh ("Mesh has 3 solution
 // directions"); OpenFOAM's 2-D variants are not implemented.
 //
-// Light header: standard headers and formats/lmsh.hpp only (no TBB).
+// Light header: standard headers, formats/lmsh.hpp and libcommon/memory.hpp only (no TBB).
 #pragma once
 
 #include <array>
@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "formats/lmsh.hpp"
+#include "libcommon/memory.hpp"
 
 namespace lm {
 
@@ -47,7 +48,7 @@ constexpr double kSkewThreshold = 4;           // checkMesh skewness, boundary f
 // triangles' areas sum below ROOTVSMALL gets the vertex average and a zero
 // area vector. area[f] is |A_f| times the unit normal, owner to neighbour.
 struct FaceGeometry {
-  std::vector<std::array<double, 3>> centre, area;  // one per face
+  FillLaterVector<std::array<double, 3>> centre, area;  // one per face
 };
 FaceGeometry face_geometry(const Mesh& mesh);
 
@@ -59,8 +60,8 @@ FaceGeometry face_geometry(const Mesh& mesh);
 // centre; a cell with no faces gets centre NaN and volume 0 (OpenFOAM's 0/0).
 // FACES must be face_geometry(MESH).
 struct CellGeometry {
-  std::vector<std::array<double, 3>> centre;  // one per cell
-  std::vector<double> volume;                 // signed, one per cell
+  FillLaterVector<std::array<double, 3>> centre;  // one per cell
+  FillLaterVector<double> volume;                 // signed, one per cell
 };
 CellGeometry cell_geometry(const Mesh& mesh, const FaceGeometry& faces);
 
@@ -77,10 +78,13 @@ struct FaceList {
   const std::size_t* end() const { return first + count; }
 };
 struct CellFaces {
-  std::vector<std::size_t> offsets, faces;
+  std::vector<std::size_t> offsets;
+  FillLaterVector<std::size_t> faces;
   FaceList of(std::size_t c) const { return {faces.data() + offsets[c], offsets[c + 1] - offsets[c]}; }
 };
 CellFaces cell_faces(const Mesh& mesh);
+// cell_geometry() with the cells' faces CF = cell_faces(MESH) already at hand.
+CellGeometry cell_geometry(const Mesh& mesh, const FaceGeometry& faces, const CellFaces& cf);
 // The cell on the other side of internal face F from its cell C.
 inline std::size_t across(const Mesh& mesh, std::size_t f, std::size_t c) {
   return std::size_t(std::size_t(mesh.face_owner[f]) == c ? mesh.face_neighbour[f] : mesh.face_owner[f]);
@@ -116,16 +120,46 @@ struct NonOrthogonalityStats {
   std::size_t severe = 0;      // cos < cos(70°) and cos > SMALL: reported, not a failure
   std::size_t errors = 0;      // cos < cos(70°) and cos <= SMALL (>= 90°): checkMesh fails
 };
+// The statistics from every face's orthogonality (QualityMetrics::face_orthogonality),
+// summed serially in face order as checkMesh sums them.
+NonOrthogonalityStats non_orthogonality_stats(const Mesh& mesh, const std::vector<double>& face_orthogonality);
+// §2.3's Σ A_f / (Σ |A_f| + VSMALL) over the boundary faces, serially in face order.
+std::array<double, 3> boundary_openness(const Mesh& mesh, const FaceGeometry& fg);
+
+// One face's entries of the per-face vectors of QualityMetrics below (the
+// same names, the same definitions), for callers that reduce them as they go
+// instead of keeping them all.
+struct FaceQuality {
+  double area = 0, orthogonality = 1, non_orthogonality_deg = 0, skewness = 0, flatness = 1;
+  double owner_pyramid_volume = 0, neighbour_pyramid_volume = 0, volume_ratio = 1;
+  std::uint8_t pyramid_errors = 0;
+};
+FaceQuality face_quality(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t f);
+
+// One cell's entries of the per-cell vectors of QualityMetrics that do not
+// take the maximum of a face metric (openness, aspect_ratio and the four
+// FLUENT ones), from its faces FACES in OpenFOAM's order (CellFaces::of).
+// SCRATCH is reused from cell to cell, so that a loop allocates once.
+struct CellQuality {
+  double openness = 0, aspect_ratio = 0;
+  double orthogonal_quality = 0, equiangle_skewness = 0, equivolume_skewness = 0, fluent_aspect_ratio = 0;
+};
+struct CellQualityScratch {
+  std::vector<std::uint32_t> nodes;
+  std::vector<double> angles;
+};
+CellQuality cell_quality(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t c,
+                         FaceList faces, CellQualityScratch& scratch);
 
 // Every metric of one mesh. Per-face vectors have face_count() entries,
 // per-cell vectors cell_count(). Boundary faces are those with neighbour -1.
 struct QualityMetrics {
   // ---- Geometry (§1) --------------------------------------------------------
-  std::vector<std::array<double, 3>> face_centre;       // x_f (§1.1)
-  std::vector<std::array<double, 3>> face_area_vector;  // A_f (§1.1)
+  FillLaterVector<std::array<double, 3>> face_centre;   // x_f (§1.1)
+  FillLaterVector<std::array<double, 3>> face_area_vector;  // A_f (§1.1)
   std::vector<double> face_area;                        // |A_f|; checkMesh fails if min < VSMALL (§2.3)
-  std::vector<std::array<double, 3>> cell_centre;       // C (§1.2)
-  std::vector<double> volume;                           // signed V (§1.2); checkMesh fails if any < VSMALL
+  FillLaterVector<std::array<double, 3>> cell_centre;   // C (§1.2)
+  FillLaterVector<double> volume;                       // signed V (§1.2); checkMesh fails if any < VSMALL
 
   // ---- checkMesh, per face ------------------------------------------------
   // cos θ_f = (d·A_f)/(|d||A_f| + ROOTVSMALL), d = C_N - C_P (§2.1); 1 on

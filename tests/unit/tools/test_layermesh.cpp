@@ -172,8 +172,7 @@ void expect_sound(const Mesh& out, double body_volume, int n) {
   EXPECT_EQ(check.non_manifold_cells, 0u);
   EXPECT_EQ(check.non_positive_cells, 0u);
   EXPECT_NEAR(check.total_volume, double(n * n * n) - body_volume, 1e-9);
-  const QualityMetrics q = compute_quality(out);
-  const TopologyCheck t = check_topology(out, q);
+  const TopologyCheck t = check_topology(out, closure_figures(compute_quality(out)));
   EXPECT_TRUE(t.ok()) << "open " << t.open_cells << " oriented " << t.wrongly_oriented_faces << " boundary edges "
                       << t.unmatched_boundary_edges << " unused " << t.unused_nodes;
 }

@@ -54,11 +54,11 @@ void reverse_face(Mesh& m, std::size_t f) {
 TEST(Meshcheck, CleanBlockPasses) {
   const Mesh m = block(3);
   ASSERT_EQ(mesh_problem(m), "");
-  const Assessment a = assess(m, QualityGates{});
+  const Assessment a = assess(m, QualityGates{}, 2);
   EXPECT_TRUE(a.topology.ok());
   EXPECT_TRUE(a.passed());
   for (const GateResult& g : a.gates) EXPECT_EQ(g.failing, 0u) << g.name;
-  const Report r = assessment_report(m, a, 2);
+  const Report r = assessment_report(m, a);
   EXPECT_DOUBLE_EQ(r["total_volume"].get<double>(), 3.0);
   EXPECT_EQ(r["cells_by_type"]["hex"].get<int>(), 3);
   EXPECT_EQ(r["worst_cells"].size(), 2u);
@@ -73,7 +73,7 @@ TEST(Meshcheck, ReversedBoundaryFaceFailsTheTopology) {
   EXPECT_GT(a.topology.unmatched_boundary_edges, 0u);
   EXPECT_TRUE(a.topology.boundary_open);
   EXPECT_FALSE(a.passed());
-  EXPECT_NE(assessment_table(assessment_report(m, a, 1)).find("topology: FAILED"), std::string::npos);
+  EXPECT_NE(assessment_table(assessment_report(m, a)).find("topology: FAILED"), std::string::npos);
 }
 
 TEST(Meshcheck, ReversedInternalFaceFailsOrientationAndNonOrthogonality) {

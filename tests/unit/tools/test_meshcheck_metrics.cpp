@@ -86,8 +86,10 @@ Mesh square_pyramid(double h) {  // unit square base, apex H above its centre
   return m;
 }
 
-double max_of(const std::vector<double>& v) { return *std::max_element(v.begin(), v.end()); }
-double min_of(const std::vector<double>& v) { return *std::min_element(v.begin(), v.end()); }
+template <class Values>
+double max_of(const Values& v) { return *std::max_element(v.begin(), v.end()); }
+template <class Values>
+double min_of(const Values& v) { return *std::min_element(v.begin(), v.end()); }
 
 TEST(MeshcheckMetrics, TestMeshesAreValid) {
   for (const Mesh& m : {block(1, 1, 1), block(3, 2, 2, [](const V3& p) { return shear(p, 0.5); }), regular_tet(),
@@ -404,8 +406,8 @@ Mesh perturbed_block(unsigned seed) {
   });
 }
 
-template <class T>
-bool same_bits(const std::vector<T>& a, const std::vector<T>& b) {
+template <class T, class Allocator>
+bool same_bits(const std::vector<T, Allocator>& a, const std::vector<T, Allocator>& b) {
   return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0;
 }
 
