@@ -124,7 +124,11 @@ void corner_angles(const Mesh& mesh, std::size_t f, std::vector<double>& angles)
     const V3 to_prev = sub(node(mesh, b + (i + n - 1) % n), p);
     const V3 to_next = sub(node(mesh, b + (i + 1) % n), p);
     // atan2 keeps its accuracy near 0° and 180°, where acos of a cosine loses it.
-    angles.push_back(rad_to_deg(std::atan2(mag(cross(to_prev, to_next)), dot(to_prev, to_next))));
+    // Edges at exactly a right angle (every corner of an octree's hexahedra)
+    // take the value atan2 gives for any sine over a zero cosine, without the call.
+    const double sine = mag(cross(to_prev, to_next)), cosine = dot(to_prev, to_next);
+    static const double right_angle = rad_to_deg(std::atan2(1.0, 0.0));
+    angles.push_back(cosine == 0 && sine > 0 ? right_angle : rad_to_deg(std::atan2(sine, cosine)));
   }
 }
 
@@ -373,17 +377,22 @@ CellQuality cell_quality(const Mesh& mesh, const FaceGeometry& fg, const CellGeo
   }
   out.equiangle_skewness = eas;
 
+  // The cell's nodes, each once per face that uses it: the aspect ratio's
+  // min and max do not see repeats, and only a tet needs them distinct.
   std::vector<std::uint32_t>& cell_nodes = scratch.nodes;
   cell_nodes.clear();
   for (const std::size_t f : faces)
     cell_nodes.insert(cell_nodes.end(), mesh.face_nodes.begin() + std::ptrdiff_t(mesh.face_offsets[f]),
                       mesh.face_nodes.begin() + std::ptrdiff_t(mesh.face_offsets[f + 1]));
-  std::sort(cell_nodes.begin(), cell_nodes.end());
-  cell_nodes.erase(std::unique(cell_nodes.begin(), cell_nodes.end()), cell_nodes.end());
+  const bool tet = mesh.cell_type[c] == CellType::Tet;
+  if (tet) {
+    std::sort(cell_nodes.begin(), cell_nodes.end());
+    cell_nodes.erase(std::unique(cell_nodes.begin(), cell_nodes.end()), cell_nodes.end());
+  }
 
   // §4.3.
   double evs = kNaN;
-  if (mesh.cell_type[c] == CellType::Tet && cell_nodes.size() == 4) {
+  if (tet && cell_nodes.size() == 4) {
     const double v_opt = equilateral_tet_volume(mesh.nodes[cell_nodes[0]], mesh.nodes[cell_nodes[1]],
                                                 mesh.nodes[cell_nodes[2]], mesh.nodes[cell_nodes[3]]);
     evs = std::isfinite(v_opt) ? (v_opt - cg.volume[c]) / v_opt : 1.0;
