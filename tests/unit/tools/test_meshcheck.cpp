@@ -268,12 +268,12 @@ TEST(Meshcheck, AssessmentDoesNotDependOnTheThreadCount) {
 
 TEST(Meshcheck, ManyCoincidentNodesAndRepeatedFacesAreCountedOnce) {
   Mesh m = block(3);
+  ASSERT_EQ(m.nodes[0], (std::array<double, 3>{0, 0, 0}));
   for (int k = 0; k < 5; ++k) m.nodes.push_back(m.nodes[0]);  // five copies of node 0, used by no face
-  // Node 1 at -0 in y and z: the same position as +0 (it is (1, 0, 0)).
-  m.nodes[1] = {m.nodes[1][0], -0.0, -0.0};
+  m.nodes.push_back({-0.0, 0.0, -0.0});  // the same position written with negative zeros
   Assessment a = assess(m, QualityGates{});
-  EXPECT_EQ(a.topology.duplicate_nodes, 5u);
-  EXPECT_EQ(a.topology.unused_nodes, 5u);
+  EXPECT_EQ(a.topology.duplicate_nodes, 6u);
+  EXPECT_EQ(a.topology.unused_nodes, 6u);
   EXPECT_EQ(a.topology.collapsed_cells, 0u);
 
   // The x = 0 face twice more, once rotated and once reversed: two duplicates.
