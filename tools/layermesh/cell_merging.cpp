@@ -2,6 +2,7 @@
 #include "tools/layermesh/cell_merging.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <optional>
 
@@ -455,6 +456,49 @@ CellMerging merge_outside_cells(Mesh& mesh, const std::vector<std::uint8_t>& may
   }
   compact(mesh, cell_alive, face_alive, survivor, face_to);
   return result;
+}
+
+std::uint64_t judge_cells_in_body(const Mesh& mesh, const CellFaces& cf, const std::vector<std::array<double, 3>>& centre,
+                                  double voxel, std::size_t first, std::size_t end,
+                                  const std::function<bool(const std::array<double, 3>&, double&)>& distance,
+                                  std::vector<std::uint8_t>& in_body) {
+  std::uint64_t spanning = 0;
+  std::vector<std::uint32_t> nodes;
+  for (std::size_t c = first; c < end; ++c) {
+    const FaceList faces = cf.of(c);
+    if (faces.count == 0) continue;
+    double phi = 0;
+    const bool known = distance(centre[c], phi);
+    if (known && phi < -voxel) {
+      in_body[c] = 1;
+      continue;
+    }
+    // The distance changes by at most the distance moved: a way shorter than
+    // the centre's distance plus a voxel cannot reach into the body.
+    const double clearance = known ? phi + voxel : -std::numeric_limits<double>::infinity();
+    nodes.clear();
+    for (const std::size_t f : faces)
+      nodes.insert(nodes.end(), mesh.face_nodes.begin() + std::ptrdiff_t(mesh.face_offsets[f]),
+                   mesh.face_nodes.begin() + std::ptrdiff_t(mesh.face_offsets[f + 1]));
+    std::sort(nodes.begin(), nodes.end());
+    nodes.erase(std::unique(nodes.begin(), nodes.end()), nodes.end());
+    for (std::size_t k = 0; k < nodes.size() && !in_body[c]; ++k) {
+      const std::array<double, 3>& to = mesh.nodes[nodes[k]];
+      const std::array<double, 3> way{to[0] - centre[c][0], to[1] - centre[c][1], to[2] - centre[c][2]};
+      const double length = std::sqrt(way[0] * way[0] + way[1] * way[1] + way[2] * way[2]);
+      if (length <= clearance) continue;
+      const int steps = int(std::min(64.0, std::ceil(length / (0.5 * voxel))));
+      bool entered = false;
+      for (int i = 1; i < steps && !in_body[c]; ++i) {
+        const double t = double(i) / steps;
+        const std::array<double, 3> x{centre[c][0] + t * way[0], centre[c][1] + t * way[1], centre[c][2] + t * way[2]};
+        if (!distance(x, phi)) continue;
+        entered = entered || phi < -voxel;
+        if (entered && phi > voxel) in_body[c] = 1, ++spanning;
+      }
+    }
+  }
+  return spanning;
 }
 
 }  // namespace lm

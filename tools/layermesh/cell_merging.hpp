@@ -6,7 +6,9 @@
 // of a sliver and a sound neighbour is usually sound. Light header.
 #pragma once
 
+#include <array>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <vector>
 
@@ -102,6 +104,22 @@ FilledCells fill_outside_cells(Mesh& mesh, std::vector<std::uint8_t> thin, std::
                                std::vector<std::int64_t>& survivor, std::vector<std::int64_t>& face_to,
                                std::vector<std::uint64_t>& filled_per_zone,
                                std::vector<std::uint8_t> in_solid = {});
+
+// The caller's judgement above, for cells FIRST .. END of MESH (each cell's
+// faces in CF, its centre CENTRE[c], cells of no face skipped): a cell lies
+// in the body when its centre is more than VOXEL inside the surface, and
+// spans it when, its centre in the fluid, the way from the centre to one of
+// its nodes (sampled every half voxel, at most 64 times) goes more than VOXEL
+// into the body and out again more than VOXEL into the fluid: a cell across a
+// wall thinner than itself. (Going in without coming out is a flat wall face
+// across a rounded edge, a voxel or so deep: shape, left to the gates.)
+// DISTANCE(x, phi) sets PHI to the signed distance at X, positive in the
+// fluid, and says whether it is known there. Sets IN_BODY[c] to 1 for both
+// kinds; returns how many spanned.
+std::uint64_t judge_cells_in_body(const Mesh& mesh, const CellFaces& cf, const std::vector<std::array<double, 3>>& centre,
+                                  double voxel, std::size_t first, std::size_t end,
+                                  const std::function<bool(const std::array<double, 3>&, double&)>& distance,
+                                  std::vector<std::uint8_t>& in_body);
 
 CellMerging merge_outside_cells(Mesh& mesh, const std::vector<std::uint8_t>& may_merge, const QualityGates& gates,
                                 int max_rounds, std::vector<std::int64_t>& survivor, std::vector<std::int64_t>& face_to);

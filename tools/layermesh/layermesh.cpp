@@ -9,10 +9,12 @@
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_reduce.h>
 #include <tbb/task_arena.h>
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <iostream>
 #include <limits>
 #include <map>
@@ -910,6 +912,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   // is taken out as if solid; parts cut off that fail go whole, and specks cut
   // off go even when every cell passes (the step runs on every mesh).
   FilledCells filled;
+  std::uint64_t spanning_solid = 0;  // cells with their centre in the fluid that span the body (judge_cells_in_body)
   std::vector<std::uint64_t> filled_per_zone;
   {
     std::vector<std::int64_t> survivor, face_to;
@@ -945,23 +948,35 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
       }
     for (std::size_t c = 0; c < layered.cell_count(); ++c)
       if (count[c] > 0) centre[c] = scaled(centre[c], 1 / count[c]);
-    // A cell in the body: its centre more than a voxel inside the surface.
-    // Every cell of a sound mesh has its centre on the fluid side (wall nodes
-    // lie on the surface, cells are convex or nearly), so such a cell is a
-    // fault, however good its shape: where a wall thinner than a few cells
-    // lies between two surfaces (the blade study's 0.4 mm floor between the
-    // passage and the trench, pierced by the holes), front nodes of one cell
-    // can be projected onto different surfaces, and the cell spans the solid.
-    // It goes, as if it were solid, before anything else is taken out.
+    // Cells in the body (their centre more than a voxel inside) or spanning
+    // it (judge_cells_in_body). Every cell of a sound mesh lies on the fluid
+    // side (wall nodes lie on the surface, cells are convex or nearly), so
+    // such a cell is a fault, however good its shape: where a wall thinner
+    // than a few cells lies between two surfaces (the blade study's 0.4 mm
+    // floor between the passage and the trench, the 0.5 mm wall between the
+    // passage and the stream), front nodes of one cell can be projected onto
+    // different surfaces, and the cell spans the solid. It goes, as if it
+    // were solid, before anything else is taken out.
     std::vector<std::uint8_t> in_solid(layered.cell_count(), 0);
     {
       const double voxel = file.voxel_size();
-      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, layered.cell_count(), 4096), [&](const auto& range) {
-        Field::Probe& p = probe();
-        for (std::size_t c = range.begin(); c != range.end(); ++c)
-          in_solid[c] = count[c] > 0 && p.known(centre[c]) && side * p.value(centre[c]) < -voxel;
-      });
+      const CellFaces faces_of = cell_faces(layered);
+      spanning_solid = tbb::parallel_reduce(
+          tbb::blocked_range<std::size_t>(0, layered.cell_count(), 4096), std::uint64_t(0),
+          [&](const auto& range, std::uint64_t spanning) {
+            Field::Probe& p = probe();
+            const auto distance = [&](const Vec& x, double& phi) {
+              if (!p.known(x)) return false;
+              phi = side * p.value(x);
+              return true;
+            };
+            return spanning + judge_cells_in_body(layered, faces_of, centre, voxel, range.begin(), range.end(),
+                                                  distance, in_solid);
+          },
+          std::plus<>());
     }
+    if (spanning_solid > 0)
+      log::debug(std::to_string(spanning_solid) + " cells span the body: their centre in the fluid, a way to a node through the body into fluid again");
     const bool any_in_solid = std::any_of(in_solid.begin(), in_solid.end(), [](std::uint8_t x) { return x != 0; });
     if (failing_left > 0 || any_in_solid) {
       openvdb::Int32Grid::ConstAccessor zone_access = file.zone->getConstAccessor();
@@ -1129,7 +1144,8 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     for (std::size_t z = 0; z < filled_per_zone.size(); ++z)
       if (filled_per_zone[z]) by_zone[zone_name(std::int32_t(z))] = filled_per_zone[z];
     r["thin_cells_filled"] = {{"rounds", filled.rounds}, {"cells", filled.cells}, {"by_zone", by_zone},
-                              {"in_solid", filled.in_solid}, {"gave_up_after", filled.gave_up_after}};
+                              {"in_solid", filled.in_solid}, {"spanning_the_body", spanning_solid},
+                              {"gave_up_after", filled.gave_up_after}};
   }
   r["detached_parts_dropped"] = {{"parts", filled.parts}, {"cells", filled.part_cells}};
   {
@@ -1196,7 +1212,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
           first_zone = false;
         }
       table << ")";
-      if (filled.in_solid > 0) table << ", of them " << filled.in_solid << " lying in the body (centre over a voxel inside)";
+      if (filled.in_solid > 0) table << ", of them " << filled.in_solid << " lying in the body (centre over a voxel inside) or spanning it (a way from the centre to a node through it)";
       table << "\n";
     }
     if (!where.empty()) {

@@ -335,6 +335,59 @@ TEST(LayermeshRepair, ACellLeftAtTheWallByTheFillingMayGoInTheNextRound) {
   EXPECT_EQ(mesh_problem(m), "");
 }
 
+// The centres of a mesh's cells: the mean of their faces' nodes, as layermesh takes them.
+std::vector<std::array<double, 3>> node_means(const Mesh& m) {
+  std::vector<std::array<double, 3>> centre(m.cell_count(), {0, 0, 0});
+  std::vector<double> count(m.cell_count(), 0);
+  for (std::size_t f = 0; f < m.face_count(); ++f)
+    for (std::uint64_t k = m.face_offsets[f]; k < m.face_offsets[f + 1]; ++k)
+      for (const std::int64_t c : {m.face_owner[f], m.face_neighbour[f]})
+        if (c >= 0) {
+          for (int i = 0; i < 3; ++i) centre[std::size_t(c)][i] += m.nodes[m.face_nodes[k]][i];
+          ++count[std::size_t(c)];
+        }
+  for (std::size_t c = 0; c < centre.size(); ++c)
+    for (double& x : centre[c]) x /= count[c];
+  return centre;
+}
+
+TEST(LayermeshRepair, CellsAcrossAThinWallAreFoundInTheBody) {
+  // Four unit cubes along x. A wall 0.1 thick at x 2.7 .. 2.8 lies inside
+  // cell 2 (centre x 2.5, in the fluid): the way to its x = 3 nodes goes
+  // into the wall and out again, so the cell spans it. Cell 3 (centre 3.5)
+  // reaches its x = 3 side without meeting the body.
+  const Mesh m = test::block(4, 1, 1);
+  const CellFaces cf = cell_faces(m);
+  const auto centre = node_means(m);
+  const double voxel = 0.01;
+  const auto thin_wall = [](const std::array<double, 3>& x, double& phi) {
+    phi = std::abs(x[0] - 2.75) - 0.05;
+    return true;
+  };
+  std::vector<std::uint8_t> in_body(4, 0);
+  EXPECT_EQ(judge_cells_in_body(m, cf, centre, voxel, 0, 4, thin_wall, in_body), 1u);
+  EXPECT_EQ(in_body, (std::vector<std::uint8_t>{0, 0, 1, 0}));
+
+  // The body beyond x 2.95: cell 2's way to its x = 3 nodes goes in and stops
+  // there (a face across a rounded edge would): not spanning. Cell 3's centre
+  // is in the body.
+  const auto half_space = [](const std::array<double, 3>& x, double& phi) {
+    phi = 2.95 - x[0];
+    return true;
+  };
+  std::fill(in_body.begin(), in_body.end(), 0);
+  EXPECT_EQ(judge_cells_in_body(m, cf, centre, voxel, 0, 4, half_space, in_body), 0u);
+  EXPECT_EQ(in_body, (std::vector<std::uint8_t>{0, 0, 0, 1}));
+
+  // Where the distance is not known (outside the field's band) nothing is judged.
+  const auto unknown = [](const std::array<double, 3>&, double&) { return false; };
+  std::fill(in_body.begin(), in_body.end(), 0);
+  EXPECT_EQ(judge_cells_in_body(m, cf, centre, voxel, 0, 4, unknown, in_body), 0u);
+  EXPECT_EQ(in_body, (std::vector<std::uint8_t>(4, 0)));
+  // Only the range asked for is judged.
+  EXPECT_EQ(judge_cells_in_body(m, cf, centre, voxel, 0, 2, thin_wall, in_body), 0u);
+}
+
 TEST(LayermeshRepair, ACellLyingInTheBodyGoesWhateverTheGates) {
   // Every cell passes the gates, but the caller found the first one in the
   // body: it goes in the first round, as if solid, and the rest stay.
