@@ -559,6 +559,13 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   {
     std::vector<std::uint32_t> folded = folded_faces();
     folded_first = folded.size();
+    // A round that leaves more faces folded than the best one so far is
+    // undone, and the untangling ends there: smoothing a grown patch onto a
+    // wall thinner than the cells can drag its nodes across to the other side
+    // or millimetres along it (the blade study's passage: 360 folded faces
+    // after projection, 406 after six rounds, and columns 5 mm long).
+    std::vector<Vec> best_surface = spec.surface, best_normal = spec.normal;
+    std::size_t best_folded = folded.size();
     std::vector<std::uint8_t> patch(front_nodes, 0);
     for (int round = 0; round < 6 && !folded.empty(); ++round) {
       for (std::uint32_t f : folded)
@@ -575,6 +582,12 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
         if (patch[v]) moving.push_back(v);
       relax(moving, 20, 1.0);
       folded = folded_faces();
+      if (folded.size() > best_folded) {
+        spec.surface = best_surface, spec.normal = best_normal;
+        folded = folded_faces();
+        break;
+      }
+      best_folded = folded.size(), best_surface = spec.surface, best_normal = spec.normal;
     }
     folded_left = folded.size();
   }
