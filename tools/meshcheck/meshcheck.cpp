@@ -370,24 +370,25 @@ TopologyCheck check_topology(const Mesh& mesh, const ClosureFigures& closure) {
     });
     lap("boundary edges listed");
     const NodeBuckets by_low = bucket_by_node(nn, edges.size(), [&](std::size_t i) { return edges[i][0]; });
-    // An edge alone at its lower node is used once: unmatched. The others are
-    // counted per representative (uses, forward uses).
+    // An edge alone at its lower node is used once: unmatched. The edges of
+    // one lower node are few: sorted by their other node, each run is one
+    // edge's uses.
     std::uint64_t alone = 0;
     for (std::size_t v = 0; v < nn; ++v) alone += by_low.offsets[v + 1] - by_low.offsets[v] == 1;
-    std::vector<std::uint32_t> uses(edges.size(), 1), ahead(edges.size(), 0);
     t.unmatched_boundary_edges = alone + sum_over_buckets(by_low, [&](std::size_t first, std::size_t n) {
-      const auto item = [&](std::size_t k) { return by_low.items[first + k]; };
-      for (std::size_t k = 0; k < n; ++k) ahead[item(k)] = forward[item(k)];
-      repeats_among(
-          n, item, [&](std::uint32_t x, std::uint32_t y) { return edges[x][1] == edges[y][1]; },
-          [&](std::uint32_t e, std::uint32_t rep) {
-            ++uses[rep], ahead[rep] += forward[e];
-            uses[e] = 0;
-          });
-      std::uint64_t unmatched = 0;
+      thread_local std::vector<std::array<std::uint32_t, 2>> uses;  // other node, 1 if low -> high
+      uses.clear();
       for (std::size_t k = 0; k < n; ++k) {
-        const std::uint32_t e = item(k);
-        unmatched += uses[e] > 0 && 2 * ahead[e] != uses[e];
+        const std::uint32_t e = by_low.items[first + k];
+        uses.push_back({edges[e][1], forward[e]});
+      }
+      std::sort(uses.begin(), uses.end());
+      std::uint64_t unmatched = 0;
+      for (std::size_t i = 0; i < n;) {
+        std::size_t j = i, ahead = 0;
+        for (; j < n && uses[j][0] == uses[i][0]; ++j) ahead += uses[j][1];
+        unmatched += 2 * ahead != j - i;
+        i = j;
       }
       return unmatched;
     });

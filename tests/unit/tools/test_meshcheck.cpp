@@ -50,6 +50,15 @@ Mesh block(int nx) {
   return m;
 }
 
+// Adds a boundary face of NODES owned by cell OWNER, in the wall zone.
+void append_wall_face(Mesh& m, const std::vector<std::uint32_t>& nodes, std::int64_t owner) {
+  m.face_nodes.insert(m.face_nodes.end(), nodes.begin(), nodes.end());
+  m.face_offsets.push_back(m.face_nodes.size());
+  m.face_owner.push_back(owner);
+  m.face_neighbour.push_back(-1);
+  m.face_zone.push_back(kWall);
+}
+
 void reverse_face(Mesh& m, std::size_t f) {
   std::reverse(m.face_nodes.begin() + std::ptrdiff_t(m.face_offsets[f]),
                m.face_nodes.begin() + std::ptrdiff_t(m.face_offsets[f + 1]));
@@ -111,11 +120,7 @@ TEST(Meshcheck, DuplicateAndUnusedNodesAndDuplicateFaces) {
   Mesh d = block(2);
   const std::vector<std::uint32_t> copy(d.face_nodes.begin() + std::ptrdiff_t(d.face_offsets[0]),
                                         d.face_nodes.begin() + std::ptrdiff_t(d.face_offsets[1]));
-  d.face_nodes.insert(d.face_nodes.end(), copy.rbegin(), copy.rend());  // the x = 0 face again, as cell 1's
-  d.face_offsets.push_back(d.face_nodes.size());
-  d.face_owner.push_back(1);
-  d.face_neighbour.push_back(-1);
-  d.face_zone.push_back(kWall);
+  append_wall_face(d, std::vector<std::uint32_t>(copy.rbegin(), copy.rend()), 1);  // the x = 0 face again, as cell 1's
   a = assess(d, QualityGates{});
   EXPECT_EQ(a.topology.duplicate_faces, 1u);
   EXPECT_GE(a.topology.open_cells, 1u);
@@ -282,13 +287,8 @@ TEST(Meshcheck, ManyCoincidentNodesAndRepeatedFacesAreCountedOnce) {
                                         d.face_nodes.begin() + std::ptrdiff_t(d.face_offsets[1]));
   std::vector<std::uint32_t> rotated(face.begin() + 1, face.end());
   rotated.push_back(face[0]);
-  for (const auto& nodes : {rotated, std::vector<std::uint32_t>(face.rbegin(), face.rend())}) {
-    d.face_nodes.insert(d.face_nodes.end(), nodes.begin(), nodes.end());
-    d.face_offsets.push_back(d.face_nodes.size());
-    d.face_owner.push_back(1);
-    d.face_neighbour.push_back(-1);
-    d.face_zone.push_back(kWall);
-  }
+  append_wall_face(d, rotated, 1);
+  append_wall_face(d, std::vector<std::uint32_t>(face.rbegin(), face.rend()), 1);
   a = assess(d, QualityGates{});
   EXPECT_EQ(a.topology.duplicate_faces, 2u);
   // Each of the face's four edges is now used twice each way (the face, its
