@@ -18,7 +18,9 @@ recorded, not fatal), and checkMesh's cell count and verdict on snappy's result
 (untimed).
 
 Coverage: ours is layermesh's coverage.full_stack_percent (share of the wall area with
-every layer) and some_layers_percent (with at least one). snappy's is read from its
+every layer at the requested heights), all_layers_percent (every layer, the first at the
+requested height, where a narrow gap holds them only at a slower growth) and
+some_layers_percent (with at least one). snappy's is read from its
 nSurfaceLayers field (writeFlags (layerFields); the per-face number of layers on the
 wall patch): the share of wall faces with all 5 layers and with at least one, by face
 count and, from the mesh's points and faces, by area; its log's layer table (faces,
@@ -364,6 +366,7 @@ def bench_case(name, stl, bbox, level, args, work, bins):
             lm = json.load(open(lm_report))
             row["ours_cells"] = int(lm["cells"])
             row["ours_full_stack_percent"] = float(lm["coverage"]["full_stack_percent"])
+            row["ours_all_layers_percent"] = lm["coverage"].get("all_layers_percent")
             row["ours_some_layers_percent"] = float(lm["coverage"]["some_layers_percent"])
             row["ours_passed"] = bool(lm["quality"]["passed"])
             row["ours_min_orthogonal_quality"] = float(
@@ -429,7 +432,8 @@ def tables(rows):
     f2 = lambda x, f="%.2f": "–" if x is None else f % x
     main = [
         "| geometry | level | cells (ours / snappy) | wall s (layermesh / snappy snap + addLayers) "
-        "| ratio snappy/ours | full-stack coverage % (ours / snappy) | min orthogonal quality (ours) "
+        "| ratio snappy/ours | coverage with all 5 layers % (ours at the requested heights / ours with growth "
+        "slower in narrow gaps / snappy) | min orthogonal quality (ours) "
         "| gates passed (ours) | checkMesh (snappy) |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
@@ -447,7 +451,8 @@ def tables(rows):
         main.append("| %s | %d | %s | %s | %s | %s | %s | %s | %s |" % (
             r["geometry"], r["level"], ovs.fmt_pair(r.get("ours_cells"), r.get("snappy_cells"), "%d"),
             ovs.fmt_pair(ow, sw, "%.2f"), ovs.ratio(sw, ow),
-            ovs.fmt_pair(r.get("ours_full_stack_percent"), r.get("snappy_full_stack_percent"), "%.1f"),
+            " / ".join(f2(r.get(k), "%.1f") for k in ("ours_full_stack_percent", "ours_all_layers_percent",
+                                                       "snappy_full_stack_percent")),
             f2(r.get("ours_min_orthogonal_quality"), "%.3f"),
             "–" if passed is None else ("yes" if passed else "no"),
             r.get("checkmesh", r.get("snappy_status", "–"))))

@@ -57,6 +57,7 @@ def figures(reports):
         out["first_height_measured"] = lay["first_height"]["measured_mean"]
         out["wall_area_share_percent"] = lay["wall_area_share_percent"]
         out["coverage_full_percent"] = lay["coverage"]["full_stack_percent"]
+        out["coverage_all_layers_percent"] = lay["coverage"].get("all_layers_percent")
         out["coverage_some_percent"] = lay["coverage"]["some_layers_percent"]
         for zone, c in sorted(lay["coverage"]["by_zone"].items()):
             out["coverage_full_percent_" + zone] = c["full_stack_percent"]

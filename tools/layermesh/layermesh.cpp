@@ -721,6 +721,11 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   // ---- Layer counts: the gap above each node, then the gates ----------------
   clock = log::Stopwatch();
   std::vector<int> allowed(front_nodes, o.layers);
+  // Each node's stack: the requested one, or where the gap above it is too
+  // narrow, as many layers as fit with the first height kept.
+  spec.node_heights.assign(front_nodes * heights.size(), std::numeric_limits<double>::quiet_NaN());
+  for (std::size_t v = 0; v < front_nodes; ++v) spec.node_heights[v * heights.size()] = 0;
+  std::vector<std::uint8_t> slower_growth(front_nodes, 0);
   {
     std::vector<std::uint32_t> members(front_nodes, 0);
     for (std::uint32_t v = 0; v < front_nodes; ++v) ++members[same_as[v]];
@@ -735,15 +740,29 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
       spacing += norm(add(mesh.nodes[front.nodes[nb[k]]], top, -1));
     spacing /= std::max<std::uint32_t>(1, nb_offsets[v + 1] - nb_offsets[v]);
     const double gap = dot(add(top, spec.surface[v], -1), spec.normal[v]);
-    while (allowed[v] > 0 && heights[allowed[v]] > gap - 0.25 * spacing) --allowed[v];
+    // A quarter of the front's spacing is left for the transition cell.
+    const std::vector<double> z = fitted_layer_heights(o.layers, first, o.growth, gap - 0.25 * spacing);
+    allowed[v] = int(z.size()) - 1;
+    std::copy(z.begin(), z.end(), spec.node_heights.begin() + std::ptrdiff_t(v * heights.size()));
+    slower_growth[v] = allowed[v] > 0 && z.back() < heights[std::size_t(allowed[v])];
   }
   spec.layers.assign(front_faces, o.layers);
   for (std::size_t f = 0; f < front_faces; ++f)
     for (std::uint64_t k = front.face_offsets[f]; k < front.face_offsets[f + 1]; ++k)
       spec.layers[f] = std::min(spec.layers[f], allowed[front.face_nodes[k]]);
   spec.heights = heights;
-  std::uint64_t limited_by_gap = 0;
-  for (int n : spec.layers) limited_by_gap += n < o.layers;
+  // A column with a node whose layers grow more slowly than asked (a narrow
+  // gap) does not have the requested heights: it counts as all layers, not
+  // as a full stack, and its heights are not measured against the request.
+  std::vector<std::uint8_t> slower_column(front_faces, 0);
+  for (std::size_t f = 0; f < front_faces; ++f)
+    for (std::uint64_t k = front.face_offsets[f]; k < front.face_offsets[f + 1]; ++k)
+      slower_column[f] |= slower_growth[front.face_nodes[k]];
+  std::uint64_t limited_by_gap = 0, growth_reduced = 0;
+  for (std::size_t f = 0; f < front_faces; ++f) {
+    limited_by_gap += spec.layers[f] < o.layers;
+    growth_reduced += spec.layers[f] > 0 && slower_column[f];
+  }
   // Lean: a column grows along its nodes' normals, but a layer's height is
   // its thickness across the wall faces, and where the normal at a node leans
   // from the faces around it (curved walls, rims) the layers come out thinner
@@ -1044,7 +1063,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   const FaceGeometry& judged = assessment.faces;
   // Coverage per wall zone: the share of surface area under full and partial stacks.
   struct Coverage {
-    double area = 0, full = 0, some = 0;
+    double area = 0, full = 0, all_layers = 0, some = 0;
   };
   std::map<std::int32_t, Coverage> coverage;
   Coverage all;
@@ -1052,7 +1071,10 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     const double a = info.wall_face[f] == kNoWallFace ? 0.0 : norm(judged.area[info.wall_face[f]]);
     Coverage& c = coverage[spec.wall_zone[f]];
     c.area += a, all.area += a;
-    if (spec.layers[f] == o.layers && o.layers > 0) c.full += a, all.full += a;
+    if (spec.layers[f] == o.layers && o.layers > 0) {
+      c.all_layers += a, all.all_layers += a;
+      if (!slower_column[f]) c.full += a, all.full += a;
+    }
     if (spec.layers[f] > 0) c.some += a, all.some += a;
   }
   const auto percent = [](double part, double whole) { return whole > 0 ? 100 * part / whole : 0.0; };
@@ -1065,6 +1087,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   for (const auto& [id, c] : coverage)
     coverage_report[zone_name(id)] = {{"wall_area", c.area},
                                       {"full_stack_percent", percent(c.full, c.area)},
+                                      {"all_layers_percent", percent(c.all_layers, c.area)},
                                       {"some_layers_percent", percent(c.some, c.area)}};
   // Heights as built, measured on the mesh: the distance along the wall
   // face's normal between the centres of consecutive caps of full stacks.
@@ -1072,7 +1095,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   std::uint64_t full_columns = 0;
   {
     for (std::size_t f = 0; f < front_faces; ++f) {
-      if (spec.layers[f] != o.layers || o.layers == 0 || info.wall_face[f] == kNoWallFace) continue;
+      if (spec.layers[f] != o.layers || o.layers == 0 || info.wall_face[f] == kNoWallFace || slower_column[f]) continue;
       // A column with a cell taken out (fill_outside_cells) has a cap missing.
       if (std::any_of(caps.begin() + std::ptrdiff_t(f * stack), caps.begin() + std::ptrdiff_t((f + 1) * stack),
                       [](std::uint64_t cap) { return cap == kNoWallFace; }))
@@ -1143,9 +1166,11 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   r["wall_area_share_percent"] = percent(all.area, surface_area);
   r["coverage"] = {{"wall_area", all.area},
                    {"full_stack_percent", percent(all.full, all.area)},
+                   {"all_layers_percent", percent(all.all_layers, all.area)},
                    {"some_layers_percent", percent(all.some, all.area)},
                    {"by_zone", coverage_report}};
-  r["columns"] = {{"limited_by_gap", limited_by_gap}, {"layers_taken_off_for_quality", taken_off},
+  r["columns"] = {{"limited_by_gap", limited_by_gap}, {"growth_reduced_in_gaps", growth_reduced},
+                  {"layers_taken_off_for_quality", taken_off},
                   {"quality_iterations", iterations}};
   r["node_optimisation"] = {{"sweeps", optimised.sweeps},
                             {"moves", optimised.moves},
@@ -1208,11 +1233,14 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
           << ", total " << shown_number(thickness) << "\n";
     table << "  wall area " << shown_number(all.area) << " (" << shown_number(percent(all.area, surface_area))
           << "% of the field's surface)\n";
-    table << "  coverage: " << shown_number(percent(all.full, all.area)) << "% of the wall area with all "
-          << o.layers << " layers, " << shown_number(percent(all.some, all.area)) << "% with at least one\n";
+    table << "  coverage: " << shown_number(percent(all.full, all.area)) << "% of the wall area with the full stack, "
+          << shown_number(percent(all.all_layers, all.area)) << "% with all " << o.layers
+          << " layers (growth slower in narrow gaps), " << shown_number(percent(all.some, all.area))
+          << "% with at least one\n";
     for (const auto& [id, c] : coverage)
       table << "    " << zone_name(id) << ": " << shown_number(percent(c.full, c.area)) << "% full, "
-            << shown_number(percent(c.some, c.area)) << "% some\n";
+            << shown_number(percent(c.all_layers, c.area)) << "% all layers, " << shown_number(percent(c.some, c.area))
+            << "% some\n";
     for (const GateResult& g : assessment.gates)
       table << "  " << (g.failing == 0 ? "pass" : "FAIL") << "  " << g.name << ": worst " << shown_number(g.worst)
             << (g.failing ? ", " + std::to_string(g.failing) + " failing" : std::string()) << "\n";

@@ -213,6 +213,22 @@ std::vector<double> layer_heights(int layers, double first, double growth) {
   return z;
 }
 
+std::vector<double> fitted_layer_heights(int layers, double first, double growth, double room) {
+  if (!(first > 0) || !(room >= first) || layers <= 0) return {0.0};
+  // A hair of slack so that a room of exactly n first heights holds n.
+  const int count = int(std::min<double>(layers, std::floor(room / first * (1 + 1e-12))));
+  std::vector<double> z = layer_heights(count, first, growth);
+  if (z.back() <= room || !(growth > 1)) return z;
+  // The stack's height grows with the growth: bisect between 1 (count first
+  // heights, which fit) and GROWTH (which does not).
+  double low = 1, high = growth;
+  for (int step = 0; step < 60; ++step) {
+    const double mid = 0.5 * (low + high);
+    (layer_heights(count, first, mid).back() <= room ? low : high) = mid;
+  }
+  return layer_heights(count, first, low);
+}
+
 std::vector<int> node_layers(const LayerFront& front, const std::vector<int>& face_layers) {
   std::vector<int> n(front.nodes.size(), 0);
   for (std::size_t f = 0; f < front.face_count(); ++f)
@@ -267,6 +283,9 @@ void build_layered_mesh(const Mesh& mesh, const std::vector<std::uint8_t>& remov
     if (n < 0 || n > max_layers) throw InternalError("build_layered_mesh: a layer count outside 0..layers");
   if (!spec.same_as.empty() && spec.same_as.size() != front_nodes)
     throw InternalError("build_layered_mesh: one join per front node expected");
+  const std::size_t stride = spec.heights.size();
+  if (!spec.node_heights.empty() && spec.node_heights.size() != front_nodes * stride)
+    throw InternalError("build_layered_mesh: one stack of heights per front node expected");
   const auto same_as = [&](std::uint32_t v) { return spec.same_as.empty() ? v : spec.same_as[v]; };
   std::int32_t interior_zone = -1;
   for (const MeshZone& z : mesh.zones)
@@ -299,7 +318,8 @@ void build_layered_mesh(const Mesh& mesh, const std::vector<std::uint8_t>& remov
     }
     stack_base[v] = std::uint32_t(out.nodes.size());
     for (int k = 0; k <= n_node[v]; ++k) {
-      const double z = spec.heights[k];
+      const double z = spec.node_heights.empty() ? spec.heights[k] : spec.node_heights[v * stride + std::size_t(k)];
+      if (!std::isfinite(z)) throw InternalError("build_layered_mesh: a node carries more layers than its stack has heights");
       out.nodes.push_back({spec.surface[v][0] + spec.normal[v][0] * z, spec.surface[v][1] + spec.normal[v][1] * z,
                            spec.surface[v][2] + spec.normal[v][2] * z});
     }

@@ -69,13 +69,27 @@ LayerFront extract_front(const Mesh& mesh, std::vector<std::uint8_t>& removed, s
 // Cumulative layer heights z_0 = 0, z_k = z_{k-1} + first * growth^(k-1), k = 1..layers.
 std::vector<double> layer_heights(int layers, double first, double growth);
 
+// The stack a column node has ROOM for (its gap to the front, less what the
+// transition cell above needs): the most layers, up to LAYERS, whose FIRST
+// height fits at a growth of at least 1; their growth the requested GROWTH
+// where that whole stack fits, else the one at which the stack fills ROOM.
+// The first height never changes (it sets y+): in a narrow gap the layers
+// grow more slowly instead of ending. Cumulative heights z_0 = 0 .. z_n as
+// layer_heights(); n = 0 (one value) when not even the first layer fits.
+std::vector<double> fitted_layer_heights(int layers, double first, double growth, double room);
+
 // Where the columns stand: per front node its surface point and unit normal
 // (toward the kept side), per front face its wall zone and its layer count.
 struct ColumnSpec {
   std::vector<std::array<double, 3>> surface, normal;  // per front node
   std::vector<std::int32_t> wall_zone;                 // per front face: its surface face's zone
   std::vector<int> layers;                             // per front face: n_f, 0..heights.size() - 1
-  std::vector<double> heights;                         // layer_heights()
+  std::vector<double> heights;                         // layer_heights(): the requested stack
+  // Optional, per front node: its own cumulative heights (heights.size()
+  // values per node, node-major; those above the node's layer count unused),
+  // where a gap holds the layers only at a smaller growth
+  // (fitted_layer_heights). Empty: heights at every node.
+  std::vector<double> node_heights;
   // Optional, per front node: the front node whose surface node it shares
   // (itself, or a lower index), where several front nodes land on one point
   // of a convex edge or corner. Nodes that share carry no layers. Empty: none.

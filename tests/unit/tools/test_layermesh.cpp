@@ -5,7 +5,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 
+#include "libcommon/errors.hpp"
 #include "tests/unit/tools/mesh_checks.hpp"
 #include "tools/layermesh/layers.hpp"
 #include "tools/meshcheck/meshcheck.hpp"
@@ -214,6 +216,69 @@ TEST(LayeredMesh, LayersThatEndStayConformal) {
   for (int l : spec.layers) expected += std::size_t(l);
   EXPECT_EQ(layer_cells, expected);
   EXPECT_GT(polyhedra, 0u);  // where stacks end the cells list the layer nodes on their sides
+}
+
+TEST(LayeredMesh, NodesStandAtTheirOwnHeightsWhereTheyHaveThem) {
+  const CubeCase c;
+  const Mesh& m = c.mesh;
+  const LayerFront& front = c.front;
+  ColumnSpec spec = cube_columns(m, front, 3.0, 0.5, 3);
+  // Every node's own stack: the requested one at odd nodes, a slower one
+  // (growth 1, the same first height) at even ones.
+  const std::vector<double> slow = layer_heights(3, 0.05, 1.0);
+  for (std::size_t v = 0; v < front.nodes.size(); ++v)
+    for (double z : v % 2 ? spec.heights : slow) spec.node_heights.push_back(z);
+  Mesh out;
+  LayeredCells cells;
+  build_layered_mesh(m, c.removed, front, spec, zones_with_wall(m), out, cells);
+  expect_sound(out, 1.0, c.n);
+  // Node order: the kept nodes, then per front node its surface node and layers.
+  const std::size_t base = out.nodes.size() - front.nodes.size() * 4;
+  for (std::size_t v = 0; v < front.nodes.size(); ++v)
+    for (std::size_t k = 0; k <= 3; ++k) {
+      const Vec& p = out.nodes[base + 4 * v + k];
+      const double z = (v % 2 ? spec.heights : slow)[k];
+      for (int a = 0; a < 3; ++a) EXPECT_NEAR(p[a], spec.surface[v][a] + spec.normal[v][a] * z, 1e-12);
+    }
+  // A stack that lists fewer heights than the node's layers is refused.
+  spec.node_heights.assign(front.nodes.size() * 4, std::numeric_limits<double>::quiet_NaN());
+  EXPECT_THROW(build_layered_mesh(m, c.removed, front, spec, zones_with_wall(m), out, cells), InternalError);
+  spec.node_heights.resize(3);
+  EXPECT_THROW(build_layered_mesh(m, c.removed, front, spec, zones_with_wall(m), out, cells), InternalError);
+}
+
+TEST(LayeredMesh, ANarrowGapKeepsTheFirstHeightAndSlowsTheGrowth) {
+  const std::vector<double> asked = layer_heights(5, 0.1, 1.2);
+  // Room for the whole stack: the stack as asked.
+  EXPECT_EQ(fitted_layer_heights(5, 0.1, 1.2, asked.back() + 0.01), asked);
+  EXPECT_EQ(fitted_layer_heights(5, 0.1, 1.2, asked.back()), asked);
+  // Less: all five layers, the first as asked, a growth between 1 and 1.2
+  // (the same for every layer) at which the stack fills the room.
+  const double room = 0.6;
+  const std::vector<double> z = fitted_layer_heights(5, 0.1, 1.2, room);
+  ASSERT_EQ(z.size(), 6u);
+  EXPECT_DOUBLE_EQ(z[1], 0.1);
+  EXPECT_NEAR(z.back(), room, 1e-12);
+  const double g = (z[2] - z[1]) / z[1];
+  EXPECT_GT(g, 1.0);
+  EXPECT_LT(g, 1.2);
+  for (int k = 2; k < 5; ++k) EXPECT_NEAR((z[k + 1] - z[k]) / (z[k] - z[k - 1]), g, 1e-9);
+  // Exactly five first heights: growth 1. Less: fewer layers, as many as
+  // fit, the last ones growing as fast as the room allows.
+  const std::vector<double> flat = fitted_layer_heights(5, 0.1, 1.2, 0.5);
+  ASSERT_EQ(flat.size(), 6u);
+  EXPECT_NEAR(flat.back(), 0.5, 1e-12);
+  const std::vector<double> four = fitted_layer_heights(5, 0.1, 1.2, 0.45);
+  ASSERT_EQ(four.size(), 5u);
+  EXPECT_DOUBLE_EQ(four[1], 0.1);
+  EXPECT_LE(four.back(), 0.45 + 1e-12);
+  EXPECT_GT(four.back(), 0.4 + 1e-9);  // not the flat 0.4 that fits: the room is used
+  const std::vector<double> three_as_asked = fitted_layer_heights(3, 0.1, 1.2, 0.45);
+  EXPECT_EQ(three_as_asked, layer_heights(3, 0.1, 1.2));  // 0.364 fits: as asked
+  // Not even one layer, or nothing asked: no layers.
+  EXPECT_EQ(fitted_layer_heights(5, 0.1, 1.2, 0.09), std::vector<double>{0.0});
+  EXPECT_EQ(fitted_layer_heights(5, 0.1, 1.2, -1.0), std::vector<double>{0.0});
+  EXPECT_EQ(fitted_layer_heights(0, 0.1, 1.2, 1.0), std::vector<double>{0.0});
 }
 
 TEST(LayeredMesh, HeightsAreCumulative) {
