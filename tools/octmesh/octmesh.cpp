@@ -778,11 +778,13 @@ int run_octmesh(const OctmeshOptions& o, RunContext& ctx, const Comm& comm) {
   std::vector<std::int64_t> cell_id(leaves, -1);
   std::uint64_t first_node = 0;
   std::int64_t first_cell = 0;
-  // The mesh phase's steps, timed apart (the report's mesh_step_seconds).
-  Report step_seconds;
+  // The mesh phase's steps, timed apart, with the peak memory once each is done
+  // (the report's mesh_step_seconds and mesh_step_peak_mib).
+  Report step_seconds, step_peak_mib;
   log::Stopwatch step_clock;
   const auto step_done = [&](const char* name) {
     step_seconds[name] = step_clock.seconds();
+    step_peak_mib[name] = double(comm.max(log::peak_rss_bytes())) / (1 << 20);
     step_clock = log::Stopwatch();
   };
   {
@@ -957,6 +959,7 @@ int run_octmesh(const OctmeshOptions& o, RunContext& ctx, const Comm& comm) {
   r["phase_seconds"] = seconds;
   r["phase_peak_mib"] = peak_mib;
   r["mesh_step_seconds"] = step_seconds;
+  r["mesh_step_peak_mib"] = step_peak_mib;
   r["seconds"] = total_clock.seconds();
   if (zone_misses > 0)
     log::warning(std::to_string(zone_misses) + " wall faces found no zone in the field near them and were given '" +
