@@ -672,6 +672,27 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
         spec.surface[v] = spec.surface[same_as[v]], spec.normal[v] = spec.normal[same_as[v]];
       }
   }
+  // Normals: the gradient at a wall point itself is interpolated from voxels
+  // on both sides of the wall, and near a convex edge those inside carry the
+  // ridge of the solid's distance: a node on a flat face a voxel from the edge
+  // gets a normal tilted halfway to the bisector, and its column fans out with
+  // its neighbours'. A voxel out into the kept side the field is the distance
+  // to the nearest wall point and smooth: its gradient there is the face's
+  // normal off an edge and the direction from the edge in its wedge. Used
+  // where that point is a voxel from this wall and no nearer to another (a
+  // gap narrower than that keeps the normal at the wall).
+  {
+    Field::Probe& p = probe();
+    for (std::uint32_t v = 0; v < front_nodes; ++v) {
+      if (same_as[v] != v) continue;
+      const Vec x = add(spec.surface[v], spec.normal[v], voxel);
+      if (!p.known(x) || std::fabs(side * p.value(x) - voxel) > 0.25 * voxel) continue;
+      const Vec g = p.gradient(x);
+      const double length = norm(g);
+      if (length > 1e-6) spec.normal[v] = scaled(g, side / length);
+    }
+    for (std::uint32_t v = 0; v < front_nodes; ++v) spec.normal[v] = spec.normal[same_as[v]];
+  }
   spec.same_as = same_as;
   seconds["project"] = clock.seconds();
 
@@ -893,7 +914,9 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   };
   NodeOptimisation optimised;
   CellMerging merging;
+  double optimise_seconds = 0, merge_seconds = 0;  // the step's two parts, for the report
   for (int cycle = 0; cycle < 2 && failing_left > 0; ++cycle) {
+    log::Stopwatch part_clock;
     if (o.optimise > 0) {
       std::vector<NodeFreedom> freedom(layered.nodes.size(), NodeFreedom::Free);
       const auto set_face = [&](std::size_t f, NodeFreedom to) {
@@ -921,6 +944,8 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
       optimised.outside_after = n.outside_after;
       failing_left = n.outside_after;
     }
+    optimise_seconds += part_clock.seconds();
+    part_clock = log::Stopwatch();
     if (o.merge > 0 && failing_left > 0) {
       std::vector<std::uint8_t> may_merge(layered.cell_count());
       for (std::size_t c = 0; c < layered.cell_count(); ++c) may_merge[c] = info.layer[c] == 0;
@@ -932,12 +957,15 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
       follow(survivor, face_to);
       failing_left = merging.outside_after;
     }
+    merge_seconds += part_clock.seconds();
   }
   log::debug("node optimisation: " + std::to_string(optimised.sweeps) + " sweeps, " +
              std::to_string(optimised.moves) + " moves, " + std::to_string(optimised.patches) +
              " patches smoothed; merging: " + std::to_string(merging.merges) + " cells merged; cells outside the gates " +
              std::to_string(optimised.outside_before) + " -> " + std::to_string(failing_left));
   seconds["optimise_and_merge"] = clock.seconds();
+  seconds["optimise"] = optimise_seconds;
+  seconds["merge"] = merge_seconds;
   clock = log::Stopwatch();
   // What no move or merge saved, where it is thin (in a slot or hole narrower
   // than the layers and three cells, where it tapers out; or a column cell),

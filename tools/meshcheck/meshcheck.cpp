@@ -710,10 +710,27 @@ std::vector<std::uint8_t> cells_outside_gates(const Mesh& mesh, const QualityGat
 
 std::vector<std::uint8_t> cells_outside_gates(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg,
                                               const CellFaces& cf, const QualityGates& g) {
+  // cell_standing()'s tests, each face's once (cell_standing() takes a face's
+  // tests for both of its cells): a face's verdict first, then each cell's
+  // own tests and its faces'.
+  std::vector<std::uint8_t> face_fails(mesh.face_count(), 0);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mesh.face_count(), 4096), [&](const auto& range) {
+    for (std::size_t f = range.begin(); f != range.end(); ++f) {
+      const bool internal = mesh.face_neighbour[f] >= 0;
+      bool fails = !inside(skewness_margin(face_skewness(mesh, fg, cg, f), internal, g));
+      if (internal && !fails)
+        fails = !inside(non_orthogonality_margin(non_orthogonality_deg(face_orthogonality(mesh, fg, cg, f)), g));
+      face_fails[f] = fails;
+    }
+  });
   std::vector<std::uint8_t> bad(mesh.cell_count(), 0);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mesh.cell_count(), 2048), [&](const auto& range) {
-    for (std::size_t c = range.begin(); c != range.end(); ++c)
-      bad[c] = cell_standing(mesh, fg, cg, c, cf.of(c), g).outside > 0;
+    for (std::size_t c = range.begin(); c != range.end(); ++c) {
+      const FaceList faces = cf.of(c);
+      bool fails = !(cg.volume[c] > g.min_volume);
+      for (const std::size_t f : faces) fails = fails || face_fails[f];
+      bad[c] = fails || !inside(orthogonal_quality_margin(orthogonal_quality(mesh, fg, cg, c, faces), g));
+    }
   });
   return bad;
 }
