@@ -319,12 +319,19 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
   result.outside_before = outside;
   // Compass sweeps until they stall, then patches of growing size, then
   // compass sweeps again on what the patches changed.
+  // A phase also ends when three sweeps in a row bring no cell inside: the
+  // moves left then only shave margins (on the flange of the benchmark, ten
+  // sweeps of one move each, 0.1 s, for nothing).
   for (int phase = 0; phase < 3 && outside > 0; ++phase) {
-    for (int sweep = 0; sweep < max_sweeps && outside > 0; ++sweep) {
+    std::uint64_t fewest = outside;
+    int idle = 0;
+    for (int sweep = 0; sweep < max_sweeps && outside > 0 && idle < 3; ++sweep) {
       const std::uint64_t moves = compass_sweep();
       ++result.sweeps;
       result.moves += moves;
       if (moves == 0) break;
+      idle = outside < fewest ? 0 : idle + 1;
+      fewest = std::min(fewest, outside);
     }
     if (outside == 0 || phase == 2) break;
     result.patches += smooth_patches(2 + 2 * phase);
