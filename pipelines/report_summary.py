@@ -104,10 +104,13 @@ def summary(reports):
         lines.append("cells %d, %d of them in layers" % (f["cells"], f["layer_cells"]))
         lines.append("layers %d, first height %s (measured %s)" % (f["layers"], shown(f["first_height"]),
                                                                  shown(f["first_height_measured"])))
-        lines.append("coverage %s%% of the wall area with all %d layers, %s%% with at least one "
-                     "(the wall is %s%% of the surface)" % (shown(f["coverage_full_percent"]), f["layers"],
-                                                             shown(f["coverage_some_percent"]),
-                                                             shown(f["wall_area_share_percent"])))
+        all_layers = f.get("coverage_all_layers_percent")
+        lines.append("coverage %s%% of the wall area with the full stack%s, %s%% with at least one "
+                     "(the wall is %s%% of the surface)" % (
+                         shown(f["coverage_full_percent"]),
+                         "" if all_layers is None else ", %s%% with all %d layers (slower growth in narrow gaps)"
+                         % (shown(all_layers), f["layers"]),
+                         shown(f["coverage_some_percent"]), shown(f["wall_area_share_percent"])))
         zones = sorted(k for k in f if k.startswith("coverage_full_percent_"))
         if zones:
             lines.append("  by zone: " + ", ".join("%s %s%%" % (k[len("coverage_full_percent_"):], shown(f[k]))
