@@ -67,7 +67,7 @@ void declare_layermesh_options(Tool& tool, LayermeshOptions& o) {
   tool.option("--min-quality", o.min_quality,
               "Orthogonal quality every cell must keep: layers are taken off where a cell would fall below it");
   tool.option("--min-coverage", o.min_coverage,
-              "Percent of the wall area that must carry every layer; below it exit 1 (the mesh is still written)");
+              "Percent of the wall area that must carry the full stack (every layer at the requested heights); below it exit 1 (the mesh is still written)");
   tool.option("--threads", o.threads, "Threads to use (0: all cores); the output is the same for any count");
 }
 
