@@ -1119,20 +1119,28 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
                                       {"some_layers_percent", percent(c.some, c.area)}};
   // Heights as built, measured on the mesh: the distance along the wall
   // face's normal between the centres of consecutive caps of full stacks.
+  // The first height is measured apart on the columns with all layers that
+  // grow more slowly in gaps: they keep it (it sets y+).
   std::vector<double> measured(std::size_t(o.layers), 0.0);
-  std::uint64_t full_columns = 0;
+  double first_slower = 0;
+  std::uint64_t full_columns = 0, slower_columns = 0;
   {
     for (std::size_t f = 0; f < front_faces; ++f) {
-      if (spec.layers[f] != o.layers || o.layers == 0 || info.wall_face[f] == kNoWallFace || slower_column[f]) continue;
+      if (spec.layers[f] != o.layers || o.layers == 0 || info.wall_face[f] == kNoWallFace) continue;
       // A column with a cell taken out (fill_outside_cells) has a cap missing.
       if (std::any_of(caps.begin() + std::ptrdiff_t(f * stack), caps.begin() + std::ptrdiff_t((f + 1) * stack),
                       [](std::uint64_t cap) { return cap == kNoWallFace; }))
         continue;
-      ++full_columns;
       const std::uint64_t wall = info.wall_face[f];
       const Vec n = judged.area[wall];
       const double area = norm(n);
       Vec below = judged.centre[wall];
+      if (slower_column[f]) {
+        ++slower_columns;
+        first_slower += -dot(add(judged.centre[caps[f * stack]], below, -1), n) / area;
+        continue;
+      }
+      ++full_columns;
       for (std::size_t k = 0; k < stack; ++k) {
         const Vec above = judged.centre[caps[f * stack + k]];
         measured[k] += -dot(add(above, below, -1), n) / area;  // the wall face's normal points into the body
@@ -1140,6 +1148,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
       }
     }
     for (double& m : measured) m = full_columns ? m / double(full_columns) : 0.0;
+    if (slower_columns) first_slower /= double(slower_columns);
   }
   Report heights_report = Report::array();
   for (int k = 0; k < o.layers; ++k)
@@ -1181,7 +1190,9 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   r["kept_in_narrow_gaps"] = narrow_cells;
   r["front"] = {{"faces", front_faces}, {"nodes", front_nodes}};
   r["layers_requested"] = o.layers;
-  r["first_height"] = {{"requested", first}, {"measured_mean", o.layers > 0 ? measured[0] : 0.0}};
+  r["first_height"] = {{"requested", first},
+                       {"measured_mean", o.layers > 0 ? measured[0] : 0.0},
+                       {"measured_mean_slower_growth", first_slower}};
   if (o.yplus > 0) r["yplus"] = {{"target", o.yplus}, {"reynolds", reynolds}, {"ref_length", o.ref_length}};
   r["growth"] = o.growth;
   r["total_thickness"] = thickness;
