@@ -1134,18 +1134,19 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
       const std::uint64_t wall = info.wall_face[f];
       const Vec n = judged.area[wall];
       const double area = norm(n);
-      Vec below = judged.centre[wall];
+      // Layer k's height: from the face below it to its cap, along the wall
+      // face's normal (which points into the body).
+      const auto height = [&](std::size_t k) {
+        const Vec& below = k == 0 ? judged.centre[wall] : judged.centre[caps[f * stack + k - 1]];
+        return -dot(add(judged.centre[caps[f * stack + k]], below, -1), n) / area;
+      };
       if (slower_column[f]) {
         ++slower_columns;
-        first_slower += -dot(add(judged.centre[caps[f * stack]], below, -1), n) / area;
+        first_slower += height(0);
         continue;
       }
       ++full_columns;
-      for (std::size_t k = 0; k < stack; ++k) {
-        const Vec above = judged.centre[caps[f * stack + k]];
-        measured[k] += -dot(add(above, below, -1), n) / area;  // the wall face's normal points into the body
-        below = above;
-      }
+      for (std::size_t k = 0; k < stack; ++k) measured[k] += height(k);
     }
     for (double& m : measured) m = full_columns ? m / double(full_columns) : 0.0;
     if (slower_columns) first_slower /= double(slower_columns);

@@ -708,6 +708,28 @@ std::vector<std::uint8_t> cells_outside_gates(const Mesh& mesh, const QualityGat
   return cells_outside_gates(mesh, fg, cell_geometry(mesh, fg, cf), cf, g);
 }
 
+namespace {
+
+// The gate tests of a cell itself (volume, orthogonal quality) and of one of
+// its faces (non-orthogonality where internal, skewness), each margin handed
+// to TAKE: the one list that cell_standing() and cells_outside_gates() share.
+template <typename Take>
+void cell_own_tests(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t c, FaceList faces,
+                    const QualityGates& g, const Take& take) {
+  if (!(cg.volume[c] > g.min_volume)) take(-1);
+  take(orthogonal_quality_margin(orthogonal_quality(mesh, fg, cg, c, faces), g));
+}
+
+template <typename Take>
+void face_tests(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t f,
+                const QualityGates& g, const Take& take) {
+  const bool internal = mesh.face_neighbour[f] >= 0;
+  if (internal) take(non_orthogonality_margin(non_orthogonality_deg(face_orthogonality(mesh, fg, cg, f)), g));
+  take(skewness_margin(face_skewness(mesh, fg, cg, f), internal, g));
+}
+
+}  // namespace
+
 std::vector<std::uint8_t> cells_outside_gates(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg,
                                               const CellFaces& cf, const QualityGates& g) {
   // cell_standing()'s tests, each face's once (cell_standing() takes a face's
@@ -715,21 +737,15 @@ std::vector<std::uint8_t> cells_outside_gates(const Mesh& mesh, const FaceGeomet
   // own tests and its faces'.
   std::vector<std::uint8_t> face_fails(mesh.face_count(), 0);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mesh.face_count(), 4096), [&](const auto& range) {
-    for (std::size_t f = range.begin(); f != range.end(); ++f) {
-      const bool internal = mesh.face_neighbour[f] >= 0;
-      bool fails = !inside(skewness_margin(face_skewness(mesh, fg, cg, f), internal, g));
-      if (internal && !fails)
-        fails = !inside(non_orthogonality_margin(non_orthogonality_deg(face_orthogonality(mesh, fg, cg, f)), g));
-      face_fails[f] = fails;
-    }
+    for (std::size_t f = range.begin(); f != range.end(); ++f)
+      face_tests(mesh, fg, cg, f, g, [&](double margin) { face_fails[f] |= !inside(margin); });
   });
   std::vector<std::uint8_t> bad(mesh.cell_count(), 0);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mesh.cell_count(), 2048), [&](const auto& range) {
     for (std::size_t c = range.begin(); c != range.end(); ++c) {
       const FaceList faces = cf.of(c);
-      bool fails = !(cg.volume[c] > g.min_volume);
-      for (const std::size_t f : faces) fails = fails || face_fails[f];
-      bad[c] = fails || !inside(orthogonal_quality_margin(orthogonal_quality(mesh, fg, cg, c, faces), g));
+      for (const std::size_t f : faces) bad[c] |= face_fails[f];
+      if (!bad[c]) cell_own_tests(mesh, fg, cg, c, faces, g, [&](double margin) { bad[c] |= !inside(margin); });
     }
   });
   return bad;
@@ -743,13 +759,8 @@ GateStanding cell_standing(const Mesh& mesh, const FaceGeometry& fg, const CellG
     // NaN is the worst there is: it must never look like an improvement.
     s.worst = std::isnan(margin) ? -std::numeric_limits<double>::infinity() : std::min(s.worst, margin);
   };
-  if (!(cg.volume[c] > g.min_volume)) take(-1);
-  take(orthogonal_quality_margin(orthogonal_quality(mesh, fg, cg, c, faces), g));
-  for (const std::size_t f : faces) {
-    const bool internal = mesh.face_neighbour[f] >= 0;
-    if (internal) take(non_orthogonality_margin(non_orthogonality_deg(face_orthogonality(mesh, fg, cg, f)), g));
-    take(skewness_margin(face_skewness(mesh, fg, cg, f), internal, g));
-  }
+  cell_own_tests(mesh, fg, cg, c, faces, g, take);
+  for (const std::size_t f : faces) face_tests(mesh, fg, cg, f, g, take);
   return s;
 }
 
