@@ -24,6 +24,7 @@
 #include "libcommon/memory.hpp"
 #include "libcommon/numbers.hpp"
 #include "libcommon/provenance.hpp"
+#include "tools/meshcheck/surface_distance.hpp"
 
 namespace lm {
 namespace {
@@ -898,6 +899,11 @@ void declare_meshcheck_options(Tool& tool, MeshcheckOptions& o) {
   tool.option("input", o.input, "Input mesh: LMSH, or FLUENT .msh (ASCII or binary); none or '-' is stdin", "path");
   tool.option("--vtk", o.vtk, "Write the worst cells and their neighbours, with the metrics as cell fields (.vtu)",
               "path");
+  tool.option("--surface", o.surface,
+              "The surface (STL/OBJ) the mesh was made from: report how far the wall boundary (zones of type wall) "
+              "is from it and it from the wall, as exact distances (a cut edge or corner shows as surface far from "
+              "the wall)",
+              "path");
   tool.option("--worst", o.worst, "How many worst cells (by orthogonal quality) to list and to write with --vtk");
   tool.option("--min-volume", o.gates.min_volume, "Gate: every cell's volume must be above this", "world units^3");
   tool.option("--min-orthogonal-quality", o.gates.min_orthogonal_quality, "Gate: FLUENT orthogonal quality, per cell");
@@ -926,6 +932,9 @@ int run_meshcheck(const MeshcheckOptions& o, RunContext& ctx) {
     });
   }
   if (mesh.cell_count() == 0) throw BadInputError(name + ": the mesh has no cells to check");
+  // The surface is read before the check so that a bad one fails at once.
+  Surface surface;
+  if (!o.surface.empty()) surface = read_surface(o.surface);
   const double read_seconds = clock.seconds();
   clock = log::Stopwatch();
   const Assessment a = assess(mesh, o.gates, std::size_t(o.worst));
@@ -940,6 +949,34 @@ int run_meshcheck(const MeshcheckOptions& o, RunContext& ctx) {
     write_worst_cells(mesh, a, worst, o.vtk);
   }
   auto& r = ctx.report;
+  if (!o.surface.empty()) {
+    clock = log::Stopwatch();
+    SurfaceDistance d;
+    try {
+      d = surface_distance(mesh, surface, std::numeric_limits<double>::infinity());
+    } catch (const BadInputError& e) {
+      throw BadInputError(name + " against " + display_name(o.surface) + ": " + e.what());
+    }
+    std::cout << "\nsurface distance, " << d.wall_faces << " wall faces against " << display_name(o.surface) << " ("
+              << surface.triangle_count() << " triangles):\n"
+              << "  wall to surface: max " << shown_number(d.mesh_to_surface_max) << " at "
+              << shown_point(d.mesh_worst_point) << ", p99 " << shown_number(d.mesh_to_surface_p99) << ", mean "
+              << shown_number(d.mesh_to_surface_mean) << " (" << d.mesh_samples << " points)\n"
+              << "  surface to wall: max " << shown_number(d.surface_to_mesh_max) << " at "
+              << shown_point(d.surface_worst_point) << ", p99 " << shown_number(d.surface_to_mesh_p99) << ", mean "
+              << shown_number(d.surface_to_mesh_mean) << " (" << d.surface_samples << " points)\n";
+    std::cout.flush();
+    r["surface_distance"] = {
+        {"surface", o.surface},
+        {"wall_faces", d.wall_faces},
+        {"wall_to_surface",
+         {{"samples", d.mesh_samples}, {"max", d.mesh_to_surface_max}, {"p99", d.mesh_to_surface_p99},
+          {"mean", d.mesh_to_surface_mean}, {"worst_point", d.mesh_worst_point}}},
+        {"surface_to_wall",
+         {{"samples", d.surface_samples}, {"max", d.surface_to_mesh_max}, {"p99", d.surface_to_mesh_p99},
+          {"mean", d.surface_to_mesh_mean}, {"worst_point", d.surface_worst_point}}},
+        {"seconds", clock.seconds()}};
+  }
   r["input"] = {{"path", o.input}, {"sha256", provenance.inputs.front().sha256}};
   r["format"] = lmsh ? "lmsh" : "fluent";
   for (const auto& [key, value] : report.items()) r[key] = value;

@@ -31,6 +31,7 @@ struct QualityGates {
 struct MeshcheckOptions {
   std::string input = "-";  // .lmsh, "-" for stdin
   std::string vtk;          // the worst cells and their neighbours, as .vtu
+  std::string surface;      // STL/OBJ the mesh was made from: the wall's distance to it, both ways ("" none)
   int worst = 10;           // how many worst cells the table lists
   QualityGates gates;
 };

@@ -1,0 +1,62 @@
+// surface_distance.hpp — how far a mesh's wall boundary is from the surface it
+// was meshed from, both ways, measured as exact point-to-triangle distances
+// (an AABB tree over the triangles; no signed-distance grid, no sampling of the
+// target). It judges whether the boundary stays within a tolerance of the
+// input (e.g. half a voxel) and whether sharp edges and corners survived: a cut
+// corner shows as a surface vertex far from every wall face.
+//
+// Light header: standard headers, formats/lmsh.hpp and formats/surface.hpp
+// only (CGAL lives in surface_distance.cpp).
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+#include "formats/lmsh.hpp"
+#include "formats/surface.hpp"
+
+namespace lm {
+
+// Two-sided distance between MESH's wall boundary and SURFACE. The wall
+// boundary is every boundary face (neighbour -1) whose zone's bc_type is
+// "wall"; other boundary zones (far field, inlets, symmetry, the outer box)
+// are not measured in either direction.
+//
+// Each direction reports the number of samples, the largest, mean and 99th
+// percentile distance, and the sample with the largest distance (the first
+// one in sample order on ties). p99 is the value at index floor(0.99 * (n - 1))
+// of the sorted distances. With no samples every figure is 0.
+struct SurfaceDistance {
+  std::uint64_t wall_faces = 0;  // boundary faces in wall zones
+
+  // Mesh -> surface: points on the wall faces, each one's distance to the
+  // nearest surface triangle. The points: every node of a wall face, the
+  // midpoint and the points at 1/4 and 3/4 of every edge of a wall face, and
+  // every wall face's centroid (the mean of its nodes). A node or edge shared
+  // by several wall faces is one sample, so the mean weighs every point once.
+  std::uint64_t mesh_samples = 0;
+  double mesh_to_surface_max = 0, mesh_to_surface_mean = 0, mesh_to_surface_p99 = 0;
+  std::array<double, 3> mesh_worst_point{};  // the sample of the max
+
+  // Surface -> mesh: every vertex a triangle uses and the midpoint of every
+  // triangle edge (edges by vertex index, so each once), each one's distance to
+  // the nearest point of the wall boundary. A wall face is taken as the fan of
+  // triangles from its centroid to each of its edges (exact for planar convex
+  // faces, and a definite surface for warped ones). Only samples closer than
+  // REACH to the wall count: surface parts the mesh legitimately does not cover
+  // (outside the meshed domain, under a far-field boundary) are left out.
+  std::uint64_t surface_samples = 0;
+  double surface_to_mesh_max = 0, surface_to_mesh_mean = 0, surface_to_mesh_p99 = 0;
+  std::array<double, 3> surface_worst_point{};  // the sample of the max
+};
+
+// Measures MESH (keeping the invariants of mesh_problem()) against SURFACE (as
+// read_surface() returns it). REACH: surface samples at REACH or farther from
+// the wall are not counted; +infinity counts all of them, 0 or NaN none. The
+// result does not depend on the number of threads.
+//
+// Throws BadInputError when MESH has no wall boundary face or SURFACE has no
+// triangle (nothing to compare), InternalError for an index out of range.
+SurfaceDistance surface_distance(const Mesh& mesh, const Surface& surface, double reach);
+
+}  // namespace lm
