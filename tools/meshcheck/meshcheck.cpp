@@ -904,6 +904,10 @@ void declare_meshcheck_options(Tool& tool, MeshcheckOptions& o) {
               "is from it and it from the wall, as exact distances (a cut edge or corner shows as surface far from "
               "the wall)",
               "path");
+  tool.option("--feature-angle", o.feature_angle,
+              "With --surface: an edge of the surface is sharp (and its distance to the wall measured) where its two "
+              "triangles' normals differ by more than this",
+              "degrees");
   tool.option("--worst", o.worst, "How many worst cells (by orthogonal quality) to list and to write with --vtk");
   tool.option("--min-volume", o.gates.min_volume, "Gate: every cell's volume must be above this", "world units^3");
   tool.option("--min-orthogonal-quality", o.gates.min_orthogonal_quality, "Gate: FLUENT orthogonal quality, per cell");
@@ -916,6 +920,7 @@ void declare_meshcheck_options(Tool& tool, MeshcheckOptions& o) {
 int run_meshcheck(const MeshcheckOptions& o, RunContext& ctx) {
   if (o.worst < 0) throw UsageError("--worst must be 0 or more");
   if (o.vtk == "-") throw UsageError("--vtk needs a file name (VTK writes files, not stdout)");
+  if (!(o.feature_angle > 0 && o.feature_angle < 180)) throw UsageError("--feature-angle must be between 0 and 180 degrees");
   log::Stopwatch clock;
   Provenance provenance = run_provenance(ctx);
   // LMSH by its magic, FLUENT .msh otherwise (meshes of other meshers, e.g.
@@ -953,7 +958,7 @@ int run_meshcheck(const MeshcheckOptions& o, RunContext& ctx) {
     clock = log::Stopwatch();
     SurfaceDistance d;
     try {
-      d = surface_distance(mesh, surface, std::numeric_limits<double>::infinity());
+      d = surface_distance(mesh, surface, std::numeric_limits<double>::infinity(), o.feature_angle);
     } catch (const BadInputError& e) {
       throw BadInputError(name + " against " + display_name(o.surface) + ": " + e.what());
     }
@@ -964,7 +969,11 @@ int run_meshcheck(const MeshcheckOptions& o, RunContext& ctx) {
               << shown_number(d.mesh_to_surface_mean) << " (" << d.mesh_samples << " points)\n"
               << "  surface to wall: max " << shown_number(d.surface_to_mesh_max) << " at "
               << shown_point(d.surface_worst_point) << ", p99 " << shown_number(d.surface_to_mesh_p99) << ", mean "
-              << shown_number(d.surface_to_mesh_mean) << " (" << d.surface_samples << " points)\n";
+              << shown_number(d.surface_to_mesh_mean) << " (" << d.surface_samples << " points)\n"
+              << "  sharp edges to wall: max " << shown_number(d.edge_to_mesh_max) << " at "
+              << shown_point(d.edge_worst_point) << ", p99 " << shown_number(d.edge_to_mesh_p99) << ", mean "
+              << shown_number(d.edge_to_mesh_mean) << " (" << d.feature_edges << " feature edges of the surface, "
+              << d.edge_samples << " points)\n";
     std::cout.flush();
     r["surface_distance"] = {
         {"surface", o.surface},
@@ -975,6 +984,9 @@ int run_meshcheck(const MeshcheckOptions& o, RunContext& ctx) {
         {"surface_to_wall",
          {{"samples", d.surface_samples}, {"max", d.surface_to_mesh_max}, {"p99", d.surface_to_mesh_p99},
           {"mean", d.surface_to_mesh_mean}, {"worst_point", d.surface_worst_point}}},
+        {"sharp_edges_to_wall",
+         {{"feature_edges", d.feature_edges}, {"samples", d.edge_samples}, {"max", d.edge_to_mesh_max},
+          {"p99", d.edge_to_mesh_p99}, {"mean", d.edge_to_mesh_mean}, {"worst_point", d.edge_worst_point}}},
         {"seconds", clock.seconds()}};
   }
   r["input"] = {{"path", o.input}, {"sha256", provenance.inputs.front().sha256}};

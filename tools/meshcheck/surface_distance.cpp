@@ -173,7 +173,7 @@ void check_surface_indices(const Surface& surface) {
 
 }  // namespace
 
-SurfaceDistance surface_distance(const Mesh& mesh, const Surface& surface, double reach) {
+SurfaceDistance surface_distance(const Mesh& mesh, const Surface& surface, double reach, double feature_angle_deg) {
   check_mesh_indices(mesh);
   check_surface_indices(surface);
   const std::vector<std::size_t> walls = wall_faces(mesh);
@@ -237,8 +237,53 @@ SurfaceDistance surface_distance(const Mesh& mesh, const Surface& surface, doubl
   for (std::uint64_t key : surface_edges)
     surface_points.push_back(along(surface.vertices[edge_from(key)], surface.vertices[edge_to(key)], 0.5));
 
+  // Feature edges: each triangle side as (edge, triangle, whether it runs from
+  // the lower index to the higher), grouped by edge.
+  struct Side {
+    std::uint64_t edge;
+    std::uint32_t triangle;
+    bool forward;
+    bool operator<(const Side& o) const { return edge != o.edge ? edge < o.edge : triangle < o.triangle; }
+  };
+  std::vector<Side> sides;
+  sides.reserve(3 * surface.triangles.size());
+  for (std::size_t t = 0; t < surface.triangles.size(); ++t)
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t a = surface.triangles[t][k], b = surface.triangles[t][(k + 1) % 3];
+      if (a != b) sides.push_back({edge_key(a, b), std::uint32_t(t), a < b});
+    }
+  std::sort(sides.begin(), sides.end());
+  const auto normal_of = [&](std::uint32_t t) {
+    const V3 &p = surface.vertices[surface.triangles[t][0]], &q = surface.vertices[surface.triangles[t][1]],
+             &r = surface.vertices[surface.triangles[t][2]];
+    const V3 u{q[0] - p[0], q[1] - p[1], q[2] - p[2]}, v{r[0] - p[0], r[1] - p[1], r[2] - p[2]};
+    return V3{u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]};
+  };
+  const double feature_cos = std::cos(feature_angle_deg * 3.14159265358979323846 / 180);
+  std::vector<V3> edge_points;
+  std::uint64_t feature_edges = 0;
+  for (std::size_t i = 0; i < sides.size();) {
+    std::size_t j = i;
+    while (j < sides.size() && sides[j].edge == sides[i].edge) ++j;
+    if (j - i == 2) {
+      const V3 n1 = normal_of(sides[i].triangle);
+      V3 n2 = normal_of(sides[i + 1].triangle);
+      // Consistent neighbours run along their shared edge in opposite directions.
+      if (sides[i].forward == sides[i + 1].forward) n2 = {-n2[0], -n2[1], -n2[2]};
+      const double l1 = std::sqrt(n1[0] * n1[0] + n1[1] * n1[1] + n1[2] * n1[2]);
+      const double l2 = std::sqrt(n2[0] * n2[0] + n2[1] * n2[1] + n2[2] * n2[2]);
+      const double c = (n1[0] * n2[0] + n1[1] * n2[1] + n1[2] * n2[2]) / (l1 * l2);
+      if (l1 > 0 && l2 > 0 && c < feature_cos) {
+        ++feature_edges;
+        const V3 &a = surface.vertices[edge_from(sides[i].edge)], &b = surface.vertices[edge_to(sides[i].edge)];
+        for (double t : {0.1, 0.3, 0.5, 0.7, 0.9}) edge_points.push_back(along(a, b, t));
+      }
+    }
+    i = j;
+  }
+
   const double no_limit = std::numeric_limits<double>::infinity();
-  Figures to_surface, to_mesh;
+  Figures to_surface, to_mesh, edges_to_mesh;
   {
     const NearestTriangle nearest_surface(std::move(surface_triangles));
     to_surface = summarize(mesh_points, nearest_surface.distances(mesh_points), no_limit);
@@ -246,6 +291,7 @@ SurfaceDistance surface_distance(const Mesh& mesh, const Surface& surface, doubl
   {
     const NearestTriangle nearest_wall(std::move(wall_fan));
     to_mesh = summarize(surface_points, nearest_wall.distances(surface_points), reach);
+    edges_to_mesh = summarize(edge_points, nearest_wall.distances(edge_points), reach);
   }
 
   SurfaceDistance result;
@@ -260,6 +306,12 @@ SurfaceDistance surface_distance(const Mesh& mesh, const Surface& surface, doubl
   result.surface_to_mesh_mean = to_mesh.mean;
   result.surface_to_mesh_p99 = to_mesh.p99;
   result.surface_worst_point = to_mesh.worst;
+  result.feature_edges = feature_edges;
+  result.edge_samples = edges_to_mesh.samples;
+  result.edge_to_mesh_max = edges_to_mesh.max;
+  result.edge_to_mesh_mean = edges_to_mesh.mean;
+  result.edge_to_mesh_p99 = edges_to_mesh.p99;
+  result.edge_worst_point = edges_to_mesh.worst;
   return result;
 }
 

@@ -48,15 +48,30 @@ struct SurfaceDistance {
   std::uint64_t surface_samples = 0;
   double surface_to_mesh_max = 0, surface_to_mesh_mean = 0, surface_to_mesh_p99 = 0;
   std::array<double, 3> surface_worst_point{};  // the sample of the max
+
+  // Sharp edges -> mesh: the surface's feature edges, sampled at 1/10, 3/10,
+  // 5/10, 7/10 and 9/10 of their length, each sample's distance to the wall as
+  // above (and within REACH): how far the mesh rounds or cuts the edges. A
+  // feature edge is shared by exactly two triangles whose normals differ by
+  // more than the feature angle; where the two traverse it the same way (an
+  // inconsistently oriented pair) one normal is flipped first, so a badly
+  // oriented STL has the same feature edges as a good one.
+  std::uint64_t feature_edges = 0;
+  std::uint64_t edge_samples = 0;
+  double edge_to_mesh_max = 0, edge_to_mesh_mean = 0, edge_to_mesh_p99 = 0;
+  std::array<double, 3> edge_worst_point{};  // the sample of the max
 };
 
 // Measures MESH (keeping the invariants of mesh_problem()) against SURFACE (as
-// read_surface() returns it). REACH: surface samples at REACH or farther from
-// the wall are not counted; +infinity counts all of them, 0 or NaN none. The
-// result does not depend on the number of threads.
+// read_surface() returns it). REACH: surface and edge samples at REACH or
+// farther from the wall are not counted; +infinity counts all of them, 0 or NaN
+// none. FEATURE_ANGLE_DEG: the angle between two triangles' normals above which
+// their shared edge is a feature edge. The result does not depend on the
+// number of threads.
 //
 // Throws BadInputError when MESH has no wall boundary face or SURFACE has no
 // triangle (nothing to compare), InternalError for an index out of range.
-SurfaceDistance surface_distance(const Mesh& mesh, const Surface& surface, double reach);
+SurfaceDistance surface_distance(const Mesh& mesh, const Surface& surface, double reach,
+                                 double feature_angle_deg = 30);
 
 }  // namespace lm

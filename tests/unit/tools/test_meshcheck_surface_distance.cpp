@@ -143,6 +143,44 @@ TEST(SurfaceDistance, SameFiguresForAnyThreadCount) {
   EXPECT_EQ(many.surface_to_mesh_mean, one.surface_to_mesh_mean);
   EXPECT_EQ(many.surface_to_mesh_p99, one.surface_to_mesh_p99);
   EXPECT_EQ(many.surface_worst_point, one.surface_worst_point);
+  EXPECT_EQ(many.edge_samples, one.edge_samples);
+  EXPECT_EQ(many.edge_to_mesh_max, one.edge_to_mesh_max);
+  EXPECT_EQ(many.edge_to_mesh_mean, one.edge_to_mesh_mean);
+  EXPECT_EQ(many.edge_worst_point, one.edge_worst_point);
+}
+
+TEST(SurfaceDistance, SharpEdgesOfACubeAreItsTwelveEdges) {
+  // The squares' diagonals are flat (0 degrees) and no feature; the cube's
+  // edges are 90 degrees; each is sampled five times.
+  const SurfaceDistance d = surface_distance(unit_cube(), cube_surface({}), kNoReach);
+  EXPECT_EQ(d.feature_edges, 12u);
+  EXPECT_EQ(d.edge_samples, 60u);
+  EXPECT_LT(d.edge_to_mesh_max, 1e-12);
+  // Above 90 degrees nothing of the cube is sharp.
+  EXPECT_EQ(surface_distance(unit_cube(), cube_surface({}), kNoReach, 95).feature_edges, 0u);
+}
+
+TEST(SurfaceDistance, SharpEdgesTheMeshCutsAreMeasured) {
+  // The surface stands 0.1 taller than the mesh: its four top edges are 0.1
+  // from the mesh's top face, the vertical edges' samples above z = 1 less.
+  const Surface taller = cube_surface([](const V3& p) { return V3{p[0], p[1], 1.1 * p[2]}; });
+  const SurfaceDistance d = surface_distance(unit_cube(), taller, kNoReach);
+  EXPECT_EQ(d.feature_edges, 12u);
+  EXPECT_NEAR(d.edge_to_mesh_max, 0.1, 1e-12);
+  EXPECT_NEAR(d.edge_worst_point[2], 1.1, 1e-12);
+  // The top edges' 4 x 5 samples are 0.1 off; the vertical edges' samples
+  // (z = 0.11 ... 0.99) and the bottom edges' lie on the mesh (distance 0).
+  EXPECT_NEAR(d.edge_to_mesh_mean, 20 * 0.1 / 60, 1e-12);
+}
+
+TEST(SurfaceDistance, BadlyOrientedTrianglesHaveTheSameSharpEdges) {
+  // One triangle turned round: its edges are traversed the same way as its
+  // neighbours', which would read as a fold of 180 - 90 degrees everywhere
+  // without the flip.
+  Surface flipped = cube_surface({});
+  std::swap(flipped.triangles[0][1], flipped.triangles[0][2]);
+  const SurfaceDistance d = surface_distance(unit_cube(), flipped, kNoReach);
+  EXPECT_EQ(d.feature_edges, 12u);
 }
 
 }  // namespace
