@@ -29,6 +29,11 @@ read the average layers / 5 stands in (the table says which). The wall areas the
 shares are taken of are recorded next to the surface's own (stl2sdf --measure), since a
 mesher that drops part of the wall would otherwise look better covered.
 
+How close each mesh stays to the geometry (untimed, a third table): meshcheck --surface on
+layermesh's mesh and on snappy's (through foamMeshToFluent), exact distances to the STL in
+voxels of the field: the wall to the STL, the STL to the wall (surface a mesh lost: cut
+corners, dropped parts) and the STL's sharp edges to the wall, 99th percentile and max.
+
 How it is kept fair: the castellation is octmesh_vs_snappy.py's, with its helpers:
 stl2sdf (voxel = surface cell size / 2) and octmesh (--level L --roots 2 --grow 1.5
 --cells-between-levels 1, seed point = snappy's locationInMesh) run first; octmesh's
@@ -60,6 +65,7 @@ import os
 import re
 import shutil
 import statistics
+import subprocess
 import tempfile
 import time
 
@@ -252,6 +258,25 @@ def checkmesh_details(case):
             "failed_checks": re.findall(r"^\s*\*\*\*(.*)$", text, re.M)}
 
 
+def surface_distance(meshcheck, mesh, stl, voxel, report):
+    """The wall's distance to STL (meshcheck --surface; exact, CGAL's AABB tree) in voxels:
+    {"wall": (p99, max), "stl": (p99, max), "edges": (p99, max)} for wall -> STL, STL -> wall
+    and the STL's sharp edges -> wall; None when meshcheck could not measure. MESH is LMSH or
+    FLUENT; meshcheck's exit 1 (a gate failed) still measures."""
+    done = subprocess.run([meshcheck, mesh, "--surface", stl, "--report", report, "-q"],
+                          stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    if done.returncode not in (0, 1):
+        print("FAILED: meshcheck --surface on %s: %s" % (mesh, done.stderr.strip()[-300:]), file=sys.stderr)
+        return None
+    try:
+        d = json.load(open(report))["surface_distance"]
+    except (OSError, ValueError, KeyError) as e:
+        print("FAILED: meshcheck report %s: %s" % (report, e), file=sys.stderr)
+        return None
+    pick = lambda k: (d[k]["p99"] / voxel, d[k]["max"] / voxel)
+    return {"wall": pick("wall_to_surface"), "stl": pick("surface_to_wall"), "edges": pick("sharp_edges_to_wall")}
+
+
 def mtime(path):
     """PATH's modification time, to the second (a build in progress replaces binaries)."""
     return time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(os.stat(path).st_mtime))
@@ -378,6 +403,8 @@ def bench_case(name, stl, bbox, level, args, work, bins):
             row["ours_first_height"] = lm.get("first_height", {}).get("requested")
             row["ours_failed_gates"] = ["%s (worst %.4g, %d cells)" % (g["gate"], g["worst"], g["failing"])
                                         for g in lm["quality"].get("gates", []) if not g["passed"]]
+            row["ours_distance"] = surface_distance(bins["meshcheck"], os.path.join(our_dir, "layers.lmsh"), stl,
+                                                    voxel, os.path.join(our_dir, "distance.json"))
             topo = lm["quality"].get("topology", {})
             if topo and not topo.get("ok", True):
                 row["ours_topology"] = {k: v for k, v in topo.items() if v not in (0, False, True)}
@@ -417,6 +444,12 @@ def bench_case(name, stl, bbox, level, args, work, bins):
             row["snappy_full_stack_percent"] = 100.0 * last["table"]["average_layers"] / LAYERS
             row["snappy_coverage_kind"] = "average layers / %d from the log" % LAYERS
             row["notes"].append("snappy's nSurfaceLayers field unreadable: coverage is average layers / 5")
+        # How close each mesh stays to the geometry (untimed): snappy's through its own
+        # FLUENT export, ours from the LMSH.
+        if ovs.run_quiet(["foamMeshToFluent", "-case", foam_dir]) is not None:
+            row["snappy_distance"] = surface_distance(
+                bins["meshcheck"], os.path.join(foam_dir, "fluentInterface", os.path.basename(foam_dir) + ".msh"),
+                stl, voxel, os.path.join(foam_dir, "distance.json"))
         cells, verdict = foam.checkmesh(foam_dir)
         row["checkmesh_cells"], row["checkmesh"] = cells, verdict
         row["checkmesh_details"] = checkmesh_details(foam_dir)
@@ -478,7 +511,17 @@ def tables(rows):
             "; ".join(r.get("ours_failed_gates", [])) or "none",
             "%s / %s" % (f2(cm.get("max_non_orthogonality"), "%.1f"), f2(cm.get("max_skewness"), "%.2f")),
             "; ".join(r["notes"])))
-    return main, details
+    distance = [
+        "| geometry | level | wall to STL, voxels: p99 / max (ours; snappy) | STL to wall: p99 / max (ours; snappy) "
+        "| STL's sharp edges to wall: p99 / max (ours; snappy) |",
+        "|---|---|---|---|---|",
+    ]
+    for r in rows:
+        ours, snappy = r.get("ours_distance"), r.get("snappy_distance")
+        cell = lambda d, k: "–" if not d else "%.2f / %.2f" % d[k]
+        distance.append("| %s | %d | %s |" % (r["geometry"], r["level"], " | ".join(
+            "%s; %s" % (cell(ours, k), cell(snappy, k)) for k in ("wall", "stl", "edges"))))
+    return main, details, distance
 
 
 def main():
@@ -501,12 +544,12 @@ def main():
     levels = [int(x) for x in args.level.split(",")]
     if args.repeats < 1:
         ap.error("--repeats must be at least 1")
-    bins = {t: os.path.join(args.bin, t) for t in ("stl2sdf", "octmesh", "layermesh")}
+    bins = {t: os.path.join(args.bin, t) for t in ("stl2sdf", "octmesh", "layermesh", "meshcheck")}
     missing = [p for p in bins.values() if not os.access(p, os.X_OK)]
     if missing:
         sys.exit("not built: %s" % ", ".join(missing))
     foam.foam_env()
-    for tool in ("blockMesh", "snappyHexMesh", "checkMesh", "timeout"):
+    for tool in ("blockMesh", "snappyHexMesh", "checkMesh", "foamMeshToFluent", "timeout"):
         if not shutil.which(tool):
             sys.exit("%s not found: apt-get install openfoam" % tool)
 
@@ -529,13 +572,14 @@ def main():
                 with open(args.json, "w") as f:
                     json.dump(rows, f, indent=1, default=float)
 
-    main_table, details = tables(rows)
+    main_table, details, distance = tables(rows)
     title = ("layermesh vs snappyHexMesh snap + addLayers: %d layers, expansion %g, roots %d, "
              "grow %g, nCellsBetweenLevels %d, handleSnapProblems %s, median of %d alternating run(s)"
              % (LAYERS, EXPANSION, args.roots, args.grow, args.cells_between_levels,
                 "true" if args.handle_snap_problems else "false", args.repeats))
     text = "\n".join([title, ""] + ["- " + g for g in geometry_info] + [""] + main_table
-                     + [""] + details)
+                     + [""] + details + ["", "How close each mesh stays to the geometry (meshcheck --surface, exact "
+                                          "distances; voxel = half the wall cell):", ""] + distance)
     publish(text, rows, args, work)
 
 
