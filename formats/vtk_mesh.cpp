@@ -17,7 +17,10 @@
 #include <vtkTypeInt64Array.h>
 #include <vtkUnsignedCharArray.h>
 #include <vtkUnstructuredGrid.h>
+#include <vtkPolyData.h>
+#include <vtkXMLPolyDataWriter.h>
 #include <vtkXMLUnstructuredGridWriter.h>
+#include <vtkXMLWriter.h>
 
 #include <algorithm>
 #include <array>
@@ -192,35 +195,83 @@ void set_cells(const Mesh& m, vtkUnstructuredGrid* grid) {
 
 }  // namespace
 
-void write_vtu(const Mesh& mesh, const std::string& path, const std::vector<MeshField>& extra) {
+namespace {
+
+// VTK points over XYZ without copying them (as view_of()).
+vtkSmartPointer<vtkPoints> points_over(const std::vector<std::array<double, 3>>& xyz) {
+  vtkNew<vtkDoubleArray> values;
+  values->SetNumberOfComponents(3);
+  if (!xyz.empty())
+    values->SetArray(const_cast<double*>(xyz.front().data()), static_cast<vtkIdType>(3 * xyz.size()), 1);
+  auto points = vtkSmartPointer<vtkPoints>::New();
+  points->SetData(values);
+  return points;
+}
+
+// Opens PATH for an atomic write, before any work: a bad folder fails at once.
+// AtomicOutput calls that bad input; for these writers it is a resource the
+// tool could not get, the same as a full disk.
+std::unique_ptr<AtomicOutput> open_output(const std::string& path, const char* extension) {
   if (is_std_stream(path))
-    throw UsageError("a VTK grid cannot go to stdout (VTK writes files); give a file name ending in .vtu");
+    throw UsageError(std::string("a VTK file cannot go to stdout (VTK writes files); give a file name ending in ") +
+                     extension);
+  try {
+    return std::make_unique<AtomicOutput>(path, true);
+  } catch (const BadInputError& e) {
+    throw ResourceError(e.what());
+  }
+}
+
+// Runs WRITER (an XML writer with its input set) into OUT's temporary file,
+// appended raw zlib-compressed blocks, 64-bit headers and ids, and turns any
+// failure into one ResourceError line about PATH (~AtomicOutput then removes
+// the temporary). The caller commits.
+void write_atomically(vtkXMLWriter* writer, AtomicOutput& out, const std::string& path) {
+  writer->SetFileName(out.temporary_path().c_str());
+  writer->SetDataModeToAppended();
+  writer->EncodeAppendedDataOff();  // raw bytes: base64 would add a third and cost time
+  writer->SetCompressorTypeToZLib();
+  writer->SetHeaderTypeToUInt64();  // compressed block sizes of arrays above 4 GiB
+  writer->SetIdTypeToInt64();
+  VtkErrors errors;
+  vtkNew<vtkCallbackCommand> observer;
+  observer->SetCallback(&VtkErrors::on_event);
+  observer->SetClientData(&errors);
+  // The executive repeats every failure of the writer as an error of its own.
+  vtkObject* const sources[] = {writer, writer->GetExecutive()};
+  for (vtkObject* source : sources) {
+    source->AddObserver(vtkCommand::ErrorEvent, observer);
+    source->AddObserver(vtkCommand::WarningEvent, observer);  // silenced, not failures
+  }
+  // Write() returns 1 even when the file could not be opened (VTK 9.1), so the
+  // error code and the reported errors decide.
+  const int ok = writer->Write();
+  const unsigned long code = writer->GetErrorCode();
+  if (ok != 1 || code != vtkErrorCode::NoError || !errors.first.empty()) {
+    std::string reason;
+    if (code == vtkErrorCode::OutOfDiskSpaceError) reason = "the disk is full; free some space";
+    else if (code > 0 && code < vtkErrorCode::FirstVTKErrorCode)  // an errno value: its strerror text
+      reason = vtkErrorCode::GetStringFromErrorCode(code);
+    else if (!errors.first.empty()) reason = errors.first;
+    else if (code != vtkErrorCode::NoError) reason = vtkErrorCode::GetStringFromErrorCode(code);
+    else reason = "VTK's writer failed without saying why";
+    throw ResourceError(path + ": cannot write: " + reason);  // ~AtomicOutput removes the temporary
+  }
+}
+
+}  // namespace
+
+void write_vtu(const Mesh& mesh, const std::string& path, const std::vector<MeshField>& extra) {
   const std::string problem = mesh_problem(mesh);
   if (!problem.empty()) throw InternalError("write_vtu was given an invalid mesh: " + problem);
   const std::size_t nc = mesh.cell_count();
   for (const MeshField& e : extra) check_extra(e, nc, mesh.nodes.size());
 
   // Open first, so a bad folder fails before the minutes of work on a big mesh.
-  // AtomicOutput calls that bad input; for this writer it is a resource the tool
-  // could not get, the same as a full disk.
-  std::unique_ptr<AtomicOutput> out;
-  try {
-    out = std::make_unique<AtomicOutput>(path, true);
-  } catch (const BadInputError& e) {
-    throw ResourceError(e.what());
-  }
+  const std::unique_ptr<AtomicOutput> out = open_output(path, ".vtu");
 
   vtkNew<vtkUnstructuredGrid> grid;
-  {
-    vtkNew<vtkDoubleArray> xyz;
-    xyz->SetNumberOfComponents(3);
-    if (!mesh.nodes.empty())  // no copy, as in view_of()
-      xyz->SetArray(const_cast<double*>(mesh.nodes.front().data()),
-                    static_cast<vtkIdType>(3 * mesh.nodes.size()), 1);
-    vtkNew<vtkPoints> points;
-    points->SetData(xyz);
-    grid->SetPoints(points);
-  }
+  grid->SetPoints(points_over(mesh.nodes));
   set_cells(mesh, grid);
 
   std::unordered_set<std::string> cell_names, point_names;
@@ -261,36 +312,40 @@ void write_vtu(const Mesh& mesh, const std::string& path, const std::vector<Mesh
 
   vtkNew<vtkXMLUnstructuredGridWriter> writer;
   writer->SetInputData(grid);
-  writer->SetFileName(out->temporary_path().c_str());
-  writer->SetDataModeToAppended();
-  writer->EncodeAppendedDataOff();  // raw bytes: base64 would add a third and cost time
-  writer->SetCompressorTypeToZLib();
-  writer->SetHeaderTypeToUInt64();  // compressed block sizes of arrays above 4 GiB
-  writer->SetIdTypeToInt64();
-  VtkErrors errors;
-  vtkNew<vtkCallbackCommand> observer;
-  observer->SetCallback(&VtkErrors::on_event);
-  observer->SetClientData(&errors);
-  // The executive repeats every failure of the writer as an error of its own.
-  vtkObject* const sources[] = {writer, writer->GetExecutive()};
-  for (vtkObject* source : sources) {
-    source->AddObserver(vtkCommand::ErrorEvent, observer);
-    source->AddObserver(vtkCommand::WarningEvent, observer);  // silenced, not failures
+  write_atomically(writer, *out, path);
+  out->commit();
+}
+
+void write_vtp(const Surface& surface, const std::string& path, const std::vector<PointValues>& point_data) {
+  for (const PointValues& v : point_data)
+    if (v.name.empty() || v.values.size() != surface.vertices.size())
+      throw InternalError("write_vtp: point array '" + v.name + "' has " + std::to_string(v.values.size()) +
+                          " values for " + std::to_string(surface.vertices.size()) + " vertices (a levelmesh bug)");
+  for (const auto& t : surface.triangles)
+    for (std::uint32_t v : t)
+      if (v >= surface.vertices.size()) throw InternalError("write_vtp: a triangle uses a vertex out of range");
+  const std::unique_ptr<AtomicOutput> out = open_output(path, ".vtp");
+  vtkNew<vtkPolyData> poly;
+  poly->SetPoints(points_over(surface.vertices));
+  vtkNew<vtkCellArray> triangles;
+  for (const auto& t : surface.triangles) {
+    const vtkIdType ids[3] = {vtkIdType(t[0]), vtkIdType(t[1]), vtkIdType(t[2])};
+    triangles->InsertNextCell(3, ids);
   }
-  // Write() returns 1 even when the file could not be opened (VTK 9.1), so the
-  // error code and the reported errors decide.
-  const int ok = writer->Write();
-  const unsigned long code = writer->GetErrorCode();
-  if (ok != 1 || code != vtkErrorCode::NoError || !errors.first.empty()) {
-    std::string reason;
-    if (code == vtkErrorCode::OutOfDiskSpaceError) reason = "the disk is full; free some space";
-    else if (code > 0 && code < vtkErrorCode::FirstVTKErrorCode)  // an errno value: its strerror text
-      reason = vtkErrorCode::GetStringFromErrorCode(code);
-    else if (!errors.first.empty()) reason = errors.first;
-    else if (code != vtkErrorCode::NoError) reason = vtkErrorCode::GetStringFromErrorCode(code);
-    else reason = "VTK's writer failed without saying why";
-    throw ResourceError(path + ": cannot write: " + reason);  // ~AtomicOutput removes the temporary
-  }
+  poly->SetPolys(triangles);
+  std::unordered_set<std::string> names;
+  vtkNew<vtkIntArray> zone;
+  zone->SetName(free_name(names, "zone", "").c_str());
+  zone->SetNumberOfValues(static_cast<vtkIdType>(surface.triangles.size()));
+  for (std::size_t t = 0; t < surface.triangles.size(); ++t)
+    zone->SetValue(static_cast<vtkIdType>(t), t < surface.triangle_zone.size() ? int(surface.triangle_zone[t]) : 0);
+  poly->GetCellData()->AddArray(zone);
+  std::unordered_set<std::string> point_names;
+  for (const PointValues& v : point_data)
+    poly->GetPointData()->AddArray(view_of(v.values, 1, free_name(point_names, v.name, "extra:")));
+  vtkNew<vtkXMLPolyDataWriter> writer;
+  writer->SetInputData(poly);
+  write_atomically(writer, *out, path);
   out->commit();
 }
 

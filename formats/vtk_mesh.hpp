@@ -35,6 +35,7 @@
 #include <vector>
 
 #include "formats/lmsh.hpp"
+#include "formats/surface.hpp"
 
 namespace lm {
 
@@ -59,5 +60,20 @@ namespace lm {
 // are handed to VTK without copies. VTK's writer makes its own copy of the face
 // streams while writing.
 void write_vtu(const Mesh& mesh, const std::string& path, const std::vector<MeshField>& extra = {});
+
+// A named value per vertex of a surface.
+struct PointValues {
+  std::string name;
+  std::vector<double> values;  // one per Surface::vertices entry (NaN where there is none)
+};
+
+// Writes SURFACE as a VTK XML poly data file (.vtp) to PATH, atomically as
+// write_vtu(): its vertices as points (point i is vertex i), its triangles as
+// cells in order with the cell array "zone" (Int32, the triangle's zone index
+// into Surface::zone_names), and POINT_DATA as Float64 point arrays (a name
+// already used gets "extra:" in front). Encoding and errors as write_vtu();
+// InternalError when an array does not have one value per vertex or a
+// triangle's index is out of range.
+void write_vtp(const Surface& surface, const std::string& path, const std::vector<PointValues>& point_data = {});
 
 }  // namespace lm

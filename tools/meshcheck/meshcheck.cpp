@@ -908,6 +908,10 @@ void declare_meshcheck_options(Tool& tool, MeshcheckOptions& o) {
               "With --surface: an edge of the surface is sharp (and its distance to the wall measured) where its two "
               "triangles' normals differ by more than this",
               "degrees");
+  tool.option("--surface-vtk", o.surface_vtk,
+              "With --surface: write the surface with each vertex's distance to the wall (point array "
+              "distance_to_wall) as .vtp, to see in ParaView where the mesh leaves the geometry",
+              "path");
   tool.option("--worst", o.worst, "How many worst cells (by orthogonal quality) to list and to write with --vtk");
   tool.option("--min-volume", o.gates.min_volume, "Gate: every cell's volume must be above this", "world units^3");
   tool.option("--min-orthogonal-quality", o.gates.min_orthogonal_quality, "Gate: FLUENT orthogonal quality, per cell");
@@ -921,6 +925,8 @@ int run_meshcheck(const MeshcheckOptions& o, RunContext& ctx) {
   if (o.worst < 0) throw UsageError("--worst must be 0 or more");
   if (o.vtk == "-") throw UsageError("--vtk needs a file name (VTK writes files, not stdout)");
   if (!(o.feature_angle > 0 && o.feature_angle < 180)) throw UsageError("--feature-angle must be between 0 and 180 degrees");
+  if (!o.surface_vtk.empty() && o.surface.empty()) throw UsageError("--surface-vtk needs --surface (the surface to colour)");
+  if (o.surface_vtk == "-") throw UsageError("--surface-vtk needs a file name (VTK writes files, not stdout)");
   log::Stopwatch clock;
   Provenance provenance = run_provenance(ctx);
   // LMSH by its magic, FLUENT .msh otherwise (meshes of other meshers, e.g.
@@ -988,6 +994,7 @@ int run_meshcheck(const MeshcheckOptions& o, RunContext& ctx) {
          {{"feature_edges", d.feature_edges}, {"samples", d.edge_samples}, {"max", d.edge_to_mesh_max},
           {"p99", d.edge_to_mesh_p99}, {"mean", d.edge_to_mesh_mean}, {"worst_point", d.edge_worst_point}}},
         {"seconds", clock.seconds()}};
+    if (!o.surface_vtk.empty()) write_vtp(surface, o.surface_vtk, {PointValues{"distance_to_wall", d.vertex_distance}});
   }
   r["input"] = {{"path", o.input}, {"sha256", provenance.inputs.front().sha256}};
   r["format"] = lmsh ? "lmsh" : "fluent";

@@ -33,6 +33,7 @@ struct MeshcheckOptions {
   std::string vtk;          // the worst cells and their neighbours, as .vtu
   std::string surface;      // STL/OBJ the mesh was made from: the wall's distance to it, both ways ("" none)
   double feature_angle = 30;  // with SURFACE: degrees between triangle normals that make an edge sharp
+  std::string surface_vtk;  // with SURFACE: the surface coloured by its distance to the wall, as .vtp
   int worst = 10;           // how many worst cells the table lists
   QualityGates gates;
 };

@@ -284,13 +284,19 @@ SurfaceDistance surface_distance(const Mesh& mesh, const Surface& surface, doubl
 
   const double no_limit = std::numeric_limits<double>::infinity();
   Figures to_surface, to_mesh, edges_to_mesh;
+  std::vector<double> vertex_distance;
   {
     const NearestTriangle nearest_surface(std::move(surface_triangles));
     to_surface = summarize(mesh_points, nearest_surface.distances(mesh_points), no_limit);
   }
   {
     const NearestTriangle nearest_wall(std::move(wall_fan));
-    to_mesh = summarize(surface_points, nearest_wall.distances(surface_points), reach);
+    const std::vector<double> surface_distances = nearest_wall.distances(surface_points);
+    to_mesh = summarize(surface_points, surface_distances, reach);
+    // The vertices are the first samples, in index order.
+    vertex_distance.assign(surface.vertices.size(), std::numeric_limits<double>::quiet_NaN());
+    for (std::size_t v = 0, i = 0; v < surface.vertices.size(); ++v)
+      if (vertex_used[v]) vertex_distance[v] = surface_distances[i++];
     edges_to_mesh = summarize(edge_points, nearest_wall.distances(edge_points), reach);
   }
 
@@ -312,6 +318,7 @@ SurfaceDistance surface_distance(const Mesh& mesh, const Surface& surface, doubl
   result.edge_to_mesh_mean = edges_to_mesh.mean;
   result.edge_to_mesh_p99 = edges_to_mesh.p99;
   result.edge_worst_point = edges_to_mesh.worst;
+  result.vertex_distance = std::move(vertex_distance);
   return result;
 }
 

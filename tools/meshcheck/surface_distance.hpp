@@ -11,6 +11,7 @@
 
 #include <array>
 #include <cstdint>
+#include <vector>
 
 #include "formats/lmsh.hpp"
 #include "formats/surface.hpp"
@@ -60,6 +61,10 @@ struct SurfaceDistance {
   std::uint64_t edge_samples = 0;
   double edge_to_mesh_max = 0, edge_to_mesh_mean = 0, edge_to_mesh_p99 = 0;
   std::array<double, 3> edge_worst_point{};  // the sample of the max
+
+  // Per surface vertex, its distance to the wall (NaN for a vertex no
+  // triangle uses), REACH not applied: to colour the surface by it.
+  std::vector<double> vertex_distance;
 };
 
 // Measures MESH (keeping the invariants of mesh_problem()) against SURFACE (as

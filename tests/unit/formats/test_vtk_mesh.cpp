@@ -13,13 +13,17 @@
 #include <vtkNew.h>
 #include <vtkPointData.h>
 #include <vtkUnstructuredGrid.h>
+#include <vtkPolyData.h>
+#include <vtkXMLPolyDataReader.h>
 #include <vtkXMLUnstructuredGridReader.h>
 
 #include <array>
+#include <cmath>
 #include <csignal>
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <set>
 #include <string>
 #include <vector>
@@ -301,6 +305,59 @@ TEST(VtkMesh, InvalidMeshOrExtraArrayIsAnInternalError) {
   EXPECT_THROW(write_vtu(two_cubes(0), path, short_extra), InternalError);
   const std::vector<MeshField> unnamed = {{"", FieldLocation::Node, 1, std::vector<double>(12, 0.0)}};
   EXPECT_THROW(write_vtu(two_cubes(0), path, unnamed), InternalError);
+  EXPECT_EQ(scratch.entries(), 0U);
+}
+
+// A tetrahedron's surface with a value per vertex (NaN on an unused fifth
+// vertex) and two zones: read back with VTK's own reader.
+TEST(VtkSurface, TrianglesZonesAndPointValuesRoundTrip) {
+  Scratch scratch("surface");
+  const std::string path = scratch.file("s.vtp");
+  Surface s;
+  s.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {5, 5, 5}};
+  s.triangles = {{0, 2, 1}, {0, 1, 3}, {1, 2, 3}, {0, 3, 2}};
+  s.triangle_zone = {0, 0, 1, 1};
+  s.zone_names = {"a", "b"};
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  write_vtp(s, path, {PointValues{"distance_to_wall", {0, 0.5, 1, 1.5, nan}}, PointValues{"zone", {1, 2, 3, 4, 5}}});
+  EXPECT_EQ(scratch.entries(), 1U);
+  vtkNew<vtkXMLPolyDataReader> reader;
+  reader->SetFileName(path.c_str());
+  reader->Update();
+  vtkPolyData* p = reader->GetOutput();
+  ASSERT_EQ(p->GetNumberOfPoints(), 5);
+  ASSERT_EQ(p->GetNumberOfCells(), 4);
+  double x[3];
+  p->GetPoint(3, x);
+  EXPECT_EQ(x[2], 1.0);
+  vtkNew<vtkIdList> ids;
+  p->GetCellPoints(2, ids);
+  ASSERT_EQ(ids->GetNumberOfIds(), 3);
+  EXPECT_EQ(ids->GetId(0), 1);
+  EXPECT_EQ(ids->GetId(1), 2);
+  EXPECT_EQ(ids->GetId(2), 3);
+  vtkDataArray* zone = p->GetCellData()->GetArray("zone");
+  ASSERT_NE(zone, nullptr);
+  EXPECT_EQ(zone->GetTuple1(2), 1.0);
+  vtkDataArray* d = p->GetPointData()->GetArray("distance_to_wall");
+  ASSERT_NE(d, nullptr);
+  EXPECT_EQ(d->GetTuple1(3), 1.5);
+  EXPECT_TRUE(std::isnan(d->GetTuple1(4)));
+  // A point array named like the cell array keeps its name: the two sets are apart.
+  ASSERT_NE(p->GetPointData()->GetArray("zone"), nullptr);
+  EXPECT_EQ(p->GetPointData()->GetArray("zone")->GetTuple1(4), 5.0);
+}
+
+TEST(VtkSurface, WrongNumberOfValuesIsABugAndStdoutIsRefused) {
+  Scratch scratch("surface_bad");
+  Surface s;
+  s.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+  s.triangles = {{0, 1, 2}};
+  s.triangle_zone = {0};
+  s.zone_names = {"a"};
+  EXPECT_THROW(write_vtp(s, scratch.file("s.vtp"), {PointValues{"d", {1, 2}}}), InternalError);
+  EXPECT_THROW(write_vtp(s, "-"), UsageError);
+  EXPECT_THROW(write_vtp(s, scratch.file("no_such_folder/s.vtp")), ResourceError);
   EXPECT_EQ(scratch.entries(), 0U);
 }
 

@@ -78,6 +78,11 @@ TEST(SurfaceDistance, CutCornerShowsAsTheLostSurfaceVertex) {
   // The mesh keeps the corner at (1,1,1): the surface vertex is that far from it.
   EXPECT_NEAR(d.surface_to_mesh_max, std::sqrt(3 * 0.04), 1e-9);
   EXPECT_EQ(d.surface_worst_point, corner);
+  // The distance per vertex: the pulled corner's, the others on the mesh.
+  ASSERT_EQ(d.vertex_distance.size(), pulled.vertices.size());
+  for (std::size_t v = 0; v < pulled.vertices.size(); ++v)
+    if (pulled.vertices[v] == corner) EXPECT_NEAR(d.vertex_distance[v], std::sqrt(3 * 0.04), 1e-9);
+    else EXPECT_LT(d.vertex_distance[v], 1e-12);
 
   // Within a reach below that distance the corner no longer counts, and only it.
   const SurfaceDistance near = surface_distance(unit_cube(), pulled, 0.3);
