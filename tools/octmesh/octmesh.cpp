@@ -884,7 +884,13 @@ int run_octmesh(const OctmeshOptions& o, RunContext& ctx, const Comm& comm) {
     kept_volume += double(by_level[3 * l] - by_level[3 * l + 1]) * volume;
     cut_volume += double(by_level[3 * l + 1]) * volume;
   }
-  mesh.fields = {std::move(level_field), std::move(cut_field), std::move(phi_field)};
+  // Moved in one by one: a braced list would copy them (its elements are const),
+  // 24 bytes per cell at the peak.
+  mesh.fields.clear();
+  mesh.fields.reserve(3);
+  mesh.fields.push_back(std::move(level_field));
+  mesh.fields.push_back(std::move(cut_field));
+  mesh.fields.push_back(std::move(phi_field));
   mesh.provenance = provenance.to_json();
   std::uint64_t boundary_faces = 0;
   for (std::int64_t nb : mesh.face_neighbour) boundary_faces += nb < 0;
