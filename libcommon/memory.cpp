@@ -1,5 +1,6 @@
 #include "libcommon/memory.hpp"
 
+#include <malloc.h>
 #include <sys/mman.h>
 #include <unistd.h>
 
@@ -42,5 +43,7 @@ void restart_with_huge_page_malloc() {
   unsetenv("GLIBC_TUNABLES");  // the exec failed: go on as we are, and leave the environment as it was
   if (tunables) setenv("GLIBC_TUNABLES", tunables, 1);
 }
+
+void release_free_heap() { malloc_trim(0); }
 
 }  // namespace lm

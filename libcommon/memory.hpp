@@ -34,6 +34,13 @@ void advise_huge_pages(void* data, std::size_t bytes);
 // fails (the process then goes on with small pages).
 void restart_with_huge_page_malloc();
 
+// Hands the heap's free pages back to the kernel (glibc's malloc_trim). Why:
+// a structure of many small blocks (an OpenVDB grid's leaves, 2 KiB each)
+// freed in the middle of a run leaves its pages in the heap, where the big
+// arrays allocated next (mapped on their own) cannot reuse them, so the peak
+// keeps them. Returns nothing; a no-op where there is nothing to give back.
+void release_free_heap();
+
 // An allocator whose construct() without arguments default-initialises, so
 // that resize() leaves elements of trivial types unwritten. Why: on this
 // class of virtual machine the first touch of fresh memory costs about a

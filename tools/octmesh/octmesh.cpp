@@ -34,6 +34,7 @@
 #include "libcommon/errors.hpp"
 #include "libcommon/io.hpp"
 #include "libcommon/log.hpp"
+#include "libcommon/memory.hpp"
 #include "libcommon/numbers.hpp"
 #include "libcommon/version.hpp"
 #include "libcommon/parallel.hpp"
@@ -614,7 +615,7 @@ int run_octmesh(const OctmeshOptions& o, RunContext& ctx, const Comm& comm) {
   Provenance provenance = run_provenance(ctx);
   provenance.add_input(input, bytes);
   r["input"] = {{"path", input}, {"sha256", provenance.inputs.front().sha256}};
-  const SdfFile file = read_sdf_bytes(bytes, display_name(input));
+  SdfFile file = read_sdf_bytes(bytes, display_name(input));
   std::string().swap(bytes);  // hashed and parsed: not needed again
   provenance.history = file.provenance.history;
   provenance.history.push_back(file.provenance.to_json());
@@ -737,6 +738,17 @@ int run_octmesh(const OctmeshOptions& o, RunContext& ctx, const Comm& comm) {
   const std::uint8_t side = o.keep == "solid" ? kSolid : kFluid;
   const Selection selection = select_region(comm, view, halo, d, classes, side, o.seed_point);
   phase_done("classify");
+  // A field of one zone gives that zone to every wall face (assign_wall_zones'
+  // answer, found or fallen back to, is the one zone there is): its grids are
+  // not needed after the classification, and go before the mesh's arrays come
+  // (about 50 MiB at 512 voxels, a seventh of the peak at 1M cells), and the
+  // wall zones need no search.
+  const bool one_zone = file.zones.zones().size() == 1;
+  if (one_zone) {
+    file.surface.reset();
+    file.zone.reset();
+    release_free_heap();
+  }
   if (selection.leak_cells > 0)
     log::warning("the kept region touches " + std::to_string(selection.leak_cells) +
                  " cut cells that also touch another " + (side == kFluid ? "fluid" : "solid") +
@@ -827,7 +839,10 @@ int run_octmesh(const OctmeshOptions& o, RunContext& ctx, const Comm& comm) {
     if (it == ghost_cells.end() || it->first != cell) throw InternalError("octmesh: a face names a cell this rank cannot see");
     return it->second;
   };
-  const std::uint64_t zone_misses_here = assign_wall_zones(
+  if (one_zone)
+    for (std::int32_t& z : mesh.face_zone)
+      if (z == wall_placeholder) z = fallback_wall;
+  const std::uint64_t zone_misses_here = one_zone ? 0 : assign_wall_zones(
       mesh, file, wall_placeholder, fallback_wall,
       [&](std::uint64_t id) -> Vec {
         if (id >= first_node && id - first_node < mesh.nodes.size()) return mesh.nodes[id - first_node];
