@@ -821,14 +821,21 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   for (;; ++iterations) {
     build_layered_mesh(mesh, removed, front, spec, zones, layered, info);
     const std::vector<std::uint8_t> bad = cells_outside_gates(layered, gates);
-    // A failing column loses a layer; a kept octree cell that fails takes one
-    // off each column under its faces.
+    // A failing column loses a layer, or where one of its layer cells fails,
+    // that layer and every layer above it (taking layers off the top never
+    // mends a cell below them: on the flange, columns failing at layer 1 lost
+    // one layer a round for five rounds before); a kept octree cell that fails
+    // takes one off each column under its faces.
     std::vector<std::uint8_t> reduce(front_faces, 0);
+    std::vector<int> lowest(front_faces, std::numeric_limits<int>::max());  // per column, its lowest failing layer
     failing_left = 0;
     for (std::size_t c = 0; c < layered.cell_count(); ++c) {
       if (!bad[c]) continue;
       ++failing_left;
-      if (info.column[c] >= 0) reduce[info.column[c]] = 1;
+      if (info.column[c] >= 0) {
+        reduce[info.column[c]] = 1;
+        if (info.layer[c] > 0) lowest[info.column[c]] = std::min(lowest[info.column[c]], info.layer[c]);
+      }
     }
     if (failing_left > 0)
       for (std::size_t f = 0; f < layered.face_count(); ++f) {
@@ -843,7 +850,8 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     bool changed = false;
     for (std::size_t f = 0; f < front_faces; ++f)
       if (reduce[f] && spec.layers[f] > 0) {
-        const int take = iterations < o.layers ? 1 : spec.layers[f];
+        int take = iterations < o.layers ? 1 : spec.layers[f];
+        if (lowest[f] <= spec.layers[f]) take = std::max(take, spec.layers[f] - lowest[f] + 1);
         spec.layers[f] -= take, taken_off += std::uint64_t(take), changed = true;
       }
     if (!changed) break;
