@@ -912,6 +912,10 @@ void declare_meshcheck_options(Tool& tool, MeshcheckOptions& o) {
               "With --surface: write the surface with each vertex's distance to the wall (point array "
               "distance_to_wall) as .vtp, to see in ParaView where the mesh leaves the geometry",
               "path");
+  tool.option("--max-surface-distance", o.max_surface_distance,
+              "With --surface: gate, every point of the wall must be within this distance of the surface (exit 1 "
+              "when not; 0: no gate)",
+              "world units");
   tool.option("--worst", o.worst, "How many worst cells (by orthogonal quality) to list and to write with --vtk");
   tool.option("--min-volume", o.gates.min_volume, "Gate: every cell's volume must be above this", "world units^3");
   tool.option("--min-orthogonal-quality", o.gates.min_orthogonal_quality, "Gate: FLUENT orthogonal quality, per cell");
@@ -926,6 +930,9 @@ int run_meshcheck(const MeshcheckOptions& o, RunContext& ctx) {
   if (o.vtk == "-") throw UsageError("--vtk needs a file name (VTK writes files, not stdout)");
   if (!(o.feature_angle > 0 && o.feature_angle < 180)) throw UsageError("--feature-angle must be between 0 and 180 degrees");
   if (!o.surface_vtk.empty() && o.surface.empty()) throw UsageError("--surface-vtk needs --surface (the surface to colour)");
+  if (o.max_surface_distance != 0 && o.surface.empty())
+    throw UsageError("--max-surface-distance needs --surface (the surface to measure against)");
+  if (!(o.max_surface_distance >= 0)) throw UsageError("--max-surface-distance must be 0 (none) or a positive distance");
   if (o.surface_vtk == "-") throw UsageError("--surface-vtk needs a file name (VTK writes files, not stdout)");
   log::Stopwatch clock;
   Provenance provenance = run_provenance(ctx);
@@ -960,6 +967,7 @@ int run_meshcheck(const MeshcheckOptions& o, RunContext& ctx) {
     write_worst_cells(mesh, a, worst, o.vtk);
   }
   auto& r = ctx.report;
+  bool surface_passed = true;
   if (!o.surface.empty()) {
     clock = log::Stopwatch();
     SurfaceDistance d;
@@ -980,6 +988,12 @@ int run_meshcheck(const MeshcheckOptions& o, RunContext& ctx) {
               << shown_point(d.edge_worst_point) << ", p99 " << shown_number(d.edge_to_mesh_p99) << ", mean "
               << shown_number(d.edge_to_mesh_mean) << " (" << d.feature_edges << " feature edges of the surface, "
               << d.edge_samples << " points)\n";
+    if (o.max_surface_distance > 0) {
+      surface_passed = d.mesh_to_surface_max <= o.max_surface_distance;
+      std::cout << (surface_passed ? "pass" : "FAIL") << "  wall within " << shown_number(o.max_surface_distance)
+                << " of the surface: worst " << shown_number(d.mesh_to_surface_max) << " at "
+                << shown_point(d.mesh_worst_point) << "\n";
+    }
     std::cout.flush();
     r["surface_distance"] = {
         {"surface", o.surface},
@@ -994,6 +1008,8 @@ int run_meshcheck(const MeshcheckOptions& o, RunContext& ctx) {
          {{"feature_edges", d.feature_edges}, {"samples", d.edge_samples}, {"max", d.edge_to_mesh_max},
           {"p99", d.edge_to_mesh_p99}, {"mean", d.edge_to_mesh_mean}, {"worst_point", d.edge_worst_point}}},
         {"seconds", clock.seconds()}};
+    if (o.max_surface_distance > 0)
+      r["surface_distance"]["gate"] = {{"max_allowed", o.max_surface_distance}, {"passed", surface_passed}};
     if (!o.surface_vtk.empty()) write_vtp(surface, o.surface_vtk, {PointValues{"distance_to_wall", d.vertex_distance}});
   }
   r["input"] = {{"path", o.input}, {"sha256", provenance.inputs.front().sha256}};
@@ -1005,6 +1021,10 @@ int run_meshcheck(const MeshcheckOptions& o, RunContext& ctx) {
                              {"cell_metrics", a.seconds[2]},
                              {"topology", a.seconds[3]}};
   r["cells_per_second"] = double(mesh.cell_count()) / std::max(check_seconds, 1e-9);
+  if (!surface_passed) {
+    log::warning("the mesh's wall leaves the surface by more than --max-surface-distance (see the table)");
+    return int(ExitCode::CheckFailed);
+  }
   if (!a.passed()) {
     log::warning("the mesh fails the gates (see the table)");
     return int(ExitCode::CheckFailed);

@@ -34,6 +34,7 @@ struct MeshcheckOptions {
   std::string surface;      // STL/OBJ the mesh was made from: the wall's distance to it, both ways ("" none)
   double feature_angle = 30;  // with SURFACE: degrees between triangle normals that make an edge sharp
   std::string surface_vtk;  // with SURFACE: the surface coloured by its distance to the wall, as .vtp
+  double max_surface_distance = 0;  // with SURFACE: gate on the wall's largest distance to it (0: none)
   int worst = 10;           // how many worst cells the table lists
   QualityGates gates;
 };
