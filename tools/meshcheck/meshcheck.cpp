@@ -976,38 +976,36 @@ int run_meshcheck(const MeshcheckOptions& o, RunContext& ctx) {
     } catch (const BadInputError& e) {
       throw BadInputError(name + " against " + display_name(o.surface) + ": " + e.what());
     }
+    // One line and one JSON object per direction, the same figures.
+    const auto line = [](const char* what, const DistanceFigures& f) {
+      return std::string("  ") + what + ": max " + shown_number(f.max) + " at " + shown_point(f.worst_point) +
+             ", p99 " + shown_number(f.p99) + ", mean " + shown_number(f.mean);
+    };
+    const auto figures = [](const DistanceFigures& f) {
+      return Report{{"samples", f.samples}, {"max", f.max}, {"p99", f.p99}, {"mean", f.mean},
+                    {"worst_point", f.worst_point}};
+    };
     std::cout << "\nsurface distance, " << d.wall_faces << " wall faces against " << display_name(o.surface) << " ("
               << surface.triangle_count() << " triangles):\n"
-              << "  wall to surface: max " << shown_number(d.mesh_to_surface_max) << " at "
-              << shown_point(d.mesh_worst_point) << ", p99 " << shown_number(d.mesh_to_surface_p99) << ", mean "
-              << shown_number(d.mesh_to_surface_mean) << " (" << d.mesh_samples << " points)\n"
-              << "  surface to wall: max " << shown_number(d.surface_to_mesh_max) << " at "
-              << shown_point(d.surface_worst_point) << ", p99 " << shown_number(d.surface_to_mesh_p99) << ", mean "
-              << shown_number(d.surface_to_mesh_mean) << " (" << d.surface_samples << " points)\n"
-              << "  sharp edges to wall: max " << shown_number(d.edge_to_mesh_max) << " at "
-              << shown_point(d.edge_worst_point) << ", p99 " << shown_number(d.edge_to_mesh_p99) << ", mean "
-              << shown_number(d.edge_to_mesh_mean) << " (" << d.feature_edges << " feature edges of the surface, "
-              << d.edge_samples << " points)\n";
+              << line("wall to surface", d.wall_to_surface) << " (" << d.wall_to_surface.samples << " points)\n"
+              << line("surface to wall", d.surface_to_wall) << " (" << d.surface_to_wall.samples << " points)\n"
+              << line("sharp edges to wall", d.sharp_edges_to_wall) << " (" << d.feature_edges
+              << " feature edges of the surface, " << d.sharp_edges_to_wall.samples << " points)\n";
     if (o.max_surface_distance > 0) {
-      surface_passed = d.mesh_to_surface_max <= o.max_surface_distance;
+      surface_passed = d.wall_to_surface.max <= o.max_surface_distance;
       std::cout << (surface_passed ? "pass" : "FAIL") << "  wall within " << shown_number(o.max_surface_distance)
-                << " of the surface: worst " << shown_number(d.mesh_to_surface_max) << " at "
-                << shown_point(d.mesh_worst_point) << "\n";
+                << " of the surface: worst " << shown_number(d.wall_to_surface.max) << " at "
+                << shown_point(d.wall_to_surface.worst_point) << "\n";
     }
     std::cout.flush();
-    r["surface_distance"] = {
-        {"surface", o.surface},
-        {"wall_faces", d.wall_faces},
-        {"wall_to_surface",
-         {{"samples", d.mesh_samples}, {"max", d.mesh_to_surface_max}, {"p99", d.mesh_to_surface_p99},
-          {"mean", d.mesh_to_surface_mean}, {"worst_point", d.mesh_worst_point}}},
-        {"surface_to_wall",
-         {{"samples", d.surface_samples}, {"max", d.surface_to_mesh_max}, {"p99", d.surface_to_mesh_p99},
-          {"mean", d.surface_to_mesh_mean}, {"worst_point", d.surface_worst_point}}},
-        {"sharp_edges_to_wall",
-         {{"feature_edges", d.feature_edges}, {"samples", d.edge_samples}, {"max", d.edge_to_mesh_max},
-          {"p99", d.edge_to_mesh_p99}, {"mean", d.edge_to_mesh_mean}, {"worst_point", d.edge_worst_point}}},
-        {"seconds", clock.seconds()}};
+    Report edges = figures(d.sharp_edges_to_wall);
+    edges["feature_edges"] = d.feature_edges;
+    r["surface_distance"] = {{"surface", o.surface},
+                             {"wall_faces", d.wall_faces},
+                             {"wall_to_surface", figures(d.wall_to_surface)},
+                             {"surface_to_wall", figures(d.surface_to_wall)},
+                             {"sharp_edges_to_wall", edges},
+                             {"seconds", clock.seconds()}};
     if (o.max_surface_distance > 0)
       r["surface_distance"]["gate"] = {{"max_allowed", o.max_surface_distance}, {"passed", surface_passed}};
     if (!o.surface_vtk.empty()) write_vtp(surface, o.surface_vtk, {PointValues{"distance_to_wall", d.vertex_distance}});

@@ -90,16 +90,10 @@ class NearestTriangle {
   Tree tree_;
 };
 
-struct Figures {
-  std::uint64_t samples = 0;
-  double max = 0, mean = 0, p99 = 0;
-  V3 worst{};
-};
-
 // The statistics of the distances below REACH, in sample order (a serial sum
 // and a strict '>' for the max: the same figures and worst point every run).
-Figures summarize(const std::vector<V3>& points, const std::vector<double>& distances, double reach) {
-  Figures figures;
+DistanceFigures summarize(const std::vector<V3>& points, const std::vector<double>& distances, double reach) {
+  DistanceFigures figures;
   std::vector<double> kept;
   kept.reserve(distances.size());
   double sum = 0;
@@ -107,7 +101,7 @@ Figures summarize(const std::vector<V3>& points, const std::vector<double>& dist
     if (!(distances[i] < reach)) continue;
     if (kept.empty() || distances[i] > figures.max) {
       figures.max = distances[i];
-      figures.worst = points[i];
+      figures.worst_point = points[i];
     }
     kept.push_back(distances[i]);
     sum += distances[i];
@@ -216,29 +210,9 @@ SurfaceDistance surface_distance(const Mesh& mesh, const Surface& surface, doubl
   }
   mesh_points.insert(mesh_points.end(), centroids.begin(), centroids.end());
 
-  // Surface samples: vertices in index order, then edge midpoints.
-  std::vector<char> vertex_used(surface.vertices.size(), 0);
-  std::vector<std::uint64_t> surface_edges;
-  std::vector<Triangle> surface_triangles;
-  surface_triangles.reserve(surface.triangles.size());
-  surface_edges.reserve(3 * surface.triangles.size());
-  for (const auto& t : surface.triangles) {
-    surface_triangles.push_back({point(surface.vertices[t[0]]), point(surface.vertices[t[1]]), point(surface.vertices[t[2]])});
-    for (int k = 0; k < 3; ++k) {
-      vertex_used[t[k]] = 1;
-      if (t[k] != t[(k + 1) % 3]) surface_edges.push_back(edge_key(t[k], t[(k + 1) % 3]));
-    }
-  }
-  surface_edges = sorted_unique(std::move(surface_edges));
-  std::vector<V3> surface_points;
-  surface_points.reserve(surface.vertices.size() + surface_edges.size());
-  for (std::size_t v = 0; v < surface.vertices.size(); ++v)
-    if (vertex_used[v]) surface_points.push_back(surface.vertices[v]);
-  for (std::uint64_t key : surface_edges)
-    surface_points.push_back(along(surface.vertices[edge_from(key)], surface.vertices[edge_to(key)], 0.5));
-
-  // Feature edges: each triangle side as (edge, triangle, whether it runs from
-  // the lower index to the higher), grouped by edge.
+  // Each triangle side as (edge, triangle, whether it runs from the lower
+  // index to the higher), grouped by edge: the surface's edges in key order,
+  // and the pairs of triangles the feature edges are found from.
   struct Side {
     std::uint64_t edge;
     std::uint32_t triangle;
@@ -253,6 +227,24 @@ SurfaceDistance surface_distance(const Mesh& mesh, const Surface& surface, doubl
       if (a != b) sides.push_back({edge_key(a, b), std::uint32_t(t), a < b});
     }
   std::sort(sides.begin(), sides.end());
+
+  // Surface samples: vertices in index order, then edge midpoints.
+  std::vector<char> vertex_used(surface.vertices.size(), 0);
+  std::vector<Triangle> surface_triangles;
+  surface_triangles.reserve(surface.triangles.size());
+  for (const auto& t : surface.triangles) {
+    surface_triangles.push_back({point(surface.vertices[t[0]]), point(surface.vertices[t[1]]), point(surface.vertices[t[2]])});
+    for (std::uint32_t v : t) vertex_used[v] = 1;
+  }
+  std::vector<V3> surface_points;
+  surface_points.reserve(surface.vertices.size() + sides.size() / 2);
+  for (std::size_t v = 0; v < surface.vertices.size(); ++v)
+    if (vertex_used[v]) surface_points.push_back(surface.vertices[v]);
+  for (std::size_t i = 0; i < sides.size(); ++i)
+    if (i == 0 || sides[i].edge != sides[i - 1].edge)
+      surface_points.push_back(along(surface.vertices[edge_from(sides[i].edge)], surface.vertices[edge_to(sides[i].edge)], 0.5));
+
+  // Feature edges.
   const auto normal_of = [&](std::uint32_t t) {
     const V3 &p = surface.vertices[surface.triangles[t][0]], &q = surface.vertices[surface.triangles[t][1]],
              &r = surface.vertices[surface.triangles[t][2]];
@@ -283,42 +275,23 @@ SurfaceDistance surface_distance(const Mesh& mesh, const Surface& surface, doubl
   }
 
   const double no_limit = std::numeric_limits<double>::infinity();
-  Figures to_surface, to_mesh, edges_to_mesh;
-  std::vector<double> vertex_distance;
+  SurfaceDistance result;
+  result.wall_faces = walls.size();
+  result.feature_edges = feature_edges;
   {
     const NearestTriangle nearest_surface(std::move(surface_triangles));
-    to_surface = summarize(mesh_points, nearest_surface.distances(mesh_points), no_limit);
+    result.wall_to_surface = summarize(mesh_points, nearest_surface.distances(mesh_points), no_limit);
   }
   {
     const NearestTriangle nearest_wall(std::move(wall_fan));
     const std::vector<double> surface_distances = nearest_wall.distances(surface_points);
-    to_mesh = summarize(surface_points, surface_distances, reach);
+    result.surface_to_wall = summarize(surface_points, surface_distances, reach);
     // The vertices are the first samples, in index order.
-    vertex_distance.assign(surface.vertices.size(), std::numeric_limits<double>::quiet_NaN());
+    result.vertex_distance.assign(surface.vertices.size(), std::numeric_limits<double>::quiet_NaN());
     for (std::size_t v = 0, i = 0; v < surface.vertices.size(); ++v)
-      if (vertex_used[v]) vertex_distance[v] = surface_distances[i++];
-    edges_to_mesh = summarize(edge_points, nearest_wall.distances(edge_points), reach);
+      if (vertex_used[v]) result.vertex_distance[v] = surface_distances[i++];
+    result.sharp_edges_to_wall = summarize(edge_points, nearest_wall.distances(edge_points), reach);
   }
-
-  SurfaceDistance result;
-  result.wall_faces = walls.size();
-  result.mesh_samples = to_surface.samples;
-  result.mesh_to_surface_max = to_surface.max;
-  result.mesh_to_surface_mean = to_surface.mean;
-  result.mesh_to_surface_p99 = to_surface.p99;
-  result.mesh_worst_point = to_surface.worst;
-  result.surface_samples = to_mesh.samples;
-  result.surface_to_mesh_max = to_mesh.max;
-  result.surface_to_mesh_mean = to_mesh.mean;
-  result.surface_to_mesh_p99 = to_mesh.p99;
-  result.surface_worst_point = to_mesh.worst;
-  result.feature_edges = feature_edges;
-  result.edge_samples = edges_to_mesh.samples;
-  result.edge_to_mesh_max = edges_to_mesh.max;
-  result.edge_to_mesh_mean = edges_to_mesh.mean;
-  result.edge_to_mesh_p99 = edges_to_mesh.p99;
-  result.edge_worst_point = edges_to_mesh.worst;
-  result.vertex_distance = std::move(vertex_distance);
   return result;
 }
 

@@ -27,6 +27,12 @@ namespace lm {
 // percentile distance, and the sample with the largest distance (the first
 // one in sample order on ties). p99 is the value at index floor(0.99 * (n - 1))
 // of the sorted distances. With no samples every figure is 0.
+struct DistanceFigures {
+  std::uint64_t samples = 0;
+  double max = 0, mean = 0, p99 = 0;
+  std::array<double, 3> worst_point{};  // the sample of the max
+};
+
 struct SurfaceDistance {
   std::uint64_t wall_faces = 0;  // boundary faces in wall zones
 
@@ -35,9 +41,7 @@ struct SurfaceDistance {
   // midpoint and the points at 1/4 and 3/4 of every edge of a wall face, and
   // every wall face's centroid (the mean of its nodes). A node or edge shared
   // by several wall faces is one sample, so the mean weighs every point once.
-  std::uint64_t mesh_samples = 0;
-  double mesh_to_surface_max = 0, mesh_to_surface_mean = 0, mesh_to_surface_p99 = 0;
-  std::array<double, 3> mesh_worst_point{};  // the sample of the max
+  DistanceFigures wall_to_surface;
 
   // Surface -> mesh: every vertex a triangle uses and the midpoint of every
   // triangle edge (edges by vertex index, so each once), each one's distance to
@@ -46,9 +50,7 @@ struct SurfaceDistance {
   // faces, and a definite surface for warped ones). Only samples closer than
   // REACH to the wall count: surface parts the mesh legitimately does not cover
   // (outside the meshed domain, under a far-field boundary) are left out.
-  std::uint64_t surface_samples = 0;
-  double surface_to_mesh_max = 0, surface_to_mesh_mean = 0, surface_to_mesh_p99 = 0;
-  std::array<double, 3> surface_worst_point{};  // the sample of the max
+  DistanceFigures surface_to_wall;
 
   // Sharp edges -> mesh: the surface's feature edges, sampled at 1/10, 3/10,
   // 5/10, 7/10 and 9/10 of their length, each sample's distance to the wall as
@@ -58,9 +60,7 @@ struct SurfaceDistance {
   // inconsistently oriented pair) one normal is flipped first, so a badly
   // oriented STL has the same feature edges as a good one.
   std::uint64_t feature_edges = 0;
-  std::uint64_t edge_samples = 0;
-  double edge_to_mesh_max = 0, edge_to_mesh_mean = 0, edge_to_mesh_p99 = 0;
-  std::array<double, 3> edge_worst_point{};  // the sample of the max
+  DistanceFigures sharp_edges_to_wall;
 
   // Per surface vertex, its distance to the wall (NaN for a vertex no
   // triangle uses), REACH not applied: to colour the surface by it.

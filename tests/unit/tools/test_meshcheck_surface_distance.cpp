@@ -54,21 +54,21 @@ Surface cube_surface(const std::function<V3(const V3&)>& map) { return boundary_
 TEST(SurfaceDistance, CubeAgainstItselfIsZeroBothWays) {
   const SurfaceDistance d = surface_distance(unit_cube(), cube_surface({}), kNoReach);
   EXPECT_EQ(d.wall_faces, 6u);
-  EXPECT_EQ(d.mesh_samples, 8u + 3u * 12u + 6u);  // nodes, 3 points on each edge, centroids: each once
-  EXPECT_EQ(d.surface_samples, 8u + 12u + 6u);    // vertices, cube edges and one diagonal per square
-  EXPECT_LT(d.mesh_to_surface_max, 1e-12);
-  EXPECT_LT(d.surface_to_mesh_max, 1e-12);
+  EXPECT_EQ(d.wall_to_surface.samples, 8u + 3u * 12u + 6u);  // nodes, 3 points on each edge, centroids: each once
+  EXPECT_EQ(d.surface_to_wall.samples, 8u + 12u + 6u);    // vertices, cube edges and one diagonal per square
+  EXPECT_LT(d.wall_to_surface.max, 1e-12);
+  EXPECT_LT(d.surface_to_wall.max, 1e-12);
 }
 
 TEST(SurfaceDistance, ShiftedSurfaceMeasuresTheShift) {
   const SurfaceDistance d =
       surface_distance(unit_cube(), cube_surface([](const V3& p) { return V3{p[0] + 0.1, p[1], p[2]}; }), kNoReach);
-  EXPECT_NEAR(d.mesh_to_surface_max, 0.1, 1e-12);
-  EXPECT_NEAR(d.surface_to_mesh_max, 0.1, 1e-12);
+  EXPECT_NEAR(d.wall_to_surface.max, 0.1, 1e-12);
+  EXPECT_NEAR(d.surface_to_wall.max, 0.1, 1e-12);
   // 0.1 off: the 17 samples of the x = 0 face and the centroid of the x = 1
   // face (1/10 inside the shifted cube's x = 1.1 face); the other 32 lie on it.
-  EXPECT_NEAR(d.mesh_to_surface_mean, 18 * 0.1 / 50, 1e-12);
-  EXPECT_NEAR(d.mesh_to_surface_p99, 0.1, 1e-12);  // index floor(0.99 * 49) = 48 of 50 sorted
+  EXPECT_NEAR(d.wall_to_surface.mean, 18 * 0.1 / 50, 1e-12);
+  EXPECT_NEAR(d.wall_to_surface.p99, 0.1, 1e-12);  // index floor(0.99 * 49) = 48 of 50 sorted
 }
 
 TEST(SurfaceDistance, CutCornerShowsAsTheLostSurfaceVertex) {
@@ -76,8 +76,8 @@ TEST(SurfaceDistance, CutCornerShowsAsTheLostSurfaceVertex) {
   const Surface pulled = cube_surface([&](const V3& p) { return p == V3{1, 1, 1} ? corner : p; });
   const SurfaceDistance d = surface_distance(unit_cube(), pulled, kNoReach);
   // The mesh keeps the corner at (1,1,1): the surface vertex is that far from it.
-  EXPECT_NEAR(d.surface_to_mesh_max, std::sqrt(3 * 0.04), 1e-9);
-  EXPECT_EQ(d.surface_worst_point, corner);
+  EXPECT_NEAR(d.surface_to_wall.max, std::sqrt(3 * 0.04), 1e-9);
+  EXPECT_EQ(d.surface_to_wall.worst_point, corner);
   // The distance per vertex: the pulled corner's, the others on the mesh.
   ASSERT_EQ(d.vertex_distance.size(), pulled.vertices.size());
   for (std::size_t v = 0; v < pulled.vertices.size(); ++v)
@@ -86,9 +86,9 @@ TEST(SurfaceDistance, CutCornerShowsAsTheLostSurfaceVertex) {
 
   // Within a reach below that distance the corner no longer counts, and only it.
   const SurfaceDistance near = surface_distance(unit_cube(), pulled, 0.3);
-  EXPECT_EQ(near.surface_samples, d.surface_samples - 1);
-  EXPECT_LT(near.surface_to_mesh_max, 0.3);
-  EXPECT_NE(near.surface_worst_point, corner);
+  EXPECT_EQ(near.surface_to_wall.samples, d.surface_to_wall.samples - 1);
+  EXPECT_LT(near.surface_to_wall.max, 0.3);
+  EXPECT_NE(near.surface_to_wall.worst_point, corner);
 }
 
 TEST(SurfaceDistance, FacesOfOtherZonesAreNotMeasured) {
@@ -109,9 +109,9 @@ TEST(SurfaceDistance, FacesOfOtherZonesAreNotMeasured) {
   const Surface longer = cube_surface([](const V3& p) { return V3{p[0] * 1.5, p[1], p[2]}; });
   const SurfaceDistance d = surface_distance(m, longer, kNoReach);
   EXPECT_EQ(d.wall_faces, 5u);
-  EXPECT_LT(d.mesh_to_surface_max, 1e-12);
+  EXPECT_LT(d.wall_to_surface.max, 1e-12);
   // Without the far-field face the surface's x = 1.5 square is far from every wall.
-  EXPECT_GT(d.surface_to_mesh_max, 0.5);
+  EXPECT_GT(d.surface_to_wall.max, 0.5);
 }
 
 TEST(SurfaceDistance, MeshWithoutWallZoneIsBadInput) {
@@ -137,21 +137,21 @@ TEST(SurfaceDistance, SameFiguresForAnyThreadCount) {
     tbb::global_control only(tbb::global_control::max_allowed_parallelism, 1);
     one = surface_distance(wavy, flat, kNoReach);
   }
-  EXPECT_GT(many.mesh_to_surface_max, 0.005);  // the waves are measured at all
-  EXPECT_EQ(many.mesh_samples, one.mesh_samples);
-  EXPECT_EQ(many.mesh_to_surface_max, one.mesh_to_surface_max);
-  EXPECT_EQ(many.mesh_to_surface_mean, one.mesh_to_surface_mean);
-  EXPECT_EQ(many.mesh_to_surface_p99, one.mesh_to_surface_p99);
-  EXPECT_EQ(many.mesh_worst_point, one.mesh_worst_point);
-  EXPECT_EQ(many.surface_samples, one.surface_samples);
-  EXPECT_EQ(many.surface_to_mesh_max, one.surface_to_mesh_max);
-  EXPECT_EQ(many.surface_to_mesh_mean, one.surface_to_mesh_mean);
-  EXPECT_EQ(many.surface_to_mesh_p99, one.surface_to_mesh_p99);
-  EXPECT_EQ(many.surface_worst_point, one.surface_worst_point);
-  EXPECT_EQ(many.edge_samples, one.edge_samples);
-  EXPECT_EQ(many.edge_to_mesh_max, one.edge_to_mesh_max);
-  EXPECT_EQ(many.edge_to_mesh_mean, one.edge_to_mesh_mean);
-  EXPECT_EQ(many.edge_worst_point, one.edge_worst_point);
+  EXPECT_GT(many.wall_to_surface.max, 0.005);  // the waves are measured at all
+  EXPECT_EQ(many.wall_to_surface.samples, one.wall_to_surface.samples);
+  EXPECT_EQ(many.wall_to_surface.max, one.wall_to_surface.max);
+  EXPECT_EQ(many.wall_to_surface.mean, one.wall_to_surface.mean);
+  EXPECT_EQ(many.wall_to_surface.p99, one.wall_to_surface.p99);
+  EXPECT_EQ(many.wall_to_surface.worst_point, one.wall_to_surface.worst_point);
+  EXPECT_EQ(many.surface_to_wall.samples, one.surface_to_wall.samples);
+  EXPECT_EQ(many.surface_to_wall.max, one.surface_to_wall.max);
+  EXPECT_EQ(many.surface_to_wall.mean, one.surface_to_wall.mean);
+  EXPECT_EQ(many.surface_to_wall.p99, one.surface_to_wall.p99);
+  EXPECT_EQ(many.surface_to_wall.worst_point, one.surface_to_wall.worst_point);
+  EXPECT_EQ(many.sharp_edges_to_wall.samples, one.sharp_edges_to_wall.samples);
+  EXPECT_EQ(many.sharp_edges_to_wall.max, one.sharp_edges_to_wall.max);
+  EXPECT_EQ(many.sharp_edges_to_wall.mean, one.sharp_edges_to_wall.mean);
+  EXPECT_EQ(many.sharp_edges_to_wall.worst_point, one.sharp_edges_to_wall.worst_point);
 }
 
 TEST(SurfaceDistance, SharpEdgesOfACubeAreItsTwelveEdges) {
@@ -159,8 +159,8 @@ TEST(SurfaceDistance, SharpEdgesOfACubeAreItsTwelveEdges) {
   // edges are 90 degrees; each is sampled five times.
   const SurfaceDistance d = surface_distance(unit_cube(), cube_surface({}), kNoReach);
   EXPECT_EQ(d.feature_edges, 12u);
-  EXPECT_EQ(d.edge_samples, 60u);
-  EXPECT_LT(d.edge_to_mesh_max, 1e-12);
+  EXPECT_EQ(d.sharp_edges_to_wall.samples, 60u);
+  EXPECT_LT(d.sharp_edges_to_wall.max, 1e-12);
   // Above 90 degrees nothing of the cube is sharp.
   EXPECT_EQ(surface_distance(unit_cube(), cube_surface({}), kNoReach, 95).feature_edges, 0u);
 }
@@ -171,11 +171,11 @@ TEST(SurfaceDistance, SharpEdgesTheMeshCutsAreMeasured) {
   const Surface taller = cube_surface([](const V3& p) { return V3{p[0], p[1], 1.1 * p[2]}; });
   const SurfaceDistance d = surface_distance(unit_cube(), taller, kNoReach);
   EXPECT_EQ(d.feature_edges, 12u);
-  EXPECT_NEAR(d.edge_to_mesh_max, 0.1, 1e-12);
-  EXPECT_NEAR(d.edge_worst_point[2], 1.1, 1e-12);
+  EXPECT_NEAR(d.sharp_edges_to_wall.max, 0.1, 1e-12);
+  EXPECT_NEAR(d.sharp_edges_to_wall.worst_point[2], 1.1, 1e-12);
   // The top edges' 4 x 5 samples are 0.1 off; the vertical edges' samples
   // (z = 0.11 ... 0.99) and the bottom edges' lie on the mesh (distance 0).
-  EXPECT_NEAR(d.edge_to_mesh_mean, 20 * 0.1 / 60, 1e-12);
+  EXPECT_NEAR(d.sharp_edges_to_wall.mean, 20 * 0.1 / 60, 1e-12);
 }
 
 TEST(SurfaceDistance, BadlyOrientedTrianglesHaveTheSameSharpEdges) {
