@@ -73,14 +73,18 @@ void compact(Mesh& mesh, const std::vector<std::uint8_t>& cell_alive, const std:
 namespace {
 
 // The parts of MESH: connected components over internal faces, numbered in
-// the order of their first cell. PART_SIZE gets each part's cell count.
-std::vector<std::int64_t> mesh_parts(const Mesh& mesh, const CellFaces& cf, std::vector<std::size_t>& part_size) {
+// the order of their first cell. PART_SIZE gets each part's cell count. With
+// MEMBER (not null), only cells with MEMBER[c] != 0 belong to parts and join
+// through faces between them; the others get part -1.
+std::vector<std::int64_t> mesh_parts(const Mesh& mesh, const CellFaces& cf, std::vector<std::size_t>& part_size,
+                                     const std::vector<std::uint8_t>* member = nullptr) {
   const std::size_t nc = mesh.cell_count();
+  const auto belongs = [&](std::size_t c) { return member == nullptr || (*member)[c] != 0; };
   std::vector<std::int64_t> part(nc, -1);
   std::vector<std::size_t> stack;
   part_size.clear();
   for (std::size_t start = 0; start < nc; ++start) {
-    if (part[start] >= 0) continue;
+    if (part[start] >= 0 || !belongs(start)) continue;
     const std::int64_t id = std::int64_t(part_size.size());
     part_size.push_back(0);
     part[start] = id;
@@ -92,7 +96,7 @@ std::vector<std::int64_t> mesh_parts(const Mesh& mesh, const CellFaces& cf, std:
       for (std::size_t f : cf.of(c)) {
         if (mesh.face_neighbour[f] < 0) continue;
         const std::size_t n = across(mesh, f, c);
-        if (part[n] < 0) part[n] = id, stack.push_back(n);
+        if (part[n] < 0 && belongs(n)) part[n] = id, stack.push_back(n);
       }
     }
   }
@@ -173,6 +177,60 @@ DroppedParts drop_detached_parts(Mesh& mesh, const std::vector<std::uint8_t>& ma
   for (std::size_t p = 0; p < part_size.size(); ++p)
     if (std::int64_t(p) != main_part && part_size[p] <= kSpeckCells) failing_part[p] = 1;
   return drop_parts_marked(mesh, part, part_size, failing_part, survivor, face_to);
+}
+
+std::uint64_t reconnect_kept_cells(const Mesh& mesh, std::vector<std::uint8_t>& removed,
+                                   const std::vector<std::uint8_t>& may_return, int max_length) {
+  const std::size_t nc = mesh.cell_count();
+  const CellFaces cf = cell_faces(mesh);
+  constexpr std::uint32_t kFar = std::numeric_limits<std::uint32_t>::max();
+  std::uint64_t returned = 0;
+  // Steps, from the cells of the parts FROM selects, through cells that may
+  // return, to each cell that may (1: beside such a part).
+  const auto steps_from = [&](const std::vector<std::int64_t>& part, const auto& from) {
+    std::vector<std::uint32_t> steps(nc, kFar);
+    std::vector<std::size_t> wave, next;
+    for (std::size_t c = 0; c < nc; ++c)
+      if (part[c] >= 0 && from(part[c])) steps[c] = 0, wave.push_back(c);
+    for (std::uint32_t length = 1; !wave.empty() && length <= std::uint32_t(max_length); ++length) {
+      next.clear();
+      for (std::size_t c : wave)
+        for (std::size_t f : cf.of(c)) {
+          if (mesh.face_neighbour[f] < 0) continue;
+          const std::size_t n = across(mesh, f, c);
+          if (steps[n] == kFar && removed[n] && may_return[n]) steps[n] = length, next.push_back(n);
+        }
+      wave.swap(next);
+    }
+    return steps;
+  };
+  // Each round joins the parts nearest the largest one, by every shortest
+  // way at once (a cell lies on one when its steps from both sides add up to
+  // the shortest length), until one part is left or no way is short enough.
+  for (;;) {
+    std::vector<std::uint8_t> kept(nc);
+    for (std::size_t c = 0; c < nc; ++c) kept[c] = removed[c] ? 0 : 1;
+    std::vector<std::size_t> part_size;
+    const std::vector<std::int64_t> part = mesh_parts(mesh, cf, part_size, &kept);
+    if (part_size.size() <= 1) break;
+    const std::int64_t main_part = std::int64_t(std::max_element(part_size.begin(), part_size.end()) - part_size.begin());
+    // A speck cut off goes later whatever it holds: joining it back would
+    // only leave a bump on the wall.
+    const auto joinable = [&](std::int64_t p) { return p != main_part && part_size[std::size_t(p)] > kSpeckCells; };
+    if (std::none_of(part.begin(), part.end(), [&](std::int64_t p) { return p >= 0 && joinable(p); })) break;
+    const std::vector<std::uint32_t> to_main = steps_from(part, [&](std::int64_t p) { return p == main_part; });
+    const std::vector<std::uint32_t> to_rest = steps_from(part, joinable);
+    std::uint64_t shortest = std::numeric_limits<std::uint64_t>::max();
+    for (std::size_t c = 0; c < nc; ++c)
+      if (removed[c] && to_main[c] != kFar && to_rest[c] != kFar)
+        shortest = std::min<std::uint64_t>(shortest, std::uint64_t(to_main[c]) + to_rest[c]);
+    // A way of L cells has steps adding up to L + 1 on each of its cells.
+    if (shortest > std::uint64_t(max_length) + 1) break;
+    for (std::size_t c = 0; c < nc; ++c)
+      if (removed[c] && to_main[c] != kFar && to_rest[c] != kFar && std::uint64_t(to_main[c]) + to_rest[c] == shortest)
+        removed[c] = 0, ++returned;
+  }
+  return returned;
 }
 
 FilledCells fill_outside_cells(Mesh& mesh, std::vector<std::uint8_t> thin, std::vector<std::uint8_t> fillable,

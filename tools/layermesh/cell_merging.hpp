@@ -69,6 +69,23 @@ DroppedParts drop_detached_parts(Mesh& mesh, const std::vector<std::uint8_t>& ma
 DroppedParts drop_sealed_parts(Mesh& mesh, const std::vector<std::uint8_t>& body_zone,
                                std::vector<std::int64_t>& survivor, std::vector<std::int64_t>& face_to);
 
+// Taking cells out near the wall can cut the kept fluid apart: the coarse
+// cells in front of a hole's mouth all lie near its rim and go, and the
+// hole's fluid (kept inside, where its room is short) is sealed off, to be
+// dropped later as a detached part with the hole's wall (the flange's bore at
+// level 6: 9165 cells, 8% of its surface). Of the cells with REMOVED[c] != 0,
+// those with MAY_RETURN[c] != 0 (taken out only for being near the wall, not
+// cut nor with a wall face of their own) that lie on a shortest way through
+// such cells between a part of the kept cells (REMOVED[c] == 0, joined by
+// internal faces) and the largest part are kept again (REMOVED[c] = 0), the
+// nearest parts first, every shortest way at once, until one part is left
+// or no way of at most MAX_LENGTH cells joins another. Parts no such way
+// joins (films in slots between cut cells) and specks (at most kSpeckCells
+// cells, which go later whatever they hold) stay apart. Returns the cells
+// kept again. Deterministic: no order matters.
+std::uint64_t reconnect_kept_cells(const Mesh& mesh, std::vector<std::uint8_t>& removed,
+                                   const std::vector<std::uint8_t>& may_return, int max_length);
+
 // The very last resort, for cells still outside GATES after nodes moved and
 // cells merged: those with FILLABLE[c] != 0 (the caller's choice: cells in a
 // slot or hole narrower than the cells, where the slot tapers out or the

@@ -394,6 +394,18 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
       if (!changed) break;
     }
   }
+  // Taking cells out must not cut the fluid apart (reconnect_kept_cells
+  // says how it can): cells taken out only for their nearness to the wall
+  // come back where they join a part cut off to the rest, through at most
+  // four of them.
+  std::uint64_t kept_to_join = 0;
+  {
+    std::vector<std::uint8_t> may_return(cells, 0);
+    for (std::size_t c = 0; c < cells; ++c) may_return[c] = removed[c] && cut->values[c] == 0;
+    for (std::size_t f = 0; f < faces; ++f)
+      if (mesh.face_neighbour[f] < 0 && file.zones.find(mesh.face_zone[f])) may_return[mesh.face_owner[f]] = 0;
+    kept_to_join = reconnect_kept_cells(mesh, removed, may_return, 4);
+  }
   std::uint64_t repaired = 0;
   FrontRefusal refusal;
   const LayerFront front = extract_front(mesh, removed, repaired, refusal);
@@ -779,6 +791,17 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   for (std::size_t f = 0; f < front_faces; ++f)
     for (std::uint64_t k = front.face_offsets[f]; k < front.face_offsets[f + 1]; ++k)
       slower_column[f] |= slower_growth[front.face_nodes[k]];
+  // What each column was given before the gates were asked, for the report's
+  // account of where the full stack is missing and why.
+  const std::vector<int> planned_layers = spec.layers;
+  std::vector<std::uint8_t> at_joined_node(front_faces, 0);
+  {
+    std::vector<std::uint32_t> members(front_nodes, 0);
+    for (std::uint32_t v = 0; v < front_nodes; ++v) ++members[same_as[v]];
+    for (std::size_t f = 0; f < front_faces; ++f)
+      for (std::uint64_t k = front.face_offsets[f]; k < front.face_offsets[f + 1]; ++k)
+        at_joined_node[f] |= members[same_as[front.face_nodes[k]]] > 1;
+  }
   std::uint64_t limited_by_gap = 0, growth_reduced = 0;
   for (std::size_t f = 0; f < front_faces; ++f) {
     limited_by_gap += spec.layers[f] < o.layers;
@@ -1100,6 +1123,11 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   // Coverage per wall zone: the share of surface area under full and partial stacks.
   struct Coverage {
     double area = 0, full = 0, all_layers = 0, some = 0;
+    // The wall area without the full stack, by the first reason that holds:
+    // the column stands at a node joined on a sharp edge (such nodes carry no
+    // layers), the gap above it holds fewer layers or only at a slower
+    // growth, or the gates took layers off.
+    double at_sharp_edges = 0, in_narrow_gaps = 0, for_quality = 0;
   };
   std::map<std::int32_t, Coverage> coverage;
   Coverage all;
@@ -1112,6 +1140,11 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
       if (!slower_column[f]) c.full += a, all.full += a;
     }
     if (spec.layers[f] > 0) c.some += a, all.some += a;
+    if (spec.layers[f] == o.layers && !slower_column[f]) continue;
+    double Coverage::*reason = at_joined_node[f]                                  ? &Coverage::at_sharp_edges
+                               : planned_layers[f] < o.layers || slower_column[f] ? &Coverage::in_narrow_gaps
+                                                                                  : &Coverage::for_quality;
+    c.*reason += a, all.*reason += a;
   }
   const auto percent = [](double part, double whole) { return whole > 0 ? 100 * part / whole : 0.0; };
   const auto zone_name = [&](std::int32_t id) {
@@ -1119,12 +1152,18 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
       if (z.id == id) return z.name;
     return std::to_string(id);
   };
+  const auto without_full_stack = [&](const Coverage& c) {
+    return Report{{"at_sharp_edges", percent(c.at_sharp_edges, c.area)},
+                  {"in_narrow_gaps", percent(c.in_narrow_gaps, c.area)},
+                  {"for_quality", percent(c.for_quality, c.area)}};
+  };
   Report coverage_report = Report::object();
   for (const auto& [id, c] : coverage)
     coverage_report[zone_name(id)] = {{"wall_area", c.area},
                                       {"full_stack_percent", percent(c.full, c.area)},
                                       {"all_layers_percent", percent(c.all_layers, c.area)},
-                                      {"some_layers_percent", percent(c.some, c.area)}};
+                                      {"some_layers_percent", percent(c.some, c.area)},
+                                      {"without_full_stack_percent", without_full_stack(c)}};
   // Heights as built, measured on the mesh: the distance along the wall
   // face's normal between the centres of consecutive caps of full stacks.
   // The first height is measured apart on the columns with all layers that
@@ -1196,6 +1235,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   r["layer_cells"] = layer_cells;
   r["octree_cells_kept"] = info.first_column_cell;
   r["removed_cells"] = {{"cut", cut_cells}, {"near_wall", near_cells}, {"wrapped", wrapped}, {"front_repairs", repaired}};
+  r["cells_kept_to_join_parts"] = kept_to_join;
   r["kept_in_narrow_gaps"] = narrow_cells;
   r["front"] = {{"faces", front_faces}, {"nodes", front_nodes}};
   r["layers_requested"] = o.layers;
@@ -1216,6 +1256,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
                    {"full_stack_percent", percent(all.full, all.area)},
                    {"all_layers_percent", percent(all.all_layers, all.area)},
                    {"some_layers_percent", percent(all.some, all.area)},
+                   {"without_full_stack_percent", without_full_stack(all)},
                    {"by_zone", coverage_report}};
   r["columns"] = {{"limited_by_gap", limited_by_gap}, {"growth_reduced_in_gaps", growth_reduced},
                   {"layers_taken_off_for_quality", taken_off},
@@ -1285,6 +1326,10 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
           << shown_number(percent(all.all_layers, all.area)) << "% with all " << o.layers
           << " layers (growth slower in narrow gaps), " << shown_number(percent(all.some, all.area))
           << "% with at least one\n";
+    table << "  without the full stack: " << shown_number(percent(all.at_sharp_edges, all.area))
+          << "% at sharp edges (nodes joined there carry no layers), "
+          << shown_number(percent(all.in_narrow_gaps, all.area)) << "% in narrow gaps, "
+          << shown_number(percent(all.for_quality, all.area)) << "% taken off for the gates\n";
     for (const auto& [id, c] : coverage)
       table << "    " << zone_name(id) << ": " << shown_number(percent(c.full, c.area)) << "% full, "
             << shown_number(percent(c.all_layers, c.area)) << "% all layers, " << shown_number(percent(c.some, c.area))

@@ -2,7 +2,8 @@
 // cell_merging.hpp), and the one-cell gate standing they share with meshcheck:
 // a displaced node comes back inside the gates (a wall node staying on its
 // wall), a cell too small for the gate merges into a neighbour, a failing
-// part cut off from the rest goes whole, and a thin failing cell is taken out
+// part cut off from the rest goes whole, cells taken out near the wall come
+// back where they cut a part off, and a thin failing cell is taken out
 // as solid (within a budget) — each leaving a valid, closed mesh.
 #include <gtest/gtest.h>
 
@@ -437,6 +438,64 @@ TEST(LayermeshRepair, APartSealedOffFromTheDomainGoes) {
   EXPECT_EQ(mesh_problem(m), "");
   // One part: nothing to drop.
   EXPECT_EQ(drop_sealed_parts(m, body, survivor, face_to).parts, 0u);
+}
+
+TEST(LayermeshRepair, CellsTakenOutThatCutAPartOffComeBackOnTheShortestWays) {
+  // A 9 x 5 x 2 plate, cell (i, j, k) = i + 9 j + 45 k. Taken out: column
+  // i = 4 whole (it cuts the plate in two) and column i = 6 at j = 0..3 (a
+  // wall beside a part that cuts nothing off).
+  const Mesh m = test::block(9, 5, 2);
+  const auto cell = [](int i, int j, int k) { return std::size_t(i + 9 * j + 45 * k); };
+  const auto take_out = [&](std::vector<std::uint8_t>& r, int i, int j_end) {
+    for (int k = 0; k < 2; ++k)
+      for (int j = 0; j < j_end; ++j) r[cell(i, j, k)] = 1;
+  };
+  std::vector<std::uint8_t> removed(m.cell_count(), 0);
+  take_out(removed, 4, 5);
+  take_out(removed, 6, 4);
+  const std::vector<std::uint8_t> all_may_return(m.cell_count(), 1);
+  // The left part (40 cells, the largest) and the right one (32: the cells
+  // of column 6 that went leave it joined along j = 4) are joined through
+  // column 4: each of its ten cells is a shortest way of one cell, so all
+  // ten come back; column 6 cut nothing off and stays out.
+  {
+    std::vector<std::uint8_t> r = removed;
+    EXPECT_EQ(reconnect_kept_cells(m, r, all_may_return, 4), 10u);
+    for (int k = 0; k < 2; ++k)
+      for (int j = 0; j < 5; ++j) {
+        EXPECT_EQ(r[cell(4, j, k)], 0) << j << " " << k;
+        if (j < 4) EXPECT_EQ(r[cell(6, j, k)], 1) << j << " " << k;
+      }
+  }
+  // Cells that may not come back (cut cells, cells with a wall face) make
+  // no way: only (4, 4, 0) may, so only it returns.
+  {
+    std::vector<std::uint8_t> r = removed, may_return(m.cell_count(), 0);
+    may_return[cell(4, 4, 0)] = 1;
+    EXPECT_EQ(reconnect_kept_cells(m, r, may_return, 4), 1u);
+    EXPECT_EQ(r[cell(4, 4, 0)], 0);
+    EXPECT_EQ(std::count(r.begin(), r.end(), 1), 17);
+  }
+  // A cut two cells deep (columns 3 and 4) and ways of at most one cell:
+  // nothing comes back; with two, the twenty cells of both columns.
+  {
+    std::vector<std::uint8_t> r = removed;
+    take_out(r, 3, 5);
+    const std::vector<std::uint8_t> before = r;
+    EXPECT_EQ(reconnect_kept_cells(m, r, all_may_return, 1), 0u);
+    EXPECT_EQ(r, before);
+    EXPECT_EQ(reconnect_kept_cells(m, r, all_may_return, 2), 20u);
+  }
+  // A speck cut off (column 8 alone, 10 cells) is left to go later; and
+  // where nothing is cut off, nothing comes back.
+  {
+    std::vector<std::uint8_t> r(m.cell_count(), 0);
+    take_out(r, 7, 5);
+    EXPECT_EQ(reconnect_kept_cells(m, r, all_may_return, 4), 0u);
+    std::fill(r.begin(), r.end(), 0);
+    take_out(r, 6, 4);
+    EXPECT_EQ(reconnect_kept_cells(m, r, all_may_return, 4), 0u);
+  }
 }
 
 TEST(LayermeshRepair, FillingOverItsBudgetTakesNothingOut) {
