@@ -18,10 +18,20 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// The tests' folder, one per process, removed when the process ends: each
+// test removes what it made in it, but the folder itself stayed behind (67
+// of them in /tmp after a week of runs).
 fs::path scratch() {
-  const fs::path dir = fs::temp_directory_path() / ("lm_io_test_" + std::to_string(::getpid()));
-  fs::create_directories(dir);
-  return dir;
+  struct Root {
+    fs::path dir;
+    ~Root() {
+      std::error_code ignored;
+      fs::remove_all(dir, ignored);
+    }
+  };
+  static const Root root{fs::temp_directory_path() / ("lm_io_test_" + std::to_string(::getpid()))};
+  fs::create_directories(root.dir);
+  return root.dir;
 }
 
 std::size_t entries(const fs::path& dir) {
