@@ -70,16 +70,31 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
   const NodeUse use = node_use(mesh, freedom);
   const std::size_t nc = mesh.cell_count();
 
-  // Re-measures what node V's position changes and judges the cells around it.
-  const auto judge = [&](std::uint32_t v) {
+  // Re-measures what node V's position changes.
+  const auto remeasure = [&](std::uint32_t v) {
     for (std::uint64_t i = use.face_offsets[v]; i < use.face_offsets[v + 1]; ++i)
       update_face_geometry(mesh, use.faces[i], fg);
     for (std::uint64_t i = use.cell_offsets[v]; i < use.cell_offsets[v + 1]; ++i)
       update_cell_geometry(mesh, fg, use.cells[i], cf.of(use.cells[i]), cg);
+  };
+  // The standing of the cells [FIRST, LAST) as measured. With TO_BEAT, the
+  // judging stops as soon as the cells judged show the standing cannot end
+  // better than it (most attempts of a search fail, and this way most fail
+  // after a cell or two): the standing returned is then partial, but still
+  // not better, which is all its caller asks.
+  const auto stand = [&](const std::uint32_t* first, const std::uint32_t* last, const GateStanding* to_beat) {
     GateStanding s;
-    for (std::uint64_t i = use.cell_offsets[v]; i < use.cell_offsets[v + 1]; ++i)
-      s.add(cell_standing(mesh, fg, cg, use.cells[i], cf.of(use.cells[i]), gates));
+    for (; first != last; ++first) {
+      s.add(cell_standing(mesh, fg, cg, *first, cf.of(*first), gates));
+      if (to_beat != nullptr && s.cannot_beat(*to_beat)) break;
+    }
     return s;
+  };
+  // Re-measures what node V's position changes and judges the cells around it.
+  const auto judge = [&](std::uint32_t v) {
+    remeasure(v);
+    const std::uint32_t* cells = use.cells.data();
+    return stand(cells + use.cell_offsets[v], cells + use.cell_offsets[v + 1], nullptr);
   };
 
   // The mean of node V's edge neighbours (V has at least one).
@@ -122,6 +137,11 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
     const Vec start = mesh.nodes[v];
     GateStanding best = judge(v);
     if (best.outside == 0) return false;  // an earlier move fixed this one's cells
+    // V's cells, those outside the gates first: an attempt that cannot win
+    // shows it sooner (OUT changes only between batches).
+    std::vector<std::uint32_t> cells(use.cells.begin() + std::ptrdiff_t(use.cell_offsets[v]),
+                                     use.cells.begin() + std::ptrdiff_t(use.cell_offsets[v + 1]));
+    std::stable_partition(cells.begin(), cells.end(), [&](std::uint32_t c) { return out[c] != 0; });
     Vec best_at = start;
     double average = 0;
     const std::uint64_t nb = use.neighbour_offsets[v], ne = use.neighbour_offsets[v + 1];
@@ -137,7 +157,8 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
     const auto attempt = [&](Vec p) {
       if (freedom[v] == NodeFreedom::OnWall && !onto_wall(p)) return false;
       mesh.nodes[v] = p;
-      const GateStanding s = judge(v);
+      remeasure(v);
+      const GateStanding s = stand(cells.data(), cells.data() + cells.size(), &best);
       if (!s.better_than(best)) return false;
       best = s, best_at = p;
       return true;

@@ -464,7 +464,9 @@ TEST(LayermeshRepair, CellsTakenOutThatCutAPartOffComeBackOnTheShortestWays) {
     for (int k = 0; k < 2; ++k)
       for (int j = 0; j < 5; ++j) {
         EXPECT_EQ(r[cell(4, j, k)], 0) << j << " " << k;
-        if (j < 4) EXPECT_EQ(r[cell(6, j, k)], 1) << j << " " << k;
+        if (j < 4) {
+          EXPECT_EQ(r[cell(6, j, k)], 1) << j << " " << k;
+        }
       }
   }
   // Cells that may not come back (cut cells, cells with a wall face) make
