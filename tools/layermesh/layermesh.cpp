@@ -765,14 +765,38 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     for (std::uint32_t v = 0; v < front_nodes; ++v)
       if (members[same_as[v]] > 1) allowed[v] = 0;
   }
+  constexpr double kFrontPush = 0.35;
+  std::uint64_t pushed_nodes = 0;
+  Field::Probe& push_probe = probe();
   for (std::size_t v = 0; v < front_nodes; ++v) {
     if (allowed[v] == 0) continue;
-    const Vec& top = mesh.nodes[front.nodes[v]];
+    const Vec top = mesh.nodes[front.nodes[v]];
     double spacing = 0;
     for (std::uint32_t k = nb_offsets[v]; k < nb_offsets[v + 1]; ++k)
       spacing += norm(add(mesh.nodes[front.nodes[nb[k]]], top, -1));
     spacing /= std::max<std::uint32_t>(1, nb_offsets[v + 1] - nb_offsets[v]);
-    const double gap = dot(add(top, spec.surface[v], -1), spec.normal[v]);
+    double gap = dot(add(top, spec.surface[v], -1), spec.normal[v]);
+    // Where the front is nearer the wall than the stack and the transition
+    // cell need (in narrow gaps, where no cell went for the layers' sake,
+    // the front stays where the octree left it), the node moves off the
+    // wall along its normal, by at most kFrontPush of the front's spacing,
+    // squeezing the octree cells above it, while the field says it still
+    // moves away from the wall (never past the gap's middle). Serial, in
+    // node order: a node's spacing sees its neighbours as already moved.
+    // On the benchmark's flange that gave the full stack on 74% of the wall
+    // instead of 63 (0.2: 70%, 0.5: 75% but more taken off for the gates);
+    // where no gap is narrow nothing moves.
+    const double want = thickness + 0.25 * spacing;
+    if (gap < want) {
+      const double push = std::min(want - gap, kFrontPush * spacing);
+      const Vec pushed = add(top, spec.normal[v], push);
+      if (push_probe.known(top) && push_probe.known(pushed) &&
+          side * (push_probe.value(pushed) - push_probe.value(top)) >= 0.5 * push) {
+        mesh.nodes[front.nodes[v]] = pushed;
+        gap += push;
+        ++pushed_nodes;
+      }
+    }
     // A quarter of the front's spacing is left for the transition cell.
     const std::vector<double> z = fitted_layer_heights(o.layers, first, o.growth, gap - 0.25 * spacing);
     allowed[v] = int(z.size()) - 1;
@@ -1258,6 +1282,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
                    {"some_layers_percent", percent(all.some, all.area)},
                    {"without_full_stack_percent", without_full_stack(all)},
                    {"by_zone", coverage_report}};
+  r["front_nodes_moved_off_the_wall_in_gaps"] = pushed_nodes;
   r["columns"] = {{"limited_by_gap", limited_by_gap}, {"growth_reduced_in_gaps", growth_reduced},
                   {"layers_taken_off_for_quality", taken_off},
                   {"quality_iterations", iterations}};
