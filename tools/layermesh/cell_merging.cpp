@@ -220,15 +220,17 @@ std::uint64_t reconnect_kept_cells(const Mesh& mesh, std::vector<std::uint8_t>& 
     if (std::none_of(part.begin(), part.end(), [&](std::int64_t p) { return p >= 0 && joinable(p); })) break;
     const std::vector<std::uint32_t> to_main = steps_from(part, [&](std::int64_t p) { return p == main_part; });
     const std::vector<std::uint32_t> to_rest = steps_from(part, joinable);
-    std::uint64_t shortest = std::numeric_limits<std::uint64_t>::max();
-    for (std::size_t c = 0; c < nc; ++c)
-      if (removed[c] && to_main[c] != kFar && to_rest[c] != kFar)
-        shortest = std::min<std::uint64_t>(shortest, std::uint64_t(to_main[c]) + to_rest[c]);
-    // A way of L cells has steps adding up to L + 1 on each of its cells.
+    // Per removed cell, the steps of the shortest way through it (none: the
+    // maximum); a way of L cells has steps adding up to L + 1 on each of them.
+    constexpr std::uint64_t kNoWay = std::numeric_limits<std::uint64_t>::max();
+    const auto way_through = [&](std::size_t c) {
+      return removed[c] && to_main[c] != kFar && to_rest[c] != kFar ? std::uint64_t(to_main[c]) + to_rest[c] : kNoWay;
+    };
+    std::uint64_t shortest = kNoWay;
+    for (std::size_t c = 0; c < nc; ++c) shortest = std::min(shortest, way_through(c));
     if (shortest > std::uint64_t(max_length) + 1) break;
     for (std::size_t c = 0; c < nc; ++c)
-      if (removed[c] && to_main[c] != kFar && to_rest[c] != kFar && std::uint64_t(to_main[c]) + to_rest[c] == shortest)
-        removed[c] = 0, ++returned;
+      if (way_through(c) == shortest) removed[c] = 0, ++returned;
   }
   return returned;
 }

@@ -759,12 +759,11 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   spec.node_heights.assign(front_nodes * heights.size(), std::numeric_limits<double>::quiet_NaN());
   for (std::size_t v = 0; v < front_nodes; ++v) spec.node_heights[v * heights.size()] = 0;
   std::vector<std::uint8_t> slower_growth(front_nodes, 0);
-  {
-    std::vector<std::uint32_t> members(front_nodes, 0);
-    for (std::uint32_t v = 0; v < front_nodes; ++v) ++members[same_as[v]];
-    for (std::uint32_t v = 0; v < front_nodes; ++v)
-      if (members[same_as[v]] > 1) allowed[v] = 0;
-  }
+  // Nodes joined on an edge (a group of more than one) carry no layers.
+  std::vector<std::uint32_t> join_members(front_nodes, 0);
+  for (std::uint32_t v = 0; v < front_nodes; ++v) ++join_members[same_as[v]];
+  for (std::uint32_t v = 0; v < front_nodes; ++v)
+    if (join_members[same_as[v]] > 1) allowed[v] = 0;
   constexpr double kFrontPush = 0.35;
   std::uint64_t pushed_nodes = 0;
   Field::Probe& push_probe = probe();
@@ -819,13 +818,9 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   // account of where the full stack is missing and why.
   const std::vector<int> planned_layers = spec.layers;
   std::vector<std::uint8_t> at_joined_node(front_faces, 0);
-  {
-    std::vector<std::uint32_t> members(front_nodes, 0);
-    for (std::uint32_t v = 0; v < front_nodes; ++v) ++members[same_as[v]];
-    for (std::size_t f = 0; f < front_faces; ++f)
-      for (std::uint64_t k = front.face_offsets[f]; k < front.face_offsets[f + 1]; ++k)
-        at_joined_node[f] |= members[same_as[front.face_nodes[k]]] > 1;
-  }
+  for (std::size_t f = 0; f < front_faces; ++f)
+    for (std::uint64_t k = front.face_offsets[f]; k < front.face_offsets[f + 1]; ++k)
+      at_joined_node[f] |= join_members[same_as[front.face_nodes[k]]] > 1;
   std::uint64_t limited_by_gap = 0, growth_reduced = 0;
   for (std::size_t f = 0; f < front_faces; ++f) {
     limited_by_gap += spec.layers[f] < o.layers;

@@ -86,7 +86,7 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
     GateStanding s;
     for (; first != last; ++first) {
       s.add(cell_standing(mesh, fg, cg, *first, cf.of(*first), gates));
-      if (to_beat != nullptr && s.cannot_beat(*to_beat)) break;
+      if (to_beat != nullptr && !s.better_than(*to_beat)) break;  // adding cells only makes it worse
     }
     return s;
   };

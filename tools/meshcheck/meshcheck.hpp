@@ -174,12 +174,9 @@ struct GateStanding {
     if (outside != o.outside) return outside < o.outside;
     return worst > o.worst + 1e-12;
   }
-  // Whether this standing, summed over some of the cells, can no longer end
-  // better_than(O) when the rest are added: each cell added only adds failing
-  // tests and lowers the smallest margin.
-  bool cannot_beat(const GateStanding& o) const {
-    return outside > o.outside || (outside == o.outside && worst <= o.worst + 1e-12);
-  }
+  // A standing summed over some cells only gets worse as cells are added
+  // (more failing tests, a smaller smallest margin): once it is not
+  // better_than(O), the whole sum will not be either.
 };
 GateStanding cell_standing(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t c,
                            FaceList faces, const QualityGates& gates);
