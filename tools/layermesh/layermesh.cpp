@@ -420,6 +420,16 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   const std::size_t front_nodes = front.nodes.size(), front_faces = front.face_count();
   std::vector<std::uint32_t> nb_offsets, nb;
   front_neighbours(front, nb_offsets, nb);
+  // The front faces around each front node (CSR).
+  std::vector<std::uint32_t> node_face_offsets(front_nodes + 1, 0), node_faces(front.face_nodes.size());
+  for (std::uint32_t v : front.face_nodes) ++node_face_offsets[v + 1];
+  for (std::size_t v = 0; v < front_nodes; ++v) node_face_offsets[v + 1] += node_face_offsets[v];
+  {
+    std::vector<std::uint32_t> fill(node_face_offsets.begin(), node_face_offsets.end() - 1);
+    for (std::size_t f = 0; f < front_faces; ++f)
+      for (std::uint64_t k = front.face_offsets[f]; k < front.face_offsets[f + 1]; ++k)
+        node_faces[fill[front.face_nodes[k]]++] = std::uint32_t(f);
+  }
   // The mean of POSITION over front node V's neighbours (V has at least one).
   const auto neighbour_mean = [&](std::uint32_t v, const auto& position) {
     Vec mean{0, 0, 0};
@@ -555,20 +565,23 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   // its nodes and the ring around them are smoothed onto the surface until
   // the loop opens (a mesh whose every node sits at its neighbours' mean is
   // untangled on a plane: Tutte's theorem), growing the patch if need be.
+  const auto face_folded = [&](std::size_t f) {
+    const std::uint64_t b = front.face_offsets[f], e = front.face_offsets[f + 1];
+    const Vec area = loop_area(e - b, [&](std::uint64_t k) -> const Vec& { return spec.surface[front.face_nodes[b + k]]; });
+    Vec normal{0, 0, 0};
+    for (std::uint64_t k = b; k < e; ++k) normal = add(normal, spec.normal[front.face_nodes[k]]);
+    // The loop's normal points into the body, the nodes' normals out of it.
+    return -dot(area, normal) <= 0.2 * norm(area) * norm(normal);
+  };
   const auto folded_faces = [&] {
     std::vector<std::uint32_t> folded;
-    for (std::size_t f = 0; f < front_faces; ++f) {
-      const std::uint64_t b = front.face_offsets[f], e = front.face_offsets[f + 1];
-      const Vec area = loop_area(e - b, [&](std::uint64_t k) -> const Vec& { return spec.surface[front.face_nodes[b + k]]; });
-      Vec normal{0, 0, 0};
-      for (std::uint64_t k = b; k < e; ++k) normal = add(normal, spec.normal[front.face_nodes[k]]);
-      // The loop's normal points into the body, the nodes' normals out of it.
-      if (-dot(area, normal) <= 0.2 * norm(area) * norm(normal)) folded.push_back(std::uint32_t(f));
-    }
+    for (std::size_t f = 0; f < front_faces; ++f)
+      if (face_folded(f)) folded.push_back(std::uint32_t(f));
     return folded;
   };
-  std::uint64_t folded_first = 0, folded_left = 0;
+  std::uint64_t folded_first = 0, folded_left = 0, untangled_nodes = 0, untangled_back = 0;
   {
+    const std::vector<Vec> relaxed_surface = spec.surface, relaxed_normal = spec.normal;
     std::vector<std::uint32_t> folded = folded_faces();
     folded_first = folded.size();
     // A round that leaves more faces folded than the best one so far is
@@ -600,6 +613,47 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
         break;
       }
       best_folded = folded.size(), best_surface = spec.surface, best_normal = spec.normal;
+    }
+    // The rounds smooth every node of their grown patches, and most of them
+    // move much further than opening the folds needs. A wall point moved
+    // along the wall leaves its front node behind, and the transition cell
+    // between the layers and the front shears: on the benchmark's flange at
+    // level 6, with its thin transition cells, a tenth of the front nodes
+    // ended more than 1.8 stacks aside of their wall points, thousands of
+    // those cells' faces failed non-orthogonality, and the layer loop took
+    // the full stack off 17% of the wall. So each moved node goes back where
+    // the relaxation left it, or halfway, wherever that folds none of its
+    // faces that are open now (in node order, a few passes).
+    {
+      std::vector<std::uint8_t> open(front_faces, 0);
+      for (std::size_t f = 0; f < front_faces; ++f) open[f] = !face_folded(f);
+      for (std::uint32_t v = 0; v < front_nodes; ++v) untangled_nodes += spec.surface[v] != relaxed_surface[v];
+      Field::Probe& p = probe();
+      for (int pass = 0; pass < 3; ++pass) {
+        bool moved_back = false;
+        for (std::uint32_t v = 0; v < front_nodes; ++v) {
+          if (spec.surface[v] == relaxed_surface[v]) continue;
+          const Vec now = spec.surface[v], now_normal = spec.normal[v];
+          for (const double t : {1.0, 0.5}) {
+            Vec x = t == 1.0 ? relaxed_surface[v] : add(now, add(relaxed_surface[v], now, -1), t);
+            Vec n = relaxed_normal[v];
+            if (t != 1.0 && p.project(x, n) != Field::Probe::Projected) continue;
+            spec.surface[v] = x, spec.normal[v] = n;
+            bool folds = false;
+            for (std::uint32_t j = node_face_offsets[v]; j < node_face_offsets[v + 1] && !folds; ++j)
+              folds = open[node_faces[j]] && face_folded(node_faces[j]);
+            if (!folds) {
+              moved_back = true;
+              break;
+            }
+            spec.surface[v] = now, spec.normal[v] = now_normal;
+          }
+        }
+        if (!moved_back) break;
+      }
+      for (std::uint32_t v = 0; v < front_nodes; ++v) untangled_back += spec.surface[v] == relaxed_surface[v];
+      untangled_back -= front_nodes - untangled_nodes;
+      folded = folded_faces();
     }
     folded_left = folded.size();
   }
@@ -1308,6 +1362,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   r["wall_nodes_joined_on_edges"] = joined_nodes;
   r["field_band_widenings"] = widenings;
   r["wall_faces_folded"] = {{"after_projection", folded_first}, {"after_untangling", folded_left}};
+  r["untangling"] = {{"wall_nodes_moved", untangled_nodes}, {"wall_nodes_moved_all_the_way_back", untangled_back}};
   r["wall_nodes_max_phi_voxels"] = wall_offset_voxels;
   r["wall_faces_without_zone"] = zone_misses;
   r["quality"] = assessment_report(layered, assessment);
