@@ -187,9 +187,29 @@ MeshSlice slice_nudged(const Mesh& mesh, int axis, double at, bool counts_below)
   for (std::size_t c = cells; c > 0; --c) start[c] = start[c - 1];  // undo the cursor's advance
   start[0] = 0;
 
-  // Each cell's polygon: its segments' end points (shared ones are bit-identical,
-  // see edge_point), without repeats, by angle around their centroid.
+  // Each cell's polygons: its segments chained end to end into closed loops
+  // (shared end points are bit-identical, see edge_point), which is right for
+  // cells of any shape: the merged and the layered polyhedra are often not
+  // convex, and a cell the plane meets in two pieces gives two loops. Where the
+  // chaining fails (an end point shared by more than two of the cell's
+  // segments: the section pinches there), the points are ordered by angle
+  // around their centroid, which is right for convex cells.
   std::vector<std::pair<double, Point>> ring;
+  std::vector<std::array<std::uint32_t, 2>> ends;  // per segment of the cell: its end points' indices in PTS
+  std::vector<std::uint32_t> degree, first_use, second_use;
+  std::vector<std::uint8_t> used;
+  const auto push_polygon = [&](std::size_t c, std::size_t begin) {
+    // Counter-clockwise: the shoelace area positive.
+    double area = 0;
+    for (std::size_t k = begin; k < s.points.size(); ++k) {
+      const Point& a = s.points[k];
+      const Point& b = s.points[k + 1 < s.points.size() ? k + 1 : begin];
+      area += a[0] * b[1] - a[1] * b[0];
+    }
+    if (area < 0) std::reverse(s.points.begin() + std::ptrdiff_t(begin), s.points.end());
+    s.cells.push_back(static_cast<std::int64_t>(c));
+    s.offsets.push_back(s.points.size());
+  };
   for (std::size_t c = 0; c < cells; ++c) {
     if (start[c + 1] == start[c]) continue;
     pts.clear();
@@ -200,15 +220,55 @@ MeshSlice slice_nudged(const Mesh& mesh, int axis, double at, bool counts_below)
     std::sort(pts.begin(), pts.end());
     pts.erase(std::unique(pts.begin(), pts.end()), pts.end());
     if (pts.size() < 3) continue;  // the cell only touches the plane
+    ++s.cells_cut;
+    const auto index = [&](const Point& p) {
+      return std::uint32_t(std::lower_bound(pts.begin(), pts.end(), p) - pts.begin());
+    };
+    ends.clear();
+    degree.assign(pts.size(), 0);
+    first_use.assign(pts.size(), 0);
+    second_use.assign(pts.size(), 0);
+    bool chains = true;
+    for (std::uint64_t i = start[c]; i < start[c + 1] && chains; ++i) {
+      const std::uint32_t a = index(s.segments[by_cell[i]].a), b = index(s.segments[by_cell[i]].b);
+      if (a == b) continue;
+      const std::uint32_t id = std::uint32_t(ends.size());
+      ends.push_back({a, b});
+      for (std::uint32_t p : {a, b}) {
+        if (degree[p] < 2) (degree[p] == 0 ? first_use[p] : second_use[p]) = id;
+        chains = ++degree[p] <= 2 && chains;
+      }
+    }
+    for (std::uint32_t d : degree) chains = chains && d == 2;
+    if (chains) {
+      used.assign(ends.size(), 0);
+      for (std::uint32_t first = 0; first < ends.size(); ++first) {
+        if (used[first]) continue;
+        const std::size_t begin = s.points.size();
+        std::uint32_t segment = first, at = ends[first][0];
+        while (!used[segment]) {
+          used[segment] = 1;
+          s.points.push_back(pts[at]);
+          at = ends[segment][0] == at ? ends[segment][1] : ends[segment][0];
+          segment = first_use[at] == segment ? second_use[at] : first_use[at];
+        }
+        if (s.points.size() - begin < 3) {
+          s.points.resize(begin);  // a loop of two segments back and forth: no area
+          continue;
+        }
+        push_polygon(c, begin);
+      }
+      continue;
+    }
     Point mid{0, 0};
     for (const Point& p : pts) mid[0] += p[0], mid[1] += p[1];
     mid[0] /= pts.size(), mid[1] /= pts.size();
     ring.clear();
     for (const Point& p : pts) ring.emplace_back(std::atan2(p[1] - mid[1], p[0] - mid[0]), p);
     std::sort(ring.begin(), ring.end());
-    s.cells.push_back(static_cast<std::int64_t>(c));
+    const std::size_t begin = s.points.size();
     for (const auto& r : ring) s.points.push_back(r.second);
-    s.offsets.push_back(s.points.size());
+    push_polygon(c, begin);
   }
   return s;
 }
@@ -304,40 +364,55 @@ RgbImage draw_slice(const MeshSlice& slice, const SliceColouring& colouring, con
   auto clamp_x = [&](double x) { return std::clamp(x, -2.0, width + 2.0); };
   auto clamp_y = [&](double y) { return std::clamp(y, -2.0, height + 2.0); };
 
-  // Fill: pixel (i, j) belongs to a polygon when its centre (i + 0.5, j + 0.5)
-  // does, with half-open bounds so that neighbours sharing an edge never both
-  // claim a pixel. Convex polygons: each row is one run between the extreme
-  // crossings of its edges. Edges are oriented by y (then x) first, so that the
-  // two cells sharing an edge compute its crossings with the same bits.
+  // Fill: pixel (i, j) belongs to a cell when its centre (i + 0.5, j + 0.5)
+  // lies inside the cell's polygons by the even-odd rule (a row's crossings
+  // with their edges, sorted, bound the runs in pairs), with half-open bounds
+  // so that neighbours sharing an edge never both claim a pixel. Edges are
+  // oriented by y (then x) first, so that the two cells sharing an edge compute
+  // its crossings with the same bits.
   std::uint64_t shown = 0;
   std::vector<Point> q;
-  for (std::size_t i = 0; i + 1 < slice.offsets.size(); ++i) {
+  std::vector<std::size_t> loop_end;
+  std::vector<double> crossings;
+  for (std::size_t i = 0; i + 1 < slice.offsets.size();) {
+    std::size_t j = i + 1;
+    while (j + 1 < slice.offsets.size() && slice.cells[j] == slice.cells[i]) ++j;  // the cell's polygons: [i, j)
     q.clear();
+    loop_end.clear();
     double x_lo = INFINITY, x_hi = -INFINITY, y_lo = INFINITY, y_hi = -INFINITY;
-    for (std::uint64_t k = slice.offsets[i]; k < slice.offsets[i + 1]; ++k) {
-      q.push_back(to_pixels(slice.points[k]));
-      x_lo = std::min(x_lo, q.back()[0]), x_hi = std::max(x_hi, q.back()[0]);
-      y_lo = std::min(y_lo, q.back()[1]), y_hi = std::max(y_hi, q.back()[1]);
+    for (std::size_t poly = i; poly < j; ++poly) {
+      for (std::uint64_t k = slice.offsets[poly]; k < slice.offsets[poly + 1]; ++k) {
+        q.push_back(to_pixels(slice.points[k]));
+        x_lo = std::min(x_lo, q.back()[0]), x_hi = std::max(x_hi, q.back()[0]);
+        y_lo = std::min(y_lo, q.back()[1]), y_hi = std::max(y_hi, q.back()[1]);
+      }
+      loop_end.push_back(q.size());
     }
+    const Rgb& c = colouring.polygon[i];
+    i = j;
     if (x_hi < 0 || y_hi < 0 || x_lo > width || y_lo > height) continue;
     ++shown;
-    const Rgb& c = colouring.polygon[i];
     const int row_first = std::max(0, static_cast<int>(std::ceil(clamp_y(y_lo) - 0.5)));
     const int row_last = std::min(height - 1, static_cast<int>(std::ceil(clamp_y(y_hi) - 0.5)) - 1);
     for (int row = row_first; row <= row_last; ++row) {
       const double yc = row + 0.5;
-      double left = INFINITY, right = -INFINITY;
-      for (std::size_t k = 0; k < q.size(); ++k) {
-        Point a = q[k], b = q[(k + 1) % q.size()];
-        if (a[1] > b[1] || (a[1] == b[1] && a[0] > b[0])) std::swap(a, b);
-        if (!(a[1] <= yc && yc < b[1])) continue;
-        const double x = a[0] + (yc - a[1]) * (b[0] - a[0]) / (b[1] - a[1]);
-        left = std::min(left, x), right = std::max(right, x);
+      crossings.clear();
+      std::size_t loop_begin = 0;
+      for (std::size_t end : loop_end) {
+        for (std::size_t k = loop_begin; k < end; ++k) {
+          Point a = q[k], b = q[k + 1 < end ? k + 1 : loop_begin];
+          if (a[1] > b[1] || (a[1] == b[1] && a[0] > b[0])) std::swap(a, b);
+          if (!(a[1] <= yc && yc < b[1])) continue;
+          crossings.push_back(a[0] + (yc - a[1]) * (b[0] - a[0]) / (b[1] - a[1]));
+        }
+        loop_begin = end;
       }
-      if (!(left <= right)) continue;
-      const int first = std::max(0, static_cast<int>(std::ceil(clamp_x(left) - 0.5)));
-      const int last = std::min(width - 1, static_cast<int>(std::ceil(clamp_x(right) - 0.5)) - 1);
-      for (int col = first; col <= last; ++col) image.set(col, row, c[0], c[1], c[2]);
+      std::sort(crossings.begin(), crossings.end());
+      for (std::size_t k = 0; k + 1 < crossings.size(); k += 2) {
+        const int first = std::max(0, static_cast<int>(std::ceil(clamp_x(crossings[k]) - 0.5)));
+        const int last = std::min(width - 1, static_cast<int>(std::ceil(clamp_x(crossings[k + 1]) - 0.5)) - 1);
+        for (int col = first; col <= last; ++col) image.set(col, row, c[0], c[1], c[2]);
+      }
     }
   }
   if (shown_count) *shown_count = shown;
@@ -438,7 +513,7 @@ int run_meshslice(const MeshSliceOptions& o, RunContext& ctx) {
   if (slice.cells.empty())
     throw UsageError("the plane " + plane + " cuts no cell of " + name + " (its " + axis_name(axis) +
                      " range is " + range + "); choose another --at");
-  log::debug("the plane " + plane + " cuts " + std::to_string(slice.cells.size()) + " cells and " +
+  log::debug("the plane " + plane + " cuts " + std::to_string(slice.cells_cut) + " cells and " +
              std::to_string(slice.faces_cut) + " faces (" + shown_number(clock.seconds()) + " s)");
   if (slice.nodes_on_plane)
     log::debug(std::to_string(slice.nodes_on_plane) + " nodes lie on the plane; they count as " +
@@ -473,7 +548,7 @@ int run_meshslice(const MeshSliceOptions& o, RunContext& ctx) {
   std::uint64_t shown = 0;
   const RgbImage image = draw_slice(slice, colouring, w, o.width, height, &shown);
   if (shown == 0)
-    log::warning("the window shows none of the " + std::to_string(slice.cells.size()) +
+    log::warning("the window shows none of the " + std::to_string(slice.cells_cut) +
                  " cells cut; widen --window");
   if (by_value)
     log::debug("colour: " + colouring.by + " from " + shown_number(colouring.lo) + " (blue) to " + shown_number(colouring.hi) +
@@ -498,7 +573,7 @@ int run_meshslice(const MeshSliceOptions& o, RunContext& ctx) {
   r["window"] = {w.u0, w.v0, w.u1, w.v1};
   r["width"] = o.width;
   r["height"] = height;
-  r["cells_cut"] = slice.cells.size();
+  r["cells_cut"] = slice.cells_cut;
   r["faces_cut"] = slice.faces_cut;
   r["segments"] = slice.segments.size();
   r["cells_shown"] = shown;

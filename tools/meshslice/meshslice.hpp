@@ -56,7 +56,7 @@ struct SliceSegment {
 };
 
 // The plane {x[axis] = at} through a mesh: the segments where it meets the faces
-// and, per crossed cell, the convex polygon where it meets the cell.
+// and, per crossed cell, the polygons where it meets the cell.
 struct MeshSlice {
   int axis = 2;
   double at = 0;
@@ -66,9 +66,12 @@ struct MeshSlice {
   std::vector<SliceSegment> segments;  // in face order; a planar convex face gives one
   std::uint64_t faces_cut = 0;         // faces giving at least one segment
   // The cell polygons, counter-clockwise in (u, v): polygon i belongs to cell
-  // cells[i] (increasing) and has the points points[offsets[i] .. offsets[i+1]),
-  // at least 3, no two equal. cells.size() is the number of cells cut.
+  // cells[i] (non-decreasing: a cell the plane meets in several pieces, or
+  // around a hole, has one polygon per loop, one after the other) and has the
+  // points points[offsets[i] .. offsets[i+1]), at least 3, no two equal. The
+  // pixels inside a cell are those inside its polygons by the even-odd rule.
   std::vector<std::int64_t> cells;
+  std::uint64_t cells_cut = 0;  // distinct cells among cells[]
   std::vector<std::uint64_t> offsets{0};
   std::vector<std::array<double, 2>> points;
 };
@@ -77,8 +80,11 @@ struct MeshSlice {
 // nodes lie on both sides; each edge with ends on both sides gives a point
 // (computed from the edge's ends in node-id order, so the two faces sharing an
 // edge get bit-identical points), and a face's points pair up into segments.
-// Faces in the plane give none. A cell's polygon is the set of its faces' segment
-// end points, ordered by angle around their centroid (right for convex cells).
+// Faces in the plane give none. A cell's polygons are its faces' segments
+// chained end to end into loops (right for cells of any shape); where a point
+// is shared by more than two of them (the section pinches), its one polygon is
+// the segments' end points ordered by angle around their centroid (right for
+// convex cells).
 // Nodes exactly on the plane count as below it, as if the plane were moved up by
 // an infinitesimal amount (down, when moving up would cut no cell: AT is the top
 // of the mesh, or of a part of it under a gap), so the cells on one side of a
@@ -118,9 +124,10 @@ struct SliceWindow {
 };
 
 // A WIDTH x HEIGHT picture of SLICE in WINDOW (v up): white background, each
-// polygon filled in its colour by scanlines (pixel centres inside; cells that
-// share an edge share no pixel), then every segment drawn 1 pixel wide in dark
-// grey. SHOWN (optional) receives the number of polygons that touch the window.
+// cell filled in its polygons' colour by scanlines (pixel centres inside its
+// polygons by the even-odd rule; cells that share an edge share no pixel),
+// then every segment drawn 1 pixel wide in dark grey. SHOWN (optional)
+// receives the number of cells that touch the window.
 RgbImage draw_slice(const MeshSlice& slice, const SliceColouring& colouring, const SliceWindow& window,
                     int width, int height, std::uint64_t* shown = nullptr);
 
