@@ -24,6 +24,7 @@
 #include "libcommon/memory.hpp"
 #include "libcommon/numbers.hpp"
 #include "libcommon/provenance.hpp"
+#include "tools/meshcheck/self_intersection.hpp"
 #include "tools/meshcheck/surface_distance.hpp"
 
 namespace lm {
@@ -916,6 +917,9 @@ void declare_meshcheck_options(Tool& tool, MeshcheckOptions& o) {
               "With --surface: gate, every point of the wall must be within this distance of the surface (exit 1 "
               "when not; 0: no gate)",
               "world units");
+  tool.flag("--self-intersection", o.self_intersection,
+            "Gate: the boundary must not pass through itself (boundary faces that share no node must not intersect, "
+            "exactly; a mesh folded over itself passes every per-cell gate and still fails this; exit 1 when it does)");
   tool.option("--worst", o.worst, "How many worst cells (by orthogonal quality) to list and to write with --vtk");
   tool.option("--min-volume", o.gates.min_volume, "Gate: every cell's volume must be above this", "world units^3");
   tool.option("--min-orthogonal-quality", o.gates.min_orthogonal_quality, "Gate: FLUENT orthogonal quality, per cell");
@@ -1010,6 +1014,22 @@ int run_meshcheck(const MeshcheckOptions& o, RunContext& ctx) {
       r["surface_distance"]["gate"] = {{"max_allowed", o.max_surface_distance}, {"passed", surface_passed}};
     if (!o.surface_vtk.empty()) write_vtp(surface, o.surface_vtk, {PointValues{"distance_to_wall", d.vertex_distance}});
   }
+  bool crossing_passed = true;
+  if (o.self_intersection) {
+    clock = log::Stopwatch();
+    const BoundaryCrossings x = boundary_crossings(mesh, 10);
+    crossing_passed = x.face_pairs == 0;
+    std::cout << "\n" << (crossing_passed ? "pass" : "FAIL") << "  boundary does not cross itself: " << x.face_pairs
+              << " pairs of its " << x.boundary_faces << " faces cross";
+    if (!crossing_passed) std::cout << ", the first at face " << x.first.front().a << " " << shown_point(x.first.front().at);
+    std::cout << "\n";
+    std::cout.flush();
+    Report first = Report::array();
+    for (const auto& p : x.first) first.push_back({{"faces", {p.a, p.b}}, {"at", p.at}});
+    r["self_intersection"] = {{"boundary_faces", x.boundary_faces}, {"triangles", x.triangles},
+                              {"crossing_face_pairs", x.face_pairs}, {"first", first},
+                              {"passed", crossing_passed}, {"seconds", clock.seconds()}};
+  }
   r["input"] = {{"path", o.input}, {"sha256", provenance.inputs.front().sha256}};
   r["format"] = lmsh ? "lmsh" : "fluent";
   for (const auto& [key, value] : report.items()) r[key] = value;
@@ -1021,6 +1041,10 @@ int run_meshcheck(const MeshcheckOptions& o, RunContext& ctx) {
   r["cells_per_second"] = double(mesh.cell_count()) / std::max(check_seconds, 1e-9);
   if (!surface_passed) {
     log::warning("the mesh's wall leaves the surface by more than --max-surface-distance (see the table)");
+    return int(ExitCode::CheckFailed);
+  }
+  if (!crossing_passed) {
+    log::warning("the mesh's boundary passes through itself: the mesh is folded over itself there (see the table)");
     return int(ExitCode::CheckFailed);
   }
   if (!a.passed()) {

@@ -35,6 +35,9 @@ struct MeshcheckOptions {
   double feature_angle = 30;  // with SURFACE: degrees between triangle normals that make an edge sharp
   std::string surface_vtk;  // with SURFACE: the surface coloured by its distance to the wall, as .vtp
   double max_surface_distance = 0;  // with SURFACE: gate on the wall's largest distance to it (0: none)
+  // Gate: the boundary must not pass through itself (boundary_crossings():
+  // boundary faces that share no node must not intersect).
+  bool self_intersection = false;
   int worst = 10;           // how many worst cells the table lists
   QualityGates gates;
 };

@@ -1,0 +1,53 @@
+// meshcheck's boundary_crossings(): a boundary that passes through itself is
+// found, exactly, and a sound one (however its faces touch) is not.
+#include <gtest/gtest.h>
+
+#include <array>
+
+#include "tests/unit/tools/block_mesh.hpp"
+#include "tools/meshcheck/self_intersection.hpp"
+
+namespace lm {
+namespace {
+
+// Two unit cubes as one mesh of two cells that share no face, the second
+// moved by SHIFT.
+Mesh two_cubes(const std::array<double, 3>& shift) {
+  Mesh a = test::block(1, 1, 1);
+  const Mesh b = test::block(1, 1, 1, [&](const std::array<double, 3>& p) {
+    return std::array<double, 3>{p[0] + shift[0], p[1] + shift[1], p[2] + shift[2]};
+  });
+  const std::uint32_t base = std::uint32_t(a.nodes.size());
+  a.nodes.insert(a.nodes.end(), b.nodes.begin(), b.nodes.end());
+  for (std::size_t f = 0; f < b.face_count(); ++f) {
+    std::vector<std::uint32_t> nodes;
+    for (std::uint64_t k = b.face_offsets[f]; k < b.face_offsets[f + 1]; ++k) nodes.push_back(b.face_nodes[k] + base);
+    test::add(a, nodes, b.face_owner[f] + 1, -1);
+  }
+  test::finish(a, {CellType::Hex, CellType::Hex});
+  return a;
+}
+
+TEST(MeshcheckSelfIntersection, CubesThatOverlapCrossAndCubesApartOrTouchingDoNot) {
+  const BoundaryCrossings overlap = boundary_crossings(two_cubes({0.5, 0.25, 0.25}), 3);
+  EXPECT_EQ(overlap.boundary_faces, 12u);
+  EXPECT_EQ(overlap.triangles, 48u);
+  // The overlap [0.5, 1] x [0.25, 1] x [0.25, 1] is bounded by the first cube's
+  // +x, +y, +z faces and the second's -x, -y, -z ones; each of the first three
+  // crosses the two of the others it is not parallel to: 6 pairs.
+  EXPECT_EQ(overlap.face_pairs, 6u);
+  ASSERT_EQ(overlap.first.size(), 3u);
+  EXPECT_LT(overlap.first[0].a, overlap.first[0].b);
+  EXPECT_LT(overlap.first[0].a, 6u);  // a face of the first cube first
+  EXPECT_EQ(boundary_crossings(two_cubes({2, 0, 0})).face_pairs, 0u);
+  // A block's boundary faces, which share nodes where they meet, never cross,
+  // bent or not.
+  EXPECT_EQ(boundary_crossings(test::block(3, 2, 2)).face_pairs, 0u);
+  EXPECT_EQ(boundary_crossings(test::block(3, 2, 2, [](const std::array<double, 3>& p) {
+              return std::array<double, 3>{p[0] + 0.3 * p[1] * p[1], p[1], p[2] + 0.1 * p[0]};
+            })).face_pairs,
+            0u);
+}
+
+}  // namespace
+}  // namespace lm

@@ -1,0 +1,42 @@
+// self_intersection.hpp — whether a mesh's boundary passes through itself.
+//
+// The gates judge each cell on its own and the topology checks that cells fit
+// together face by face; neither sees a mesh folded over itself, where a wall
+// runs through cells (or through another wall) that share no face with it:
+// every cell positive and inside the gates, checkMesh "Mesh OK.", and yet the
+// geometry is wrong for any solver. When the boundary (a closed surface, as
+// the topology check makes sure) does not cross itself and no cell is
+// inverted, the cells cover the inside once; so this looks at the boundary.
+// Light header: CGAL lives in self_intersection.cpp.
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "formats/lmsh.hpp"
+
+namespace lm {
+
+struct BoundaryCrossings {
+  std::uint64_t boundary_faces = 0;
+  std::uint64_t triangles = 0;  // the boundary faces split into triangles at their node means
+  // Pairs of boundary faces that share no node and whose triangles intersect
+  // (exact predicates). Faces that share a node are not compared: a fold
+  // across a shared edge shows as a wrongly oriented or skewed face instead.
+  std::uint64_t face_pairs = 0;
+  struct Pair {
+    std::uint64_t a = 0, b = 0;              // the faces, a < b
+    std::array<double, 3> at{0, 0, 0};       // the mean of a's nodes
+  };
+  std::vector<Pair> first;  // the first pairs by (a, b), at most as many as asked for
+};
+
+// The crossings of MESH's boundary faces (face_neighbour < 0) with each other,
+// keeping the first KEEP pairs. Deterministic. Work: O(T log T) for T
+// triangles (CGAL's box intersection), plus one exact test per pair of boxes
+// that overlap.
+BoundaryCrossings boundary_crossings(const Mesh& mesh, std::size_t keep = 10);
+
+}  // namespace lm
