@@ -32,7 +32,9 @@ mesher that drops part of the wall would otherwise look better covered.
 How close each mesh stays to the geometry (untimed, a third table): meshcheck --surface on
 layermesh's mesh and on snappy's (through foamMeshToFluent), exact distances to the STL in
 voxels of the field: the wall to the STL, the STL to the wall (surface a mesh lost: cut
-corners, dropped parts) and the STL's sharp edges to the wall, 99th percentile and max.
+corners, dropped parts) and the STL's sharp edges to the wall, 99th percentile and max; and
+how many pairs of boundary faces cross (meshcheck --self-intersection: a mesh folded over
+itself, which no per-cell gate sees).
 
 How it is kept fair: the castellation is octmesh_vs_snappy.py's, with its helpers:
 stl2sdf (voxel = surface cell size / 2) and octmesh (--level L --roots 2 --grow 1.5
@@ -263,18 +265,20 @@ def surface_distance(meshcheck, mesh, stl, voxel, report):
     {"wall": (p99, max), "stl": (p99, max), "edges": (p99, max)} for wall -> STL, STL -> wall
     and the STL's sharp edges -> wall; None when meshcheck could not measure. MESH is LMSH or
     FLUENT; meshcheck's exit 1 (a gate failed) still measures."""
-    done = subprocess.run([meshcheck, mesh, "--surface", stl, "--report", report, "-q"],
+    done = subprocess.run([meshcheck, mesh, "--surface", stl, "--self-intersection", "--report", report, "-q"],
                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     if done.returncode not in (0, 1):
         print("FAILED: meshcheck --surface on %s: %s" % (mesh, done.stderr.strip()[-300:]), file=sys.stderr)
         return None
     try:
-        d = json.load(open(report))["surface_distance"]
+        j = json.load(open(report))
+        d, crossings = j["surface_distance"], j["self_intersection"]["crossing_face_pairs"]
     except (OSError, ValueError, KeyError) as e:
         print("FAILED: meshcheck report %s: %s" % (report, e), file=sys.stderr)
         return None
     pick = lambda k: (d[k]["p99"] / voxel, d[k]["max"] / voxel)
-    return {"wall": pick("wall_to_surface"), "stl": pick("surface_to_wall"), "edges": pick("sharp_edges_to_wall")}
+    return {"wall": pick("wall_to_surface"), "stl": pick("surface_to_wall"), "edges": pick("sharp_edges_to_wall"),
+            "crossings": crossings}
 
 
 def mtime(path):
@@ -513,14 +517,16 @@ def tables(rows):
             "; ".join(r["notes"])))
     distance = [
         "| geometry | level | wall to STL, voxels: p99 / max (ours; snappy) | STL to wall: p99 / max (ours; snappy) "
-        "| STL's sharp edges to wall: p99 / max (ours; snappy) |",
-        "|---|---|---|---|---|",
+        "| STL's sharp edges to wall: p99 / max (ours; snappy) | boundary face pairs that cross (ours; snappy) |",
+        "|---|---|---|---|---|---|",
     ]
     for r in rows:
         ours, snappy = r.get("ours_distance"), r.get("snappy_distance")
         cell = lambda d, k: "–" if not d else "%.2f / %.2f" % d[k]
-        distance.append("| %s | %d | %s |" % (r["geometry"], r["level"], " | ".join(
-            "%s; %s" % (cell(ours, k), cell(snappy, k)) for k in ("wall", "stl", "edges"))))
+        crossings = lambda d: "–" if not d else "%d" % d["crossings"]
+        distance.append("| %s | %d | %s | %s; %s |" % (r["geometry"], r["level"], " | ".join(
+            "%s; %s" % (cell(ours, k), cell(snappy, k)) for k in ("wall", "stl", "edges")),
+            crossings(ours), crossings(snappy)))
     return main, details, distance
 
 
@@ -579,7 +585,8 @@ def main():
                 "true" if args.handle_snap_problems else "false", args.repeats))
     text = "\n".join([title, ""] + ["- " + g for g in geometry_info] + [""] + main_table
                      + [""] + details + ["", "How close each mesh stays to the geometry (meshcheck --surface, exact "
-                                          "distances; voxel = half the wall cell):", ""] + distance)
+                                          "distances; voxel = half the wall cell), and whether it crosses itself "
+                                          "(meshcheck --self-intersection):", ""] + distance)
     publish(text, rows, args, work)
 
 

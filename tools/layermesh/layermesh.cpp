@@ -33,6 +33,7 @@
 #include "tools/layermesh/node_optimiser.hpp"
 #include "tools/meshcheck/meshcheck.hpp"
 #include "tools/meshcheck/metrics.hpp"
+#include "tools/meshcheck/self_intersection.hpp"
 
 namespace lm {
 
@@ -628,6 +629,53 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
       std::vector<std::uint8_t> open(front_faces, 0);
       for (std::size_t f = 0; f < front_faces; ++f) open[f] = !face_folded(f);
       for (std::uint32_t v = 0; v < front_nodes; ++v) untangled_nodes += spec.surface[v] != relaxed_surface[v];
+      // Nor may a move lay one of the node's wall faces over another wall face
+      // near it (three rings of nodes around it) that it shares no node with:
+      // folds of that kind turn no face over (slivers along a convex edge,
+      // side by side, overlapping), and the mesh would cross itself there.
+      std::vector<std::uint32_t> ring_nodes, near_faces;
+      std::vector<std::uint32_t> seen(front_nodes, std::numeric_limits<std::uint32_t>::max()), seen_face(front_faces, std::numeric_limits<std::uint32_t>::max());
+      const auto corners = [&](std::uint32_t f, std::uint32_t moved, const Vec& at) {
+        std::vector<Vec> c;
+        for (std::uint64_t k = front.face_offsets[f]; k < front.face_offsets[f + 1]; ++k)
+          c.push_back(front.face_nodes[k] == moved ? at : spec.surface[front.face_nodes[k]]);
+        return c;
+      };
+      const auto share_a_node = [&](std::uint32_t f, std::uint32_t g) {
+        for (std::uint64_t i = front.face_offsets[f]; i < front.face_offsets[f + 1]; ++i)
+          for (std::uint64_t j = front.face_offsets[g]; j < front.face_offsets[g + 1]; ++j)
+            if (front.face_nodes[i] == front.face_nodes[j]) return true;
+        return false;
+      };
+      // Whether V, now at spec.surface[v] and before at BEFORE, makes one of
+      // its faces cross a face near it that it did not cross before.
+      const auto crosses_anew = [&](std::uint32_t v, const Vec& before) {
+        ring_nodes.assign(1, v), near_faces.clear();
+        seen[v] = v;
+        for (std::size_t begin = 0, ring = 0; ring < 3; ++ring) {
+          const std::size_t end = ring_nodes.size();
+          for (std::size_t i = begin; i < end; ++i)
+            for (std::uint32_t k = nb_offsets[ring_nodes[i]]; k < nb_offsets[ring_nodes[i] + 1]; ++k)
+              if (seen[nb[k]] != v) seen[nb[k]] = v, ring_nodes.push_back(nb[k]);
+          begin = end;
+        }
+        for (std::uint32_t u : ring_nodes)
+          for (std::uint32_t j = node_face_offsets[u]; j < node_face_offsets[u + 1]; ++j)
+            if (seen_face[node_faces[j]] != v) seen_face[node_faces[j]] = v, near_faces.push_back(node_faces[j]);
+        for (std::uint32_t j = node_face_offsets[v]; j < node_face_offsets[v + 1]; ++j) {
+          const std::uint32_t f = node_faces[j];
+          const std::vector<Vec> after_corners = corners(f, v, spec.surface[v]);
+          std::vector<Vec> before_corners;
+          for (std::uint32_t g : near_faces) {
+            if (g == f || share_a_node(f, g)) continue;
+            const std::vector<Vec> other = corners(g, v, spec.surface[v]);
+            if (!polygons_cross(after_corners, other)) continue;
+            if (before_corners.empty()) before_corners = corners(f, v, before);
+            if (!polygons_cross(before_corners, other)) return true;
+          }
+        }
+        return false;
+      };
       Field::Probe& p = probe();
       for (int pass = 0; pass < 3; ++pass) {
         bool moved_back = false;
@@ -642,6 +690,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
             bool folds = false;
             for (std::uint32_t j = node_face_offsets[v]; j < node_face_offsets[v + 1] && !folds; ++j)
               folds = open[node_faces[j]] && face_folded(node_faces[j]);
+            if (!folds) folds = crosses_anew(v, now);
             if (!folds) {
               moved_back = true;
               break;

@@ -18,37 +18,54 @@ using Point = Kernel::Point_3;
 using Triangle = Kernel::Triangle_3;
 using Box = CGAL::Box_intersection_d::Box_with_info_d<double, 3, std::size_t>;
 
+// POLYGON as triangles: itself when it is one, else a fan from its corners'
+// mean (as OpenFOAM splits a face to measure it), appended to OUT.
+template <class Corner>
+void split_polygon(std::size_t corners, const Corner& corner, std::vector<Triangle>& out) {
+  const auto point = [&](std::size_t k) {
+    const auto& p = corner(k);
+    return Point(p[0], p[1], p[2]);
+  };
+  if (corners == 3) {
+    out.emplace_back(point(0), point(1), point(2));
+    return;
+  }
+  std::array<double, 3> m{0, 0, 0};
+  for (std::size_t k = 0; k < corners; ++k)
+    for (int a = 0; a < 3; ++a) m[a] += corner(k)[a];
+  for (double& x : m) x /= double(corners);
+  const Point centre(m[0], m[1], m[2]);
+  for (std::size_t k = 0; k < corners; ++k) out.emplace_back(centre, point(k), point(k + 1 < corners ? k + 1 : 0));
+}
+
 }  // namespace
+
+bool polygons_cross(const std::vector<std::array<double, 3>>& a, const std::vector<std::array<double, 3>>& b) {
+  std::vector<Triangle> ta, tb;
+  split_polygon(a.size(), [&](std::size_t k) -> const std::array<double, 3>& { return a[k]; }, ta);
+  split_polygon(b.size(), [&](std::size_t k) -> const std::array<double, 3>& { return b[k]; }, tb);
+  CGAL::Bbox_3 box_b;
+  for (const Triangle& t : tb) box_b += t.bbox();
+  for (const Triangle& s : ta) {
+    if (!CGAL::do_overlap(s.bbox(), box_b)) continue;
+    for (const Triangle& t : tb)
+      if (CGAL::do_overlap(s.bbox(), t.bbox()) && CGAL::do_intersect(s, t)) return true;
+  }
+  return false;
+}
 
 BoundaryCrossings boundary_crossings(const Mesh& mesh, std::size_t keep) {
   BoundaryCrossings out;
-  // Each boundary face as triangles: itself when it is one, else a fan from
-  // its nodes' mean (as OpenFOAM splits a face to measure it).
+  // Each boundary face as triangles (split_polygon).
   std::vector<Triangle> triangles;
   std::vector<std::uint64_t> face_of;  // per triangle
-  std::vector<std::array<double, 3>> mean;
   for (std::size_t f = 0; f < mesh.face_count(); ++f) {
     if (mesh.face_neighbour[f] >= 0) continue;
     ++out.boundary_faces;
     const std::uint64_t b = mesh.face_offsets[f], e = mesh.face_offsets[f + 1];
-    const auto node = [&](std::uint64_t k) {
-      const auto& p = mesh.nodes[mesh.face_nodes[k]];
-      return Point(p[0], p[1], p[2]);
-    };
-    if (e - b == 3) {
-      triangles.emplace_back(node(b), node(b + 1), node(b + 2));
-      face_of.push_back(f);
-      continue;
-    }
-    std::array<double, 3> m{0, 0, 0};
-    for (std::uint64_t k = b; k < e; ++k)
-      for (int a = 0; a < 3; ++a) m[a] += mesh.nodes[mesh.face_nodes[k]][a];
-    for (double& x : m) x /= double(e - b);
-    const Point centre(m[0], m[1], m[2]);
-    for (std::uint64_t k = b; k < e; ++k) {
-      triangles.emplace_back(centre, node(k), node(k + 1 < e ? k + 1 : b));
-      face_of.push_back(f);
-    }
+    split_polygon(e - b, [&](std::size_t k) -> const std::array<double, 3>& { return mesh.nodes[mesh.face_nodes[b + k]]; },
+                  triangles);
+    face_of.resize(triangles.size(), f);
   }
   out.triangles = triangles.size();
   std::vector<Box> boxes;

@@ -39,4 +39,10 @@ struct BoundaryCrossings {
 // that overlap.
 BoundaryCrossings boundary_crossings(const Mesh& mesh, std::size_t keep = 10);
 
+// Whether the polygons A and B (corner lists of at least 3, split into
+// triangles as above) intersect, exactly. For callers that move nodes and
+// must not make faces cross (layermesh); the polygons should share no corner
+// (shared corners count as meeting).
+bool polygons_cross(const std::vector<std::array<double, 3>>& a, const std::vector<std::array<double, 3>>& b);
+
 }  // namespace lm
