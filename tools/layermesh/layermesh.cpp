@@ -633,20 +633,9 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
       // near it (three rings of nodes around it) that it shares no node with:
       // folds of that kind turn no face over (slivers along a convex edge,
       // side by side, overlapping), and the mesh would cross itself there.
-      std::vector<std::uint32_t> ring_nodes, near_faces;
+      std::vector<std::uint32_t> ring_nodes;
+      std::vector<std::uint64_t> own_faces, near_faces;
       std::vector<std::uint32_t> seen(front_nodes, std::numeric_limits<std::uint32_t>::max()), seen_face(front_faces, std::numeric_limits<std::uint32_t>::max());
-      const auto corners = [&](std::uint32_t f, std::uint32_t moved, const Vec& at) {
-        std::vector<Vec> c;
-        for (std::uint64_t k = front.face_offsets[f]; k < front.face_offsets[f + 1]; ++k)
-          c.push_back(front.face_nodes[k] == moved ? at : spec.surface[front.face_nodes[k]]);
-        return c;
-      };
-      const auto share_a_node = [&](std::uint32_t f, std::uint32_t g) {
-        for (std::uint64_t i = front.face_offsets[f]; i < front.face_offsets[f + 1]; ++i)
-          for (std::uint64_t j = front.face_offsets[g]; j < front.face_offsets[g + 1]; ++j)
-            if (front.face_nodes[i] == front.face_nodes[j]) return true;
-        return false;
-      };
       // Whether V, now at spec.surface[v] and before at BEFORE, makes one of
       // its faces cross a face near it that it did not cross before.
       const auto crosses_anew = [&](std::uint32_t v, const Vec& before) {
@@ -662,19 +651,9 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
         for (std::uint32_t u : ring_nodes)
           for (std::uint32_t j = node_face_offsets[u]; j < node_face_offsets[u + 1]; ++j)
             if (seen_face[node_faces[j]] != v) seen_face[node_faces[j]] = v, near_faces.push_back(node_faces[j]);
-        for (std::uint32_t j = node_face_offsets[v]; j < node_face_offsets[v + 1]; ++j) {
-          const std::uint32_t f = node_faces[j];
-          const std::vector<Vec> after_corners = corners(f, v, spec.surface[v]);
-          std::vector<Vec> before_corners;
-          for (std::uint32_t g : near_faces) {
-            if (g == f || share_a_node(f, g)) continue;
-            const std::vector<Vec> other = corners(g, v, spec.surface[v]);
-            if (!polygons_cross(after_corners, other)) continue;
-            if (before_corners.empty()) before_corners = corners(f, v, before);
-            if (!polygons_cross(before_corners, other)) return true;
-          }
-        }
-        return false;
+        own_faces.assign(node_faces.begin() + node_face_offsets[v], node_faces.begin() + node_face_offsets[v + 1]);
+        return move_crosses_anew({front.face_offsets.data(), front.face_nodes.data(), spec.surface.data()}, v, before,
+                                 own_faces, near_faces);
       };
       Field::Probe& p = probe();
       for (int pass = 0; pass < 3; ++pass) {

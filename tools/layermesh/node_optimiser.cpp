@@ -9,6 +9,7 @@
 #include <limits>
 
 #include "tools/meshcheck/metrics.hpp"
+#include "tools/meshcheck/self_intersection.hpp"
 
 namespace lm {
 namespace {
@@ -153,6 +154,25 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
     if (ne == nb || !(average > 0)) return false;
     average /= double(ne - nb);
 
+    // A wall node's boundary faces, and the boundary faces near it that they
+    // share no node with: those of the cells in its reach (its cells and the
+    // cells beside them, whose nodes no search of the same batch moves).
+    std::vector<std::uint64_t> own_faces, near_faces;
+    if (freedom[v] == NodeFreedom::OnWall) {
+      for (std::uint64_t i = use.face_offsets[v]; i < use.face_offsets[v + 1]; ++i)
+        if (mesh.face_neighbour[use.faces[i]] < 0) own_faces.push_back(use.faces[i]);
+      for (std::uint32_t c : cells) {
+        const auto add_boundary = [&](std::size_t d) {
+          for (std::size_t f : cf.of(d))
+            if (mesh.face_neighbour[f] < 0) near_faces.push_back(f);
+        };
+        add_boundary(c);
+        for (std::size_t f : cf.of(c))
+          if (mesh.face_neighbour[f] >= 0) add_boundary(across(mesh, f, c));
+      }
+      std::sort(near_faces.begin(), near_faces.end());
+      near_faces.erase(std::unique(near_faces.begin(), near_faces.end()), near_faces.end());
+    }
     // Tries P (moved onto the wall for a wall node); keeps it if better.
     const auto attempt = [&](Vec p) {
       if (freedom[v] == NodeFreedom::OnWall && !onto_wall(p)) return false;
@@ -160,6 +180,10 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
       remeasure(v);
       const GateStanding s = stand(cells.data(), cells.data() + cells.size(), &best);
       if (!s.better_than(best)) return false;
+      if (!own_faces.empty() &&
+          move_crosses_anew({mesh.face_offsets.data(), mesh.face_nodes.data(), mesh.nodes.data()}, v, start, own_faces,
+                            near_faces))
+        return false;
       best = s, best_at = p;
       return true;
     };

@@ -46,7 +46,10 @@ struct NodeOptimisation {
 // are smoothed as a whole where that helps (tangles no single node undoes).
 // ONTO_WALL(p) moves p onto the wall and returns false when it cannot; it is
 // called from several threads at once. An OnWall node only goes to points it
-// returned (patch smoothing leaves wall nodes). Stops early when no cell is
+// returned (patch smoothing leaves wall nodes), and only where none of its
+// boundary faces then crosses a boundary face of the cells around (its cells
+// and theirs beside them) that it did not cross before (polygons_cross(): the
+// gates do not see a wall laid over another). Stops early when no cell is
 // outside. FREEDOM has one entry per node. Topology is untouched.
 NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& freedom,
                                 const std::function<bool(std::array<double, 3>&)>& onto_wall,

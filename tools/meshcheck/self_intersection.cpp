@@ -54,6 +54,34 @@ bool polygons_cross(const std::vector<std::array<double, 3>>& a, const std::vect
   return false;
 }
 
+bool move_crosses_anew(const PolygonSet& set, std::uint32_t moved, const std::array<double, 3>& before,
+                       const std::vector<std::uint64_t>& own, const std::vector<std::uint64_t>& near) {
+  const auto corners = [&](std::uint64_t p, const std::array<double, 3>* at) {
+    std::vector<std::array<double, 3>> c;
+    for (std::uint64_t k = set.offsets[p]; k < set.offsets[p + 1]; ++k)
+      c.push_back(at != nullptr && set.nodes[k] == moved ? *at : set.points[set.nodes[k]]);
+    return c;
+  };
+  const auto share_a_node = [&](std::uint64_t p, std::uint64_t q) {
+    for (std::uint64_t i = set.offsets[p]; i < set.offsets[p + 1]; ++i)
+      for (std::uint64_t j = set.offsets[q]; j < set.offsets[q + 1]; ++j)
+        if (set.nodes[i] == set.nodes[j]) return true;
+    return false;
+  };
+  for (std::uint64_t p : own) {
+    const std::vector<std::array<double, 3>> now = corners(p, nullptr);
+    std::vector<std::array<double, 3>> earlier;
+    for (std::uint64_t q : near) {
+      if (q == p || share_a_node(p, q)) continue;
+      const std::vector<std::array<double, 3>> other = corners(q, nullptr);
+      if (!polygons_cross(now, other)) continue;
+      if (earlier.empty()) earlier = corners(p, &before);
+      if (!polygons_cross(earlier, other)) return true;
+    }
+  }
+  return false;
+}
+
 BoundaryCrossings boundary_crossings(const Mesh& mesh, std::size_t keep) {
   BoundaryCrossings out;
   // Each boundary face as triangles (split_polygon).

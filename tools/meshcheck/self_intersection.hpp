@@ -45,4 +45,19 @@ BoundaryCrossings boundary_crossings(const Mesh& mesh, std::size_t keep = 10);
 // (shared corners count as meeting).
 bool polygons_cross(const std::vector<std::array<double, 3>>& a, const std::vector<std::array<double, 3>>& b);
 
+// Polygons as a CSR over node indices into POINTS (a mesh's faces, or
+// layermesh's wall loops), for move_crosses_anew().
+struct PolygonSet {
+  const std::uint64_t* offsets = nullptr;  // polygon p: nodes[offsets[p] .. offsets[p + 1])
+  const std::uint32_t* nodes = nullptr;
+  const std::array<double, 3>* points = nullptr;
+};
+
+// Whether node MOVED, now at points[MOVED] and before at BEFORE, makes one of
+// the polygons OWN (those around it) cross one of NEAR that it shares no node
+// with and did not cross from BEFORE: for optimisers that move wall nodes and
+// must not lay one wall over another, which no cell's gates see.
+bool move_crosses_anew(const PolygonSet& polygons, std::uint32_t moved, const std::array<double, 3>& before,
+                       const std::vector<std::uint64_t>& own, const std::vector<std::uint64_t>& near);
+
 }  // namespace lm

@@ -49,5 +49,31 @@ TEST(MeshcheckSelfIntersection, CubesThatOverlapCrossAndCubesApartOrTouchingDoNo
             0u);
 }
 
+// A wall node moved so that its face lies across another: refused; a move
+// that keeps a crossing there was before, or crosses nothing, is not.
+TEST(MeshcheckSelfIntersection, AMoveThatLaysAFaceOverAnotherIsCaughtAndOnlyThat) {
+  // Face 0: the unit square at z = 0. Face 1: the same square at z = 0.5,
+  // nodes of its own; its node 4 is the one that moves.
+  std::vector<std::array<double, 3>> points = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0},
+                                               {0, 0, 0.5}, {1, 0, 0.5}, {1, 1, 0.5}, {0, 1, 0.5}};
+  const std::vector<std::uint64_t> offsets = {0, 4, 8};
+  const std::vector<std::uint32_t> nodes = {0, 1, 2, 3, 4, 5, 6, 7};
+  const PolygonSet set{offsets.data(), nodes.data(), points.data()};
+  const std::array<double, 3> start = points[4];
+  // Node 4 pulled down through face 0: face 1 now pierces it.
+  points[4] = {0.5, 0.5, -0.5};
+  EXPECT_TRUE(move_crosses_anew(set, 4, start, {1}, {0}));
+  // From there to another place through it: it crossed before, not anew.
+  const std::array<double, 3> through = points[4];
+  points[4] = {0.4, 0.6, -0.4};
+  EXPECT_FALSE(move_crosses_anew(set, 4, through, {1}, {0}));
+  // A move that stays clear of face 0.
+  points[4] = {0, 0, 0.25};
+  EXPECT_FALSE(move_crosses_anew(set, 4, start, {1}, {0}));
+  // Faces listed as their own neighbours are not compared with themselves.
+  points[4] = {0.5, 0.5, -0.5};
+  EXPECT_FALSE(move_crosses_anew(set, 4, start, {1}, {1}));
+}
+
 }  // namespace
 }  // namespace lm
