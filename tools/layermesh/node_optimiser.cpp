@@ -212,6 +212,45 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
     return best_at != start;
   };
 
+  // Whether wall node V, moved from FROM, lays one of its boundary faces over
+  // a boundary face near it (three rings of boundary faces around it, fixed
+  // nodes' faces too) that it did not cross from there.
+  std::vector<std::uint64_t> boundary_offsets(mesh.nodes.size() + 1, 0), boundary_faces;
+  for (std::size_t f = 0; f < mesh.face_count(); ++f)
+    if (mesh.face_neighbour[f] < 0)
+      for (std::uint64_t k = mesh.face_offsets[f]; k < mesh.face_offsets[f + 1]; ++k) ++boundary_offsets[mesh.face_nodes[k] + 1];
+  for (std::size_t n = 0; n < mesh.nodes.size(); ++n) boundary_offsets[n + 1] += boundary_offsets[n];
+  boundary_faces.resize(boundary_offsets.back());
+  {
+    std::vector<std::uint64_t> fill(boundary_offsets.begin(), boundary_offsets.end() - 1);
+    for (std::size_t f = 0; f < mesh.face_count(); ++f)
+      if (mesh.face_neighbour[f] < 0)
+        for (std::uint64_t k = mesh.face_offsets[f]; k < mesh.face_offsets[f + 1]; ++k) boundary_faces[fill[mesh.face_nodes[k]]++] = f;
+  }
+  std::vector<std::uint32_t> node_seen(mesh.nodes.size(), std::numeric_limits<std::uint32_t>::max());
+  std::vector<std::uint32_t> face_seen(mesh.face_count(), std::numeric_limits<std::uint32_t>::max());
+  const auto crosses_wider = [&](std::uint32_t v, const Vec& from) {
+    std::vector<std::uint64_t> own(boundary_faces.begin() + std::ptrdiff_t(boundary_offsets[v]),
+                                   boundary_faces.begin() + std::ptrdiff_t(boundary_offsets[v + 1]));
+    std::vector<std::uint64_t> near;
+    std::vector<std::uint32_t> wave{v};
+    node_seen[v] = v;
+    for (int ring = 0; ring < 3; ++ring) {
+      std::vector<std::uint32_t> next;
+      for (std::uint32_t u : wave)
+        for (std::uint64_t i = boundary_offsets[u]; i < boundary_offsets[u + 1]; ++i) {
+          const std::uint64_t f = boundary_faces[i];
+          if (face_seen[f] == v) continue;
+          face_seen[f] = v;
+          near.push_back(f);
+          for (std::uint64_t k = mesh.face_offsets[f]; k < mesh.face_offsets[f + 1]; ++k)
+            if (node_seen[mesh.face_nodes[k]] != v) node_seen[mesh.face_nodes[k]] = v, next.push_back(mesh.face_nodes[k]);
+        }
+      wave.swap(next);
+    }
+    return move_crosses_anew({mesh.face_offsets.data(), mesh.face_nodes.data(), mesh.nodes.data()}, v, from, own, near);
+  };
+
   // One compass sweep over the movable nodes of the cells outside the gates,
   // in batches of nodes whose reach (their cells and the cells beside them)
   // does not overlap, each batch searched in parallel: a batch is chosen
@@ -243,6 +282,7 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
     };
     std::uint64_t moves = 0;
     std::vector<std::uint8_t> moved;
+    std::vector<Vec> from;
     while (!todo.empty()) {
       ++stamp;
       batch.clear();
@@ -258,9 +298,23 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
         batch.push_back(v);
       }
       moved.assign(batch.size(), 0);
+      from.resize(batch.size());
+      for (std::size_t i = 0; i < batch.size(); ++i) from[i] = mesh.nodes[batch[i]];
       tbb::parallel_for(tbb::blocked_range<std::size_t>(0, batch.size(), 8), [&](const auto& range) {
         for (std::size_t i = range.begin(); i != range.end(); ++i) moved[i] = search(batch[i]);
       });
+      // A search sees only the boundary faces of the cells in its reach; a
+      // wall node that went further can lay a face over one beyond. Checked
+      // here against the boundary faces of three rings of nodes around it,
+      // in batch order (the same for any thread count); such a move is undone.
+      for (std::size_t i = 0; i < batch.size(); ++i) {
+        const std::uint32_t v = batch[i];
+        if (!moved[i] || freedom[v] != NodeFreedom::OnWall) continue;
+        if (!crosses_wider(v, from[i])) continue;
+        mesh.nodes[v] = from[i];
+        judge(v);
+        moved[i] = 0;
+      }
       // The bookkeeping in batch order: nodes with nothing to gain rest
       // until a cell of theirs changes, which the moves then mark.
       for (std::size_t i = 0; i < batch.size(); ++i)
