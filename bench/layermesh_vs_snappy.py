@@ -262,8 +262,9 @@ def checkmesh_details(case):
 
 def surface_distance(meshcheck, mesh, stl, voxel, report):
     """The wall's distance to STL (meshcheck --surface; exact, CGAL's AABB tree) in voxels:
-    {"wall": (p99, max), "stl": (p99, max), "edges": (p99, max)} for wall -> STL, STL -> wall
-    and the STL's sharp edges -> wall; None when meshcheck could not measure. MESH is LMSH or
+    {"wall": (p99, max), "stl": (p99, max), "edges": (p99, max), "crossings": n} for wall -> STL,
+    STL -> wall, the STL's sharp edges -> wall, and the pairs of boundary faces that cross
+    (--self-intersection); None when meshcheck could not measure. MESH is LMSH or
     FLUENT; meshcheck's exit 1 (a gate failed) still measures."""
     done = subprocess.run([meshcheck, mesh, "--surface", stl, "--self-intersection", "--report", report, "-q"],
                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)

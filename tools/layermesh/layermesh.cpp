@@ -672,6 +672,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
             if (!folds) folds = crosses_anew(v, now);
             if (!folds) {
               moved_back = true;
+              untangled_back += t == 1.0;  // at its relaxed place: no further pass moves it
               break;
             }
             spec.surface[v] = now, spec.normal[v] = now_normal;
@@ -679,8 +680,6 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
         }
         if (!moved_back) break;
       }
-      for (std::uint32_t v = 0; v < front_nodes; ++v) untangled_back += spec.surface[v] == relaxed_surface[v];
-      untangled_back -= front_nodes - untangled_nodes;
       folded = folded_faces();
     }
     folded_left = folded.size();

@@ -157,8 +157,11 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
     // A wall node's boundary faces, and the boundary faces near it that they
     // share no node with: those of the cells in its reach (its cells and the
     // cells beside them, whose nodes no search of the same batch moves).
+    // Gathered when an attempt first wins: most searches never get there.
     std::vector<std::uint64_t> own_faces, near_faces;
-    if (freedom[v] == NodeFreedom::OnWall) {
+    bool gathered = false;
+    const auto gather = [&] {
+      gathered = true;
       for (std::uint64_t i = use.face_offsets[v]; i < use.face_offsets[v + 1]; ++i)
         if (mesh.face_neighbour[use.faces[i]] < 0) own_faces.push_back(use.faces[i]);
       for (std::uint32_t c : cells) {
@@ -172,7 +175,7 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
       }
       std::sort(near_faces.begin(), near_faces.end());
       near_faces.erase(std::unique(near_faces.begin(), near_faces.end()), near_faces.end());
-    }
+    };
     // Tries P (moved onto the wall for a wall node); keeps it if better.
     const auto attempt = [&](Vec p) {
       if (freedom[v] == NodeFreedom::OnWall && !onto_wall(p)) return false;
@@ -180,6 +183,7 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
       remeasure(v);
       const GateStanding s = stand(cells.data(), cells.data() + cells.size(), &best);
       if (!s.better_than(best)) return false;
+      if (freedom[v] == NodeFreedom::OnWall && !gathered) gather();
       if (!own_faces.empty() &&
           move_crosses_anew({mesh.face_offsets.data(), mesh.face_nodes.data(), mesh.nodes.data()}, v, start, own_faces,
                             near_faces))
@@ -215,17 +219,13 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
   // Whether wall node V, moved from FROM, lays one of its boundary faces over
   // a boundary face near it (three rings of boundary faces around it, fixed
   // nodes' faces too) that it did not cross from there.
-  std::vector<std::uint64_t> boundary_offsets(mesh.nodes.size() + 1, 0), boundary_faces;
-  for (std::size_t f = 0; f < mesh.face_count(); ++f)
-    if (mesh.face_neighbour[f] < 0)
-      for (std::uint64_t k = mesh.face_offsets[f]; k < mesh.face_offsets[f + 1]; ++k) ++boundary_offsets[mesh.face_nodes[k] + 1];
-  for (std::size_t n = 0; n < mesh.nodes.size(); ++n) boundary_offsets[n + 1] += boundary_offsets[n];
-  boundary_faces.resize(boundary_offsets.back());
+  std::vector<std::uint64_t> boundary_offsets, boundary_faces;
   {
-    std::vector<std::uint64_t> fill(boundary_offsets.begin(), boundary_offsets.end() - 1);
+    std::vector<std::pair<std::uint32_t, std::uint64_t>> pairs;
     for (std::size_t f = 0; f < mesh.face_count(); ++f)
       if (mesh.face_neighbour[f] < 0)
-        for (std::uint64_t k = mesh.face_offsets[f]; k < mesh.face_offsets[f + 1]; ++k) boundary_faces[fill[mesh.face_nodes[k]]++] = f;
+        for (std::uint64_t k = mesh.face_offsets[f]; k < mesh.face_offsets[f + 1]; ++k) pairs.emplace_back(mesh.face_nodes[k], f);
+    group(pairs, mesh.nodes.size(), boundary_offsets, boundary_faces);
   }
   std::vector<std::uint32_t> node_seen(mesh.nodes.size(), std::numeric_limits<std::uint32_t>::max());
   std::vector<std::uint32_t> face_seen(mesh.face_count(), std::numeric_limits<std::uint32_t>::max());

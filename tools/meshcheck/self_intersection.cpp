@@ -38,6 +38,15 @@ void split_polygon(std::size_t corners, const Corner& corner, std::vector<Triang
   for (std::size_t k = 0; k < corners; ++k) out.emplace_back(centre, point(k), point(k + 1 < corners ? k + 1 : 0));
 }
 
+// Whether polygons P and Q of SET have a node in common (their node lists are
+// short: compared pairwise).
+bool share_a_node(const PolygonSet& set, std::uint64_t p, std::uint64_t q) {
+  for (std::uint64_t i = set.offsets[p]; i < set.offsets[p + 1]; ++i)
+    for (std::uint64_t j = set.offsets[q]; j < set.offsets[q + 1]; ++j)
+      if (set.nodes[i] == set.nodes[j]) return true;
+  return false;
+}
+
 }  // namespace
 
 bool polygons_cross(const std::vector<std::array<double, 3>>& a, const std::vector<std::array<double, 3>>& b) {
@@ -62,17 +71,11 @@ bool move_crosses_anew(const PolygonSet& set, std::uint32_t moved, const std::ar
       c.push_back(at != nullptr && set.nodes[k] == moved ? *at : set.points[set.nodes[k]]);
     return c;
   };
-  const auto share_a_node = [&](std::uint64_t p, std::uint64_t q) {
-    for (std::uint64_t i = set.offsets[p]; i < set.offsets[p + 1]; ++i)
-      for (std::uint64_t j = set.offsets[q]; j < set.offsets[q + 1]; ++j)
-        if (set.nodes[i] == set.nodes[j]) return true;
-    return false;
-  };
   for (std::uint64_t p : own) {
     const std::vector<std::array<double, 3>> now = corners(p, nullptr);
     std::vector<std::array<double, 3>> earlier;
     for (std::uint64_t q : near) {
-      if (q == p || share_a_node(p, q)) continue;
+      if (q == p || share_a_node(set, p, q)) continue;
       const std::vector<std::array<double, 3>> other = corners(q, nullptr);
       if (!polygons_cross(now, other)) continue;
       if (earlier.empty()) earlier = corners(p, &before);
@@ -100,19 +103,14 @@ BoundaryCrossings boundary_crossings(const Mesh& mesh, std::size_t keep) {
   boxes.reserve(triangles.size());
   for (std::size_t t = 0; t < triangles.size(); ++t) boxes.emplace_back(triangles[t].bbox(), t);
 
-  // Faces that share a node are left out (their node lists are short: compared pairwise).
-  const auto share_a_node = [&](std::uint64_t f, std::uint64_t g) {
-    for (std::uint64_t i = mesh.face_offsets[f]; i < mesh.face_offsets[f + 1]; ++i)
-      for (std::uint64_t j = mesh.face_offsets[g]; j < mesh.face_offsets[g + 1]; ++j)
-        if (mesh.face_nodes[i] == mesh.face_nodes[j]) return true;
-    return false;
-  };
+  // Faces that share a node are left out.
+  const PolygonSet faces{mesh.face_offsets.data(), mesh.face_nodes.data(), mesh.nodes.data()};
   std::vector<std::pair<std::uint64_t, std::uint64_t>> pairs;
   CGAL::box_self_intersection_d(boxes.begin(), boxes.end(), [&](const Box& x, const Box& y) {
     std::uint64_t f = face_of[x.info()], g = face_of[y.info()];
     if (f == g) return;
     if (f > g) std::swap(f, g);
-    if (share_a_node(f, g)) return;
+    if (share_a_node(faces, f, g)) return;
     if (CGAL::do_intersect(triangles[x.info()], triangles[y.info()])) pairs.emplace_back(f, g);
   });
   std::sort(pairs.begin(), pairs.end());
