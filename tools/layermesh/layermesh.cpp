@@ -580,6 +580,33 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
       if (face_folded(f)) folded.push_back(std::uint32_t(f));
     return folded;
   };
+  // The untangling's way back and the creases below move wall nodes, and no
+  // move may lay one of the node's wall faces over another wall face near it
+  // (three rings of nodes around it) that it shares no node with: folds of
+  // that kind turn no face over (slivers along a convex edge, side by side,
+  // overlapping), and the mesh would cross itself there.
+  std::vector<std::uint32_t> ring_nodes;
+  std::vector<std::uint64_t> own_faces, near_faces;
+  std::vector<std::uint32_t> seen(front_nodes, std::numeric_limits<std::uint32_t>::max()), seen_face(front_faces, std::numeric_limits<std::uint32_t>::max());
+  // Whether V, now at spec.surface[v] and before at BEFORE, makes one of
+  // its faces cross a face near it that it did not cross before.
+  const auto crosses_anew = [&](std::uint32_t v, const Vec& before) {
+    ring_nodes.assign(1, v), near_faces.clear();
+    seen[v] = v;
+    for (std::size_t begin = 0, ring = 0; ring < 3; ++ring) {
+      const std::size_t end = ring_nodes.size();
+      for (std::size_t i = begin; i < end; ++i)
+        for (std::uint32_t k = nb_offsets[ring_nodes[i]]; k < nb_offsets[ring_nodes[i] + 1]; ++k)
+          if (seen[nb[k]] != v) seen[nb[k]] = v, ring_nodes.push_back(nb[k]);
+      begin = end;
+    }
+    for (std::uint32_t u : ring_nodes)
+      for (std::uint32_t j = node_face_offsets[u]; j < node_face_offsets[u + 1]; ++j)
+        if (seen_face[node_faces[j]] != v) seen_face[node_faces[j]] = v, near_faces.push_back(node_faces[j]);
+    own_faces.assign(node_faces.begin() + node_face_offsets[v], node_faces.begin() + node_face_offsets[v + 1]);
+    return move_crosses_anew({front.face_offsets.data(), front.face_nodes.data(), spec.surface.data()}, v, before,
+                             own_faces, near_faces);
+  };
   std::uint64_t folded_first = 0, folded_left = 0, untangled_nodes = 0, untangled_back = 0;
   {
     const std::vector<Vec> relaxed_surface = spec.surface, relaxed_normal = spec.normal;
@@ -629,32 +656,6 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
       std::vector<std::uint8_t> open(front_faces, 0);
       for (std::size_t f = 0; f < front_faces; ++f) open[f] = !face_folded(f);
       for (std::uint32_t v = 0; v < front_nodes; ++v) untangled_nodes += spec.surface[v] != relaxed_surface[v];
-      // Nor may a move lay one of the node's wall faces over another wall face
-      // near it (three rings of nodes around it) that it shares no node with:
-      // folds of that kind turn no face over (slivers along a convex edge,
-      // side by side, overlapping), and the mesh would cross itself there.
-      std::vector<std::uint32_t> ring_nodes;
-      std::vector<std::uint64_t> own_faces, near_faces;
-      std::vector<std::uint32_t> seen(front_nodes, std::numeric_limits<std::uint32_t>::max()), seen_face(front_faces, std::numeric_limits<std::uint32_t>::max());
-      // Whether V, now at spec.surface[v] and before at BEFORE, makes one of
-      // its faces cross a face near it that it did not cross before.
-      const auto crosses_anew = [&](std::uint32_t v, const Vec& before) {
-        ring_nodes.assign(1, v), near_faces.clear();
-        seen[v] = v;
-        for (std::size_t begin = 0, ring = 0; ring < 3; ++ring) {
-          const std::size_t end = ring_nodes.size();
-          for (std::size_t i = begin; i < end; ++i)
-            for (std::uint32_t k = nb_offsets[ring_nodes[i]]; k < nb_offsets[ring_nodes[i] + 1]; ++k)
-              if (seen[nb[k]] != v) seen[nb[k]] = v, ring_nodes.push_back(nb[k]);
-          begin = end;
-        }
-        for (std::uint32_t u : ring_nodes)
-          for (std::uint32_t j = node_face_offsets[u]; j < node_face_offsets[u + 1]; ++j)
-            if (seen_face[node_faces[j]] != v) seen_face[node_faces[j]] = v, near_faces.push_back(node_faces[j]);
-        own_faces.assign(node_faces.begin() + node_face_offsets[v], node_faces.begin() + node_face_offsets[v + 1]);
-        return move_crosses_anew({front.face_offsets.data(), front.face_nodes.data(), spec.surface.data()}, v, before,
-                                 own_faces, near_faces);
-      };
       Field::Probe& p = probe();
       for (int pass = 0; pass < 3; ++pass) {
         bool moved_back = false;
@@ -683,6 +684,80 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
       folded = folded_faces();
     }
     folded_left = folded.size();
+  }
+  // Creases: closest-point projection never lands on a concave edge (every
+  // front node is nearer one of its walls), and lands on a convex one only
+  // from the wedge outside it; a wall face whose nodes lie on two walls
+  // meeting at an edge cuts across it, leaving out (concave) or taking in
+  // (convex) a prism of the domain: on the benchmark's flange, faces across
+  // its inner corners bridged them with their middle four voxels out in the
+  // fluid. Where a front edge's two wall points lie on planes that meet at
+  // more than kCreaseAngle, its middle is off the wall by more than a third
+  // of a voxel, and the planes meet near it, the nearer of its nodes moves
+  // onto the crease (the planes' meeting line nearest the edge's middle,
+  // projected onto the wall), so a row of nodes follows the edge. The
+  // planes' normals come from a voxel out into the kept side, where the
+  // field is the distance to the nearest wall and its gradient is the wall's
+  // normal (at the wall itself an edge's rounding tilts it).
+  std::vector<std::uint8_t> on_crease(front_nodes, 0);
+  std::uint64_t crease_nodes = 0;
+  {
+    constexpr double kCreaseAngle = 40 * 3.14159265358979323846 / 180;
+    Field::Probe& p = probe();
+    std::vector<Vec> plane_normal(spec.normal);
+    for (std::uint32_t v = 0; v < front_nodes; ++v) {
+      const Vec x = add(spec.surface[v], spec.normal[v], voxel);
+      if (!p.known(x)) continue;
+      const Vec g = p.gradient(x);
+      const double length = norm(g);
+      if (length > 1e-6) plane_normal[v] = scaled(g, side / length);
+    }
+    struct Crease {
+      double off;  // |phi| at the edge's middle
+      std::uint32_t a, b;
+      Vec at;
+    };
+    std::vector<Crease> creases;
+    for (const auto& e : front.edges) {
+      const Vec &sa = spec.surface[e.a], &sb = spec.surface[e.b], &na = plane_normal[e.a], &nb = plane_normal[e.b];
+      const double c = dot(na, nb);
+      if (!(c < std::cos(kCreaseAngle))) continue;
+      const Vec middle = scaled(add(sa, sb), 0.5);
+      if (!p.known(middle)) continue;
+      const double off = std::fabs(p.value(middle));
+      if (off < voxel / 3) continue;
+      // The point of both planes nearest the middle: middle + alpha na + beta nb.
+      const double ra = dot(na, sa) - dot(na, middle), rb = dot(nb, sb) - dot(nb, middle), det = 1 - c * c;
+      if (!(det > 1e-6)) continue;
+      const double alpha = (ra - c * rb) / det, beta = (rb - c * ra) / det;
+      Vec at = add(add(middle, na, alpha), nb, beta);
+      const double span = norm(add(sa, sb, -1));
+      if (!(norm(add(at, middle, -1)) <= 0.75 * span)) continue;
+      creases.push_back({off, e.a, e.b, at});
+    }
+    std::stable_sort(creases.begin(), creases.end(), [](const Crease& x, const Crease& y) { return x.off > y.off; });
+    std::vector<std::uint8_t> was_folded;
+    for (const Crease& k : creases) {
+      if (on_crease[k.a] || on_crease[k.b]) continue;
+      Vec x = k.at, n;
+      if (p.project(x, n) != Field::Probe::Projected) continue;
+      const double to_a = norm(add(x, spec.surface[k.a], -1)), to_b = norm(add(x, spec.surface[k.b], -1));
+      const std::uint32_t v = to_a <= to_b ? k.a : k.b;
+      if (std::min(to_a, to_b) > 0.75 * norm(add(spec.surface[k.a], spec.surface[k.b], -1))) continue;
+      // Not where that folds one of its faces or lays one over another.
+      const Vec before = spec.surface[v], before_normal = spec.normal[v];
+      was_folded.clear();
+      for (std::uint32_t j = node_face_offsets[v]; j < node_face_offsets[v + 1]; ++j) was_folded.push_back(face_folded(node_faces[j]));
+      spec.surface[v] = x, spec.normal[v] = n;
+      bool folds = false;
+      for (std::uint32_t j = node_face_offsets[v]; j < node_face_offsets[v + 1] && !folds; ++j)
+        folds = !was_folded[j - node_face_offsets[v]] && face_folded(node_faces[j]);
+      if (folds || crosses_anew(v, before)) {
+        spec.surface[v] = before, spec.normal[v] = before_normal;
+        continue;
+      }
+      on_crease[v] = 1, ++crease_nodes;
+    }
   }
   // Joins: where the projection brought the two ends of a front edge within a
   // tenth of the edge's length of each other (front faces in the wedge of a
@@ -1387,6 +1462,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
                        {"cells_outside_after", merging.outside_after}};
   r["field_band_dilated_voxels"] = dilation;
   r["wall_nodes_joined_on_edges"] = joined_nodes;
+  r["wall_nodes_moved_onto_creases"] = crease_nodes;
   r["field_band_widenings"] = widenings;
   r["wall_faces_folded"] = {{"after_projection", folded_first}, {"after_untangling", folded_left}};
   r["untangling"] = {{"wall_nodes_moved", untangled_nodes}, {"wall_nodes_moved_all_the_way_back", untangled_back}};
