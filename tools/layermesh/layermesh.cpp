@@ -759,6 +759,82 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
       on_crease[v] = 1, ++crease_nodes;
     }
   }
+  // Wall faces that cross others they share no node with (slivers along a
+  // convex edge lying over each other; no fold test sees them, and the
+  // layered mesh would pass through itself there): a node of the pair moves
+  // to the mean of its neighbours on the wall, or halfway or a quarter of the
+  // way, where that parts the two and folds or lays over nothing else (in
+  // pair order, three rounds; on the tests' meshes 27 pairs became 9 and 0,
+  // 10 became 0, 33 became 11).
+  std::uint64_t crossing_loops_first = 0, crossing_loops_left = 0;
+  {
+    const PolygonSet loops{front.face_offsets.data(), front.face_nodes.data(), spec.surface.data()};
+    std::vector<std::uint64_t> every_face(front_faces);
+    std::iota(every_face.begin(), every_face.end(), std::uint64_t{0});
+    const auto corners = [&](std::uint64_t f) {
+      std::vector<std::array<double, 3>> c;
+      for (std::uint64_t k = front.face_offsets[f]; k < front.face_offsets[f + 1]; ++k) c.push_back(spec.surface[front.face_nodes[k]]);
+      return c;
+    };
+    Field::Probe& p = probe();
+    std::vector<std::uint8_t> was_folded;
+    std::vector<std::pair<std::uint64_t, std::uint64_t>> pairs = crossing_polygons(loops, every_face);
+    crossing_loops_first = pairs.size();
+    // After each round the pairs are searched for again: crosses_anew looks
+    // three rings of nodes around a moved node, and along a convex edge,
+    // where many nodes land close together, a face further in rings can be
+    // near in space (on the benchmark's flange, 16 pairs made in a round).
+    std::vector<std::uint32_t> moved_nodes;
+    for (int round = 0; round < 3 && !pairs.empty(); ++round) {
+      bool moved = false;
+      for (const auto& [fa, fb] : pairs) {
+        if (!polygons_cross(corners(fa), corners(fb))) continue;
+        bool parted = false;
+        for (const std::uint64_t f : {fa, fb}) {
+          for (std::uint64_t k = front.face_offsets[f]; k < front.face_offsets[f + 1] && !parted; ++k) {
+            const std::uint32_t v = front.face_nodes[k];
+            if (on_crease[v] || nb_offsets[v + 1] == nb_offsets[v]) continue;
+            const Vec before = spec.surface[v], before_normal = spec.normal[v];
+            const Vec mean = neighbour_mean(v, [&](std::uint32_t u) -> const Vec& { return spec.surface[u]; });
+            was_folded.clear();
+            for (std::uint32_t j = node_face_offsets[v]; j < node_face_offsets[v + 1]; ++j) was_folded.push_back(face_folded(node_faces[j]));
+            for (const double t : {1.0, 0.5, 0.25}) {
+              Vec x = add(before, add(mean, before, -1), t), n;
+              if (p.project(x, n) != Field::Probe::Projected) continue;
+              spec.surface[v] = x, spec.normal[v] = n;
+              bool folds = polygons_cross(corners(fa), corners(fb));
+              for (std::uint32_t j = node_face_offsets[v]; j < node_face_offsets[v + 1] && !folds; ++j)
+                folds = !was_folded[j - node_face_offsets[v]] && face_folded(node_faces[j]);
+              if (!folds && !crosses_anew(v, before)) {
+                parted = moved = true;
+                moved_nodes.push_back(v);
+                break;
+              }
+              spec.surface[v] = before, spec.normal[v] = before_normal;
+            }
+          }
+          if (parted) break;
+        }
+      }
+      if (!moved) break;
+      // Pairs of faces no move touched stand as they were.
+      std::vector<std::uint64_t> touched;
+      for (std::uint32_t v : moved_nodes)
+        for (std::uint32_t j = node_face_offsets[v]; j < node_face_offsets[v + 1]; ++j) touched.push_back(node_faces[j]);
+      std::sort(touched.begin(), touched.end());
+      touched.erase(std::unique(touched.begin(), touched.end()), touched.end());
+      moved_nodes.clear();
+      std::vector<std::pair<std::uint64_t, std::uint64_t>> still;
+      for (const auto& [fa, fb] : pairs)
+        if (!std::binary_search(touched.begin(), touched.end(), fa) && !std::binary_search(touched.begin(), touched.end(), fb))
+          still.emplace_back(fa, fb);
+      for (const auto& q : crossing_polygons(loops, every_face, &touched)) still.push_back(q);
+      std::sort(still.begin(), still.end());
+      still.erase(std::unique(still.begin(), still.end()), still.end());
+      pairs.swap(still);
+    }
+    crossing_loops_left = pairs.size();
+  }
   // Joins: where the projection brought the two ends of a front edge within a
   // tenth of the edge's length of each other (front faces in the wedge of a
   // convex edge all land on the edge), they become one surface node, and the
@@ -1465,6 +1541,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   r["wall_nodes_moved_onto_creases"] = crease_nodes;
   r["field_band_widenings"] = widenings;
   r["wall_faces_folded"] = {{"after_projection", folded_first}, {"after_untangling", folded_left}};
+  r["wall_face_pairs_crossing"] = {{"before_parting", crossing_loops_first}, {"after_parting", crossing_loops_left}};
   r["untangling"] = {{"wall_nodes_moved", untangled_nodes}, {"wall_nodes_moved_all_the_way_back", untangled_back}};
   r["wall_nodes_max_phi_voxels"] = wall_offset_voxels;
   r["wall_faces_without_zone"] = zone_misses;

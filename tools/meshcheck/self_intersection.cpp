@@ -85,36 +85,55 @@ bool move_crosses_anew(const PolygonSet& set, std::uint32_t moved, const std::ar
   return false;
 }
 
-BoundaryCrossings boundary_crossings(const Mesh& mesh, std::size_t keep) {
-  BoundaryCrossings out;
-  // Each boundary face as triangles (split_polygon).
+std::vector<std::pair<std::uint64_t, std::uint64_t>> crossing_polygons(const PolygonSet& set,
+                                                                        const std::vector<std::uint64_t>& subset,
+                                                                        const std::vector<std::uint64_t>* touching) {
   std::vector<Triangle> triangles;
-  std::vector<std::uint64_t> face_of;  // per triangle
-  for (std::size_t f = 0; f < mesh.face_count(); ++f) {
-    if (mesh.face_neighbour[f] >= 0) continue;
-    ++out.boundary_faces;
-    const std::uint64_t b = mesh.face_offsets[f], e = mesh.face_offsets[f + 1];
-    split_polygon(e - b, [&](std::size_t k) -> const std::array<double, 3>& { return mesh.nodes[mesh.face_nodes[b + k]]; },
+  std::vector<std::uint64_t> polygon_of;  // per triangle
+  for (const std::uint64_t p : subset) {
+    const std::uint64_t b = set.offsets[p], e = set.offsets[p + 1];
+    split_polygon(e - b, [&](std::size_t k) -> const std::array<double, 3>& { return set.points[set.nodes[b + k]]; },
                   triangles);
-    face_of.resize(triangles.size(), f);
+    polygon_of.resize(triangles.size(), p);
   }
-  out.triangles = triangles.size();
   std::vector<Box> boxes;
   boxes.reserve(triangles.size());
   for (std::size_t t = 0; t < triangles.size(); ++t) boxes.emplace_back(triangles[t].bbox(), t);
-
-  // Faces that share a node are left out.
-  const PolygonSet faces{mesh.face_offsets.data(), mesh.face_nodes.data(), mesh.nodes.data()};
   std::vector<std::pair<std::uint64_t, std::uint64_t>> pairs;
-  CGAL::box_self_intersection_d(boxes.begin(), boxes.end(), [&](const Box& x, const Box& y) {
-    std::uint64_t f = face_of[x.info()], g = face_of[y.info()];
-    if (f == g) return;
-    if (f > g) std::swap(f, g);
-    if (share_a_node(faces, f, g)) return;
-    if (CGAL::do_intersect(triangles[x.info()], triangles[y.info()])) pairs.emplace_back(f, g);
-  });
+  const auto compare = [&](const Box& x, const Box& y) {
+    std::uint64_t p = polygon_of[x.info()], q = polygon_of[y.info()];
+    if (p == q) return;
+    if (p > q) std::swap(p, q);
+    if (share_a_node(set, p, q)) return;
+    if (CGAL::do_intersect(triangles[x.info()], triangles[y.info()])) pairs.emplace_back(p, q);
+  };
+  if (touching == nullptr) {
+    CGAL::box_self_intersection_d(boxes.begin(), boxes.end(), compare);
+  } else {
+    // The touching polygons' triangles against all (pairs of two touching
+    // ones come twice; the unique below takes one).
+    std::vector<Box> moved;
+    for (std::size_t t = 0; t < triangles.size(); ++t)
+      if (std::binary_search(touching->begin(), touching->end(), polygon_of[t])) moved.push_back(boxes[t]);
+    CGAL::box_intersection_d(moved.begin(), moved.end(), boxes.begin(), boxes.end(), compare);
+  }
   std::sort(pairs.begin(), pairs.end());
   pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
+  return pairs;
+}
+
+BoundaryCrossings boundary_crossings(const Mesh& mesh, std::size_t keep) {
+  BoundaryCrossings out;
+  std::vector<std::uint64_t> boundary;
+  for (std::size_t f = 0; f < mesh.face_count(); ++f) {
+    if (mesh.face_neighbour[f] >= 0) continue;
+    boundary.push_back(f);
+    const std::uint64_t corners = mesh.face_offsets[f + 1] - mesh.face_offsets[f];
+    out.triangles += corners == 3 ? 1 : corners;
+  }
+  out.boundary_faces = boundary.size();
+  const std::vector<std::pair<std::uint64_t, std::uint64_t>> pairs =
+      crossing_polygons({mesh.face_offsets.data(), mesh.face_nodes.data(), mesh.nodes.data()}, boundary);
   out.face_pairs = pairs.size();
   for (std::size_t i = 0; i < pairs.size() && i < keep; ++i) {
     BoundaryCrossings::Pair p{pairs[i].first, pairs[i].second, {0, 0, 0}};

@@ -13,6 +13,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include "formats/lmsh.hpp"
@@ -52,6 +53,14 @@ struct PolygonSet {
   const std::uint32_t* nodes = nullptr;
   const std::array<double, 3>* points = nullptr;
 };
+
+// The pairs (p, q), p < q, sorted, of the polygons SUBSET of SET that share
+// no node and intersect (split and compared as in boundary_crossings()). With
+// TOUCHING given (polygons of SUBSET, ascending), only pairs with at least one
+// polygon in it: for callers that moved those and know the other pairs.
+std::vector<std::pair<std::uint64_t, std::uint64_t>> crossing_polygons(const PolygonSet& set,
+                                                                        const std::vector<std::uint64_t>& subset,
+                                                                        const std::vector<std::uint64_t>* touching = nullptr);
 
 // Whether node MOVED, now at points[MOVED] and before at BEFORE, makes one of
 // the polygons OWN (those around it) cross one of NEAR that it shares no node
