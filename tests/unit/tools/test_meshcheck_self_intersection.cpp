@@ -75,5 +75,31 @@ TEST(MeshcheckSelfIntersection, AMoveThatLaysAFaceOverAnotherIsCaughtAndOnlyThat
   EXPECT_FALSE(move_crosses_anew(set, 4, start, {1}, {1}));
 }
 
+// Three unit squares, each with nodes of its own: 0 at z = 0, 1 standing
+// upright through it (x = 0.5), 2 far off; then 2 moved through 0 as well.
+// The restricted search finds exactly the pairs with a polygon it is given.
+TEST(MeshcheckSelfIntersection, CrossingPolygonsFindsEveryPairOrThoseTouchingTheGivenOnes) {
+  std::vector<std::array<double, 3>> points = {
+      {0, 0, 0},      {1, 0, 0},      {1, 1, 0},     {0, 1, 0},        // square 0
+      {0.5, -1, -0.5}, {0.5, 2, -0.5}, {0.5, 2, 0.5}, {0.5, -1, 0.5},  // square 1, through 0
+      {5, 5, 5},      {6, 5, 5},      {6, 6, 5},     {5, 6, 5}};       // square 2, far off
+  const std::vector<std::uint64_t> offsets = {0, 4, 8, 12};
+  const std::vector<std::uint32_t> nodes = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11};
+  const PolygonSet set{offsets.data(), nodes.data(), points.data()};
+  const std::vector<std::uint64_t> all = {0, 1, 2};
+  using Pairs = std::vector<std::pair<std::uint64_t, std::uint64_t>>;
+  EXPECT_EQ(crossing_polygons(set, all), (Pairs{{0, 1}}));
+  const std::vector<std::uint64_t> just_two = {2}, just_one = {1};
+  EXPECT_EQ(crossing_polygons(set, all, &just_two), Pairs{});
+  EXPECT_EQ(crossing_polygons(set, all, &just_one), (Pairs{{0, 1}}));
+  // Square 2 brought down across square 0 along y = 0.5.
+  for (int k = 8; k < 12; ++k) points[std::size_t(k)] = {points[std::size_t(k)][0] - 5.3, 0.5, points[std::size_t(k)][1] - 5.5};
+  EXPECT_EQ(crossing_polygons(set, all), (Pairs{{0, 1}, {0, 2}, {1, 2}}));
+  EXPECT_EQ(crossing_polygons(set, all, &just_two), (Pairs{{0, 2}, {1, 2}}));
+  // Polygons left out of the subset are not looked at.
+  const std::vector<std::uint64_t> without_one = {0, 2};
+  EXPECT_EQ(crossing_polygons(set, without_one), (Pairs{{0, 2}}));
+}
+
 }  // namespace
 }  // namespace lm
