@@ -1546,6 +1546,16 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   r["wall_nodes_max_phi_voxels"] = wall_offset_voxels;
   r["wall_faces_without_zone"] = zone_misses;
   r["quality"] = assessment_report(layered, assessment);
+  // Whether the boundary passes through itself (meshcheck --self-intersection):
+  // no gate of a cell sees it, and a user should not have to ask.
+  log::Stopwatch crossing_clock;
+  const BoundaryCrossings crossings = boundary_crossings(layered, 1);
+  seconds["self_intersection"] = crossing_clock.seconds();
+  {
+    Report first = Report::array();
+    for (const BoundaryCrossings::Pair& p : crossings.first) first.push_back({{"faces", {p.a, p.b}}, {"at", p.at}});
+    r["self_intersection"] = {{"crossing_face_pairs", crossings.face_pairs}, {"first", first}};
+  }
   // Where the cells outside the gates are: by the wall zone of their column
   // (octree cells apart), so a user sees which surface the mesh cannot follow.
   std::map<std::string, std::uint64_t> where;
@@ -1627,6 +1637,11 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
                  "taken out (their walls: " + walls + ") were dropped: what joined them to the rest is narrower "
                  "than the cells; refine it (octmesh --level ZONE=N) to keep them");
   }
+  if (crossings.face_pairs > 0)
+    log::warning("the mesh's boundary passes through itself at " + std::to_string(crossings.face_pairs) +
+                 " pairs of faces that share no node (the first near " + shown_point(crossings.first.front().at) +
+                 "): folds along sharp edges or where cells were taken out, which no cell's gate sees; "
+                 "meshcheck --self-intersection lists them");
   if (zone_misses > 0)
     log::warning(std::to_string(zone_misses) + " wall faces found no zone in the field and were given '" +
                  zone_name(fallback_zone) + "'");
