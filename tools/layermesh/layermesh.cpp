@@ -607,6 +607,23 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     return move_crosses_anew({front.face_offsets.data(), front.face_nodes.data(), spec.surface.data()}, v, before,
                              own_faces, near_faces);
   };
+  // Moves wall node V to X (normal N) where that folds none of its faces
+  // that are open and lays none over a face near it (crosses_anew), and ALSO()
+  // holds there; else leaves it. Whether it moved. The creases and the parting
+  // below move nodes so.
+  std::vector<std::uint8_t> was_folded;
+  const auto move_wall_node = [&](std::uint32_t v, const Vec& x, const Vec& n, const auto& also) {
+    const Vec before = spec.surface[v], before_normal = spec.normal[v];
+    was_folded.clear();
+    for (std::uint32_t j = node_face_offsets[v]; j < node_face_offsets[v + 1]; ++j) was_folded.push_back(face_folded(node_faces[j]));
+    spec.surface[v] = x, spec.normal[v] = n;
+    bool refused = !also();
+    for (std::uint32_t j = node_face_offsets[v]; j < node_face_offsets[v + 1] && !refused; ++j)
+      refused = !was_folded[j - node_face_offsets[v]] && face_folded(node_faces[j]);
+    if (!refused && !crosses_anew(v, before)) return true;
+    spec.surface[v] = before, spec.normal[v] = before_normal;
+    return false;
+  };
   std::uint64_t folded_first = 0, folded_left = 0, untangled_nodes = 0, untangled_back = 0;
   {
     const std::vector<Vec> relaxed_surface = spec.surface, relaxed_normal = spec.normal;
@@ -736,7 +753,6 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
       creases.push_back({off, e.a, e.b, at});
     }
     std::stable_sort(creases.begin(), creases.end(), [](const Crease& x, const Crease& y) { return x.off > y.off; });
-    std::vector<std::uint8_t> was_folded;
     for (const Crease& k : creases) {
       if (on_crease[k.a] || on_crease[k.b]) continue;
       Vec x = k.at, n;
@@ -744,19 +760,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
       const double to_a = norm(add(x, spec.surface[k.a], -1)), to_b = norm(add(x, spec.surface[k.b], -1));
       const std::uint32_t v = to_a <= to_b ? k.a : k.b;
       if (std::min(to_a, to_b) > 0.75 * norm(add(spec.surface[k.a], spec.surface[k.b], -1))) continue;
-      // Not where that folds one of its faces or lays one over another.
-      const Vec before = spec.surface[v], before_normal = spec.normal[v];
-      was_folded.clear();
-      for (std::uint32_t j = node_face_offsets[v]; j < node_face_offsets[v + 1]; ++j) was_folded.push_back(face_folded(node_faces[j]));
-      spec.surface[v] = x, spec.normal[v] = n;
-      bool folds = false;
-      for (std::uint32_t j = node_face_offsets[v]; j < node_face_offsets[v + 1] && !folds; ++j)
-        folds = !was_folded[j - node_face_offsets[v]] && face_folded(node_faces[j]);
-      if (folds || crosses_anew(v, before)) {
-        spec.surface[v] = before, spec.normal[v] = before_normal;
-        continue;
-      }
-      on_crease[v] = 1, ++crease_nodes;
+      if (move_wall_node(v, x, n, [] { return true; })) on_crease[v] = 1, ++crease_nodes;
     }
   }
   // Wall faces that cross others they share no node with (slivers along a
@@ -777,7 +781,6 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
       return c;
     };
     Field::Probe& p = probe();
-    std::vector<std::uint8_t> was_folded;
     std::vector<std::pair<std::uint64_t, std::uint64_t>> pairs = crossing_polygons(loops, every_face);
     crossing_loops_first = pairs.size();
     // After each round the pairs are searched for again: crosses_anew looks
@@ -794,23 +797,16 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
           for (std::uint64_t k = front.face_offsets[f]; k < front.face_offsets[f + 1] && !parted; ++k) {
             const std::uint32_t v = front.face_nodes[k];
             if (on_crease[v] || nb_offsets[v + 1] == nb_offsets[v]) continue;
-            const Vec before = spec.surface[v], before_normal = spec.normal[v];
+            const Vec before = spec.surface[v];
             const Vec mean = neighbour_mean(v, [&](std::uint32_t u) -> const Vec& { return spec.surface[u]; });
-            was_folded.clear();
-            for (std::uint32_t j = node_face_offsets[v]; j < node_face_offsets[v + 1]; ++j) was_folded.push_back(face_folded(node_faces[j]));
             for (const double t : {1.0, 0.5, 0.25}) {
               Vec x = add(before, add(mean, before, -1), t), n;
               if (p.project(x, n) != Field::Probe::Projected) continue;
-              spec.surface[v] = x, spec.normal[v] = n;
-              bool folds = polygons_cross(corners(fa), corners(fb));
-              for (std::uint32_t j = node_face_offsets[v]; j < node_face_offsets[v + 1] && !folds; ++j)
-                folds = !was_folded[j - node_face_offsets[v]] && face_folded(node_faces[j]);
-              if (!folds && !crosses_anew(v, before)) {
+              if (move_wall_node(v, x, n, [&] { return !polygons_cross(corners(fa), corners(fb)); })) {
                 parted = moved = true;
                 moved_nodes.push_back(v);
                 break;
               }
-              spec.surface[v] = before, spec.normal[v] = before_normal;
             }
           }
           if (parted) break;

@@ -18,6 +18,9 @@ using Point = Kernel::Point_3;
 using Triangle = Kernel::Triangle_3;
 using Box = CGAL::Box_intersection_d::Box_with_info_d<double, 3, std::size_t>;
 
+// How many triangles split_polygon() makes of a polygon of CORNERS corners.
+std::size_t triangles_of(std::size_t corners) { return corners == 3 ? 1 : corners; }
+
 // POLYGON as triangles: itself when it is one, else a fan from its corners'
 // mean (as OpenFOAM splits a face to measure it), appended to OUT.
 template <class Corner>
@@ -26,7 +29,7 @@ void split_polygon(std::size_t corners, const Corner& corner, std::vector<Triang
     const auto& p = corner(k);
     return Point(p[0], p[1], p[2]);
   };
-  if (corners == 3) {
+  if (triangles_of(corners) == 1) {
     out.emplace_back(point(0), point(1), point(2));
     return;
   }
@@ -129,7 +132,7 @@ BoundaryCrossings boundary_crossings(const Mesh& mesh, std::size_t keep) {
     if (mesh.face_neighbour[f] >= 0) continue;
     boundary.push_back(f);
     const std::uint64_t corners = mesh.face_offsets[f + 1] - mesh.face_offsets[f];
-    out.triangles += corners == 3 ? 1 : corners;
+    out.triangles += triangles_of(corners);
   }
   out.boundary_faces = boundary.size();
   const std::vector<std::pair<std::uint64_t, std::uint64_t>> pairs =
