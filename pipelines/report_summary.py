@@ -65,6 +65,9 @@ def figures(reports):
         for zone, c in sorted(lay["coverage"]["by_zone"].items()):
             out["wall_area_" + zone] = c["wall_area"]
         out["thin_cells_filled"] = lay.get("thin_cells_filled", {}).get("cells", 0)
+        # Pairs of boundary faces that cross (a mesh folded over itself, which no gate sees).
+        if "self_intersection" in lay:
+            out["boundary_crossing_pairs"] = lay["self_intersection"]["crossing_face_pairs"]
         out["seconds_layermesh"] = lay.get("wall_seconds")
     check = reports.get("meshcheck") or (lay and lay.get("quality"))
     if check:
@@ -121,7 +124,10 @@ def summary(reports):
                                                        shown(f["max_non_orthogonality"]), shown(f["max_skewness"]),
                                                        shown(f["max_boundary_skewness"]), shown(f["min_volume"])))
         lines.append("gates: " + ("every gate passed" if f["gates_passed"] else "FAILED (" + f["gates_failing"] + ")") +
-                     ", topology " + ("OK" if f["topology_ok"] else "NOT OK"))
+                     ", topology " + ("OK" if f["topology_ok"] else "NOT OK") +
+                     ("" if "boundary_crossing_pairs" not in f else
+                      ", the boundary does not cross itself" if f["boundary_crossing_pairs"] == 0 else
+                      ", the boundary CROSSES ITSELF at %d pairs of faces" % f["boundary_crossing_pairs"]))
     if "flow_passed" in f:
         lines.append("flow (potentialFoam): " + ("solved" if f["flow_passed"] else "FAILED") +
                      ", largest speed %s times the stream's, mean %s" % (shown(f["flow_speed_max"]),

@@ -5,8 +5,11 @@
 #include <cmath>
 #include <limits>
 #include <optional>
+#include <string>
 
+#include "libcommon/log.hpp"
 #include "tools/meshcheck/metrics.hpp"
+#include "tools/meshcheck/self_intersection.hpp"
 
 namespace lm {
 namespace {
@@ -240,7 +243,7 @@ FilledCells fill_outside_cells(Mesh& mesh, std::vector<std::uint8_t> thin, std::
                                const QualityGates& gates, int max_rounds, std::uint64_t max_cells,
                                std::vector<std::int64_t>& survivor, std::vector<std::int64_t>& face_to,
                                std::vector<std::uint64_t>& filled_per_zone,
-                               std::vector<std::uint8_t> in_solid) {
+                               std::vector<std::uint8_t> in_solid, bool crossing_walls) {
   FilledCells filled;
   in_solid.resize(mesh.cell_count(), 0);
   for (std::size_t c = 0; c < in_solid.size(); ++c)
@@ -284,19 +287,60 @@ FilledCells fill_outside_cells(Mesh& mesh, std::vector<std::uint8_t> thin, std::
     std::vector<std::int32_t> zone_of_cell;
   };
   std::optional<Start> start;
+  std::vector<std::uint64_t> watched;  // with CROSSING_WALLS: faces to search around in the next round
   for (; filled.rounds < max_rounds; ++filled.rounds) {
     const std::vector<std::uint8_t> bad = cells_outside_gates(mesh, gates);
     const std::size_t nc = mesh.cell_count(), nf = mesh.face_count();
+    std::vector<std::uint8_t> crossing(nc, 0);
+    std::vector<std::pair<std::uint64_t, std::uint64_t>> crossing_pairs;
+    if (crossing_walls) {
+      // The whole boundary once; then only the faces a round made boundary
+      // and those of the pairs left, as the others have not moved.
+      std::vector<std::uint64_t> boundary;
+      for (std::size_t f = 0; f < nf; ++f)
+        if (mesh.face_neighbour[f] < 0) boundary.push_back(f);
+      const PolygonSet set{mesh.face_offsets.data(), mesh.face_nodes.data(), mesh.nodes.data()};
+      std::sort(watched.begin(), watched.end());
+      watched.erase(std::unique(watched.begin(), watched.end()), watched.end());
+      if (filled.rounds == 0)
+        crossing_pairs = crossing_polygons(set, boundary);
+      else if (!watched.empty())
+        crossing_pairs = crossing_polygons(set, boundary, &watched);
+      // One cell of each pair goes, the one of the smaller wall face (a
+      // sliver's) where both may: the other's going is what the next round
+      // sees, if the walls still cross.
+      const auto area = [&](std::uint64_t f) {
+        std::array<double, 3> sum{0, 0, 0};
+        const std::array<double, 3>& o = mesh.nodes[mesh.face_nodes[mesh.face_offsets[f]]];
+        for (std::uint64_t k = mesh.face_offsets[f] + 1; k + 1 < mesh.face_offsets[f + 1]; ++k) {
+          const std::array<double, 3>&p = mesh.nodes[mesh.face_nodes[k]], &q = mesh.nodes[mesh.face_nodes[k + 1]];
+          const std::array<double, 3> u{p[0] - o[0], p[1] - o[1], p[2] - o[2]}, v{q[0] - o[0], q[1] - o[1], q[2] - o[2]};
+          sum[0] += u[1] * v[2] - u[2] * v[1], sum[1] += u[2] * v[0] - u[0] * v[2], sum[2] += u[0] * v[1] - u[1] * v[0];
+        }
+        return std::sqrt(sum[0] * sum[0] + sum[1] * sum[1] + sum[2] * sum[2]);
+      };
+      for (const auto& [a, b] : crossing_pairs) {
+        const std::size_t ca = std::size_t(mesh.face_owner[a]), cb = std::size_t(mesh.face_owner[b]);
+        if (fillable[ca] && fillable[cb])
+          crossing[area(a) <= area(b) ? ca : cb] = 1;
+        else
+          crossing[fillable[ca] ? ca : cb] = 1;
+      }
+    }
+    watched.clear();
     std::vector<std::uint8_t> cell_alive(nc, 1), face_alive(nf, 1);
     std::uint64_t taken = 0;
     for (std::size_t c = 0; c < nc; ++c)
-      if ((bad[c] || in_solid[c]) && fillable[c]) {
+      if ((bad[c] || in_solid[c] || crossing[c]) && fillable[c]) {
         cell_alive[c] = 0, ++taken;
         filled.in_solid += in_solid[c];
+        filled.crossing += !bad[c] && !in_solid[c];
         const std::size_t z = std::size_t(std::max(zone_of_cell[c], 0));
         if (z >= filled_per_zone.size()) filled_per_zone.resize(z + 1, 0);
         ++filled_per_zone[z];
       }
+    log::debug("filling, round " + std::to_string(filled.rounds + 1) + ": " + std::to_string(taken) +
+               " cells taken out" + (crossing_walls ? ", walls crossing at " + std::to_string(crossing_pairs.size()) + " pairs" : ""));
     if (taken == 0) break;
     if (!start) start = Start{mesh, origin, face_now, fillable, thin, in_solid, zone_of_cell};
     filled.cells += taken;
@@ -317,14 +361,20 @@ FilledCells fill_outside_cells(Mesh& mesh, std::vector<std::uint8_t> thin, std::
         const std::size_t kept = owner_kept ? a : std::size_t(b), gone = owner_kept ? std::size_t(b) : a;
         mesh.face_zone[f] = zone_of_cell[gone];
         mesh.face_neighbour[f] = -1;
+        if (crossing_walls) watched.push_back(f);
         // The kept cell is now at the wall, so it may go in a later round
         // too (its new boundary face can be the one that fails), with the
         // zone of the wall it gained.
         if (!fillable[kept]) fillable[kept] = 1, zone_of_cell[kept] = zone_of_cell[gone];
       }
     }
+    for (const auto& [a, b] : crossing_pairs) watched.push_back(a), watched.push_back(b);
     compact(mesh, cell_alive, face_alive, round_survivor, round_face_to);
     compose(round_survivor, round_face_to);
+    std::size_t kept = 0;
+    for (const std::uint64_t f : watched)
+      if (round_face_to[f] >= 0) watched[kept++] = std::uint64_t(round_face_to[f]);
+    watched.resize(kept);
   }
   if (filled.cells > max_cells) {
     // Not a few cells where a slot tapers out, but a mesh the gates do not
@@ -332,7 +382,7 @@ FilledCells fill_outside_cells(Mesh& mesh, std::vector<std::uint8_t> thin, std::
     mesh = std::move(start->mesh), origin = std::move(start->origin), face_now = std::move(start->face_now);
     fillable = std::move(start->fillable), thin = std::move(start->thin), in_solid = std::move(start->in_solid);
     zone_of_cell = std::move(start->zone_of_cell);
-    filled.gave_up_after = filled.cells, filled.cells = 0, filled.rounds = 0, filled.in_solid = 0;
+    filled.gave_up_after = filled.cells, filled.cells = 0, filled.rounds = 0, filled.in_solid = 0, filled.crossing = 0;
     filled_per_zone.clear();
   }
   // Cells taken out may have cut a part off from the rest.

@@ -106,10 +106,16 @@ std::uint64_t reconnect_kept_cells(const Mesh& mesh, std::vector<std::uint8_t>& 
 // cells taken out by the zone given for them. Cells with IN_SOLID[c] != 0 (empty:
 // none; the caller's judgement that a cell lies in the body, not the fluid)
 // go in the first round whatever the gates, as if outside them and fillable.
+// With CROSSING_WALLS, so do, in every round, the fillable cells with a
+// boundary face that crosses another one it shares no node with
+// (boundary_crossings()): a mesh folded over itself, where the walls on the
+// two sides of a gap or of a wall thinner than the cells were laid through
+// each other; each cell is inside the gates, the mesh is not sound.
 struct FilledCells {
   int rounds = 0;
   std::uint64_t cells = 0;           // cells taken out in the rounds
   std::uint64_t in_solid = 0;        // of them, cells of IN_SOLID (taken out whatever the gates)
+  std::uint64_t crossing = 0;        // of them, cells with a wall through another wall (CROSSING_WALLS)
   std::uint64_t parts = 0;           // detached parts dropped after them
   std::uint64_t part_cells = 0;      // and their cells
   std::uint64_t outside_after = 0;   // cells still outside the gates
@@ -120,7 +126,7 @@ FilledCells fill_outside_cells(Mesh& mesh, std::vector<std::uint8_t> thin, std::
                                const QualityGates& gates, int max_rounds, std::uint64_t max_cells,
                                std::vector<std::int64_t>& survivor, std::vector<std::int64_t>& face_to,
                                std::vector<std::uint64_t>& filled_per_zone,
-                               std::vector<std::uint8_t> in_solid = {});
+                               std::vector<std::uint8_t> in_solid = {}, bool crossing_walls = false);
 
 // The caller's judgement above, for cells FIRST .. END of MESH (each cell's
 // faces in CF, its centre CENTRE[c], cells of no face skipped): a cell lies

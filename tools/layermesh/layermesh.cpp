@@ -63,7 +63,8 @@ void declare_layermesh_options(Tool& tool, LayermeshOptions& o) {
               "Rounds of taking out, as if solid, cells still outside the gates that are thin (in slots or holes "
               "narrower than the layers and three cells) or at the wall (column cells, octree cells beside them), "
               "at most 1% of the cells: the slot ends blunter, but inside the gates (0: none, such cells stay and "
-              "the gates fail)");
+              "the gates fail); and so do those whose wall crosses another wall (across a gap or a wall thinner "
+              "than the cells), until none does");
   tool.option("--relax", o.relax, "Tangential relaxation sweeps of the wall nodes on the surface (0: none)");
   tool.option("--min-quality", o.min_quality,
               "Orthogonal quality every cell must keep: layers are taken off where a cell would fall below it");
@@ -1273,8 +1274,8 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     }
     // The zone of a cell taken out: its column's, else the surface's nearest
     // to the mean of its faces' nodes (a cell's place, enough to find a zone).
-    // Only wanted when some cell is outside the gates: else the step only
-    // drops detached specks.
+    // Wanted for every mesh: cells inside the gates go too where their
+    // walls cross (below).
     std::vector<std::int32_t> zone_of_cell(layered.cell_count(), fallback_zone);
     std::vector<Vec> centre(layered.cell_count(), Vec{0, 0, 0});
     std::vector<double> count(layered.cell_count(), 0);
@@ -1315,8 +1316,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     }
     if (spanning_solid > 0)
       log::debug(std::to_string(spanning_solid) + " cells span the body: their centre in the fluid, a way to a node through the body into fluid again");
-    const bool any_in_solid = std::any_of(in_solid.begin(), in_solid.end(), [](std::uint8_t x) { return x != 0; });
-    if (failing_left > 0 || any_in_solid) {
+    {
       openvdb::Int32Grid::ConstAccessor zone_access = file.zone->getConstAccessor();
       openvdb::FloatGrid::ConstAccessor phi_access = file.surface->getConstAccessor();
       for (std::size_t c = 0; c < layered.cell_count(); ++c) {
@@ -1334,7 +1334,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     // At most 1% of the cells: a slot tapering out holds far fewer.
     const std::uint64_t budget = std::max<std::uint64_t>(100, layered.cell_count() / 100);
     filled = fill_outside_cells(layered, thin, fillable, zone_of_cell, gates, o.fill, budget, survivor, face_to,
-                                filled_per_zone, in_solid);
+                                filled_per_zone, in_solid, true);
     // The zones given to the new boundary faces join the mesh's table, which
     // stays in the order of the full one.
     {
@@ -1520,6 +1520,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
       if (filled_per_zone[z]) by_zone[zone_name(std::int32_t(z))] = filled_per_zone[z];
     r["thin_cells_filled"] = {{"rounds", filled.rounds}, {"cells", filled.cells}, {"by_zone", by_zone},
                               {"in_solid", filled.in_solid}, {"spanning_the_body", spanning_solid},
+                              {"walls_crossing", filled.crossing},
                               {"gave_up_after", filled.gave_up_after}};
   }
   r["detached_parts_dropped"] = {{"parts", filled.parts}, {"cells", filled.part_cells}};
@@ -1599,7 +1600,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
       table << "  " << (g.failing == 0 ? "pass" : "FAIL") << "  " << g.name << ": worst " << shown_number(g.worst)
             << (g.failing ? ", " + std::to_string(g.failing) + " failing" : std::string()) << "\n";
     if (filled.cells > 0) {
-      table << "  thin cells outside the gates taken out as solid: " << filled.cells << " (";
+      table << "  thin cells outside the gates or with crossing walls taken out as solid: " << filled.cells << " (";
       bool first_zone = true;
       for (std::size_t z = 0; z < filled_per_zone.size(); ++z)
         if (filled_per_zone[z]) {
@@ -1608,6 +1609,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
         }
       table << ")";
       if (filled.in_solid > 0) table << ", of them " << filled.in_solid << " lying in the body (centre over a voxel inside) or spanning it (a way from the centre to a node through it)";
+      if (filled.crossing > 0) table << ", " << filled.crossing << " inside the gates but with a wall through another wall";
       table << "\n";
     }
     if (!where.empty()) {

@@ -16,6 +16,7 @@
 #include "tools/layermesh/node_optimiser.hpp"
 #include "tools/meshcheck/meshcheck.hpp"
 #include "tools/meshcheck/metrics.hpp"
+#include "tools/meshcheck/self_intersection.hpp"
 
 namespace lm {
 namespace {
@@ -410,6 +411,66 @@ TEST(LayermeshRepair, ACellLyingInTheBodyGoesWhateverTheGates) {
   Mesh kept = test::block(4, 1, 1);
   EXPECT_EQ(fill_outside_cells(kept, none, none, zone, gates, 6, 100, survivor, face_to, per_zone).cells, 0u);
   EXPECT_EQ(kept.cell_count(), 4u);
+}
+
+TEST(LayermeshRepair, CellsWhoseWallsCrossOtherWallsGo) {
+  // A block of 48 cubes and one of 32 laid half a cell into it (a
+  // mesh folded over itself, as where the walls on both sides of a thin gap
+  // were laid through each other): every cell is inside the gates, but the
+  // walls cross. With crossing walls asked for, the cells of the first
+  // block's last layer that may go (the fillable ones) go, round after round
+  // as their neighbours' walls come to cross, until no wall crosses; the
+  // second block stays whole. Without, nothing goes.
+  const auto folded = [] {
+    Mesh m = test::block(6, 4, 2);
+    const Mesh other = test::block(4, 4, 2, [](const Vec& p) { return Vec{p[0] + 5.5, p[1] + 0.25, p[2] + 0.25}; });
+    const std::uint32_t first_node = std::uint32_t(m.nodes.size());
+    const std::int64_t first_cell = std::int64_t(m.cell_count());
+    m.nodes.insert(m.nodes.end(), other.nodes.begin(), other.nodes.end());
+    for (std::size_t f = 0; f < other.face_count(); ++f) {
+      for (std::uint64_t k = other.face_offsets[f]; k < other.face_offsets[f + 1]; ++k)
+        m.face_nodes.push_back(other.face_nodes[k] + first_node);
+      m.face_offsets.push_back(m.face_nodes.size());
+      m.face_owner.push_back(other.face_owner[f] + first_cell);
+      m.face_neighbour.push_back(other.face_neighbour[f] < 0 ? -1 : other.face_neighbour[f] + first_cell);
+      m.face_zone.push_back(other.face_zone[f]);
+    }
+    m.cell_type.insert(m.cell_type.end(), other.cell_type.begin(), other.cell_type.end());
+    m.cell_key.insert(m.cell_key.end(), other.cell_key.begin(), other.cell_key.end());
+    m.cell_zone.insert(m.cell_zone.end(), other.cell_zone.begin(), other.cell_zone.end());
+    return m;
+  };
+  Mesh m = folded();
+  ASSERT_EQ(mesh_problem(m), "");
+  ASSERT_EQ(m.cell_count(), 80u);
+  const QualityGates gates;
+  ASSERT_EQ(outside(m, gates), 0u);
+  ASSERT_GT(boundary_crossings(m).face_pairs, 0u);
+  // Fillable: the first block's cells between x = 5 and 6.
+  const QualityMetrics q = compute_quality(m);
+  std::vector<std::uint8_t> last_layer(80, 0);
+  for (std::size_t c = 0; c < 48; ++c) last_layer[c] = q.cell_centre[c][0] > 5;
+  ASSERT_EQ(std::count(last_layer.begin(), last_layer.end(), 1), 8);
+  const std::vector<std::uint8_t> thin(80, 0);
+  const std::vector<std::int32_t> zone(80, test::kWall);
+  std::vector<std::int64_t> survivor, face_to;
+  std::vector<std::uint64_t> per_zone;
+  const FilledCells r =
+      fill_outside_cells(m, thin, last_layer, zone, gates, 12, 100, survivor, face_to, per_zone, {}, true);
+  EXPECT_GT(r.cells, 0u);
+  EXPECT_LE(r.cells, 8u);
+  EXPECT_EQ(r.crossing, r.cells);
+  EXPECT_EQ(r.parts, 0u);
+  EXPECT_EQ(mesh_problem(m), "");
+  EXPECT_EQ(boundary_crossings(m).face_pairs, 0u);
+  // What went is of the last layer; everything else stays.
+  ASSERT_EQ(survivor.size(), 80 - r.cells);
+  std::vector<std::uint8_t> stays(80, 0);
+  for (const std::int64_t c : survivor) stays[std::size_t(c)] = 1;
+  for (std::size_t c = 0; c < 80; ++c) EXPECT_TRUE(stays[c] || last_layer[c]) << "cell " << c;
+  Mesh kept = folded();
+  EXPECT_EQ(fill_outside_cells(kept, thin, last_layer, zone, gates, 12, 100, survivor, face_to, per_zone).cells, 0u);
+  EXPECT_GT(boundary_crossings(kept).face_pairs, 0u);
 }
 
 TEST(LayermeshRepair, APartSealedOffFromTheDomainGoes) {
