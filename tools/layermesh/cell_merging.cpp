@@ -71,6 +71,65 @@ void compact(Mesh& mesh, const std::vector<std::uint8_t>& cell_alive, const std:
   mesh = std::move(out);
 }
 
+// A mesh's geometry and its cells' verdict against the gates
+// (cells_outside_gates()), kept from round to round of taking cells out:
+// only the cells beside those that went are judged again, since nothing else
+// changed (no node moves, and compact() keeps the order of faces and cells).
+struct Judged {
+  FaceGeometry fg;
+  CellFaces cf;
+  CellGeometry cg;
+  std::vector<std::uint8_t> bad;
+};
+
+Judged judge_all(const Mesh& mesh, const QualityGates& gates) {
+  Judged j;
+  j.fg = face_geometry(mesh);
+  j.cf = cell_faces(mesh);
+  j.cg = cell_geometry(mesh, j.fg, j.cf);
+  j.bad = cells_outside_gates(mesh, j.fg, j.cg, j.cf, gates);
+  return j;
+}
+
+// J carried over compact(): SURVIVOR and FACE_TO its maps, NEW_WALLS the faces
+// (numbered before) made boundary faces, turned or not, and GAINED the cells
+// (numbered before) that gained them. Their faces' and cells' geometry is
+// computed again as the whole-mesh functions compute it, and those cells and
+// their face neighbours are judged again: the same verdict as judge_all() on
+// the compacted mesh.
+void carry_over(Judged& j, const Mesh& mesh, const std::vector<std::int64_t>& survivor,
+                const std::vector<std::int64_t>& face_to, const std::vector<std::uint64_t>& new_walls,
+                const std::vector<std::size_t>& gained, const QualityGates& gates) {
+  FaceGeometry fg;
+  fg.centre.resize(mesh.face_count()), fg.area.resize(mesh.face_count());
+  for (std::size_t f = 0; f < face_to.size(); ++f)
+    if (face_to[f] >= 0) {
+      fg.centre[std::size_t(face_to[f])] = j.fg.centre[f];
+      fg.area[std::size_t(face_to[f])] = j.fg.area[f];
+    }
+  for (const std::uint64_t f : new_walls) update_face_geometry(mesh, std::size_t(face_to[f]), fg);
+  CellGeometry cg;
+  cg.centre.resize(mesh.cell_count()), cg.volume.resize(mesh.cell_count());
+  std::vector<std::uint8_t> bad(mesh.cell_count());
+  std::vector<std::int64_t> cell_to(j.bad.size(), -1);
+  for (std::size_t c = 0; c < survivor.size(); ++c) {
+    const std::size_t old = std::size_t(survivor[c]);
+    cg.centre[c] = j.cg.centre[old], cg.volume[c] = j.cg.volume[old], bad[c] = j.bad[old];
+    cell_to[old] = std::int64_t(c);
+  }
+  j.cf = cell_faces(mesh);
+  std::vector<std::size_t> again;
+  for (const std::size_t old : gained) {
+    const std::size_t c = std::size_t(cell_to[old]);
+    update_cell_geometry(mesh, fg, c, j.cf.of(c), cg);
+    again.push_back(c);
+    for (const std::size_t f : j.cf.of(c))
+      if (mesh.face_neighbour[f] >= 0) again.push_back(across(mesh, f, c));
+  }
+  for (const std::size_t c : again) bad[c] = cell_standing(mesh, fg, cg, c, j.cf.of(c), gates).outside > 0;
+  j.fg = std::move(fg), j.cg = std::move(cg), j.bad = std::move(bad);
+}
+
 }  // namespace
 
 namespace {
@@ -288,8 +347,10 @@ FilledCells fill_outside_cells(Mesh& mesh, std::vector<std::uint8_t> thin, std::
   };
   std::optional<Start> start;
   std::vector<std::uint64_t> watched;  // with CROSSING_WALLS: faces to search around in the next round
+  std::optional<Judged> judged;
   for (; filled.rounds < max_rounds; ++filled.rounds) {
-    const std::vector<std::uint8_t> bad = cells_outside_gates(mesh, gates);
+    if (!judged) judged = judge_all(mesh, gates);
+    const std::vector<std::uint8_t>& bad = judged->bad;
     const std::size_t nc = mesh.cell_count(), nf = mesh.face_count();
     std::vector<std::uint8_t> crossing(nc, 0);
     std::vector<std::pair<std::uint64_t, std::uint64_t>> crossing_pairs;
@@ -344,6 +405,8 @@ FilledCells fill_outside_cells(Mesh& mesh, std::vector<std::uint8_t> thin, std::
     if (taken == 0) break;
     if (!start) start = Start{mesh, origin, face_now, fillable, thin, in_solid, zone_of_cell};
     filled.cells += taken;
+    std::vector<std::uint64_t> new_walls;
+    std::vector<std::size_t> gained;
     for (std::size_t f = 0; f < nf; ++f) {
       const std::size_t a = std::size_t(mesh.face_owner[f]);
       const std::int64_t b = mesh.face_neighbour[f];
@@ -361,6 +424,7 @@ FilledCells fill_outside_cells(Mesh& mesh, std::vector<std::uint8_t> thin, std::
         const std::size_t kept = owner_kept ? a : std::size_t(b), gone = owner_kept ? std::size_t(b) : a;
         mesh.face_zone[f] = zone_of_cell[gone];
         mesh.face_neighbour[f] = -1;
+        new_walls.push_back(f), gained.push_back(kept);
         if (crossing_walls) watched.push_back(f);
         // The kept cell is now at the wall, so it may go in a later round
         // too (its new boundary face can be the one that fails), with the
@@ -370,6 +434,7 @@ FilledCells fill_outside_cells(Mesh& mesh, std::vector<std::uint8_t> thin, std::
     }
     for (const auto& [a, b] : crossing_pairs) watched.push_back(a), watched.push_back(b);
     compact(mesh, cell_alive, face_alive, round_survivor, round_face_to);
+    carry_over(*judged, mesh, round_survivor, round_face_to, new_walls, gained, gates);
     compose(round_survivor, round_face_to);
     std::size_t kept = 0;
     for (const std::uint64_t f : watched)

@@ -91,72 +91,56 @@ bool move_crosses_anew(const PolygonSet& set, std::uint32_t moved, const std::ar
 std::vector<std::pair<std::uint64_t, std::uint64_t>> crossing_polygons(const PolygonSet& set,
                                                                         const std::vector<std::uint64_t>& subset,
                                                                         const std::vector<std::uint64_t>* touching) {
+  // Box against box per polygon first (a quarter of the boxes a quad's
+  // triangles would make, and most pairs that meet are neighbours sharing a
+  // node), then the triangles of each pair whose boxes meet: the same pairs
+  // as comparing every triangle's box.
+  const auto polygon_box = [&](std::uint64_t p) {
+    CGAL::Bbox_3 box;
+    for (std::uint64_t k = set.offsets[p]; k < set.offsets[p + 1]; ++k) {
+      const std::array<double, 3>& x = set.points[set.nodes[k]];
+      box += CGAL::Bbox_3(x[0], x[1], x[2], x[0], x[1], x[2]);
+    }
+    return box;
+  };
+  std::vector<Box> all;
+  all.reserve(subset.size());
+  for (const std::uint64_t p : subset) all.emplace_back(polygon_box(p), p);
+  std::vector<std::pair<std::uint64_t, std::uint64_t>> candidates;
+  const auto candidate = [&](const Box& x, const Box& y) {
+    std::uint64_t p = x.info(), q = y.info();
+    if (p == q) return;
+    if (p > q) std::swap(p, q);
+    if (!share_a_node(set, p, q)) candidates.emplace_back(p, q);
+  };
+  if (touching == nullptr) {
+    CGAL::box_self_intersection_d(all.begin(), all.end(), candidate);
+  } else {
+    // The touching polygons against all (pairs of two touching ones come twice).
+    std::vector<Box> moved;
+    for (const Box& x : all)
+      if (std::binary_search(touching->begin(), touching->end(), std::uint64_t(x.info()))) moved.push_back(x);
+    CGAL::box_intersection_d(moved.begin(), moved.end(), all.begin(), all.end(), candidate);
+  }
+  std::sort(candidates.begin(), candidates.end());
+  candidates.erase(std::unique(candidates.begin(), candidates.end()), candidates.end());
   const auto corner_of = [&](std::uint64_t p) {
     return [&set, b = set.offsets[p]](std::size_t k) -> const std::array<double, 3>& { return set.points[set.nodes[b + k]]; };
   };
   std::vector<std::pair<std::uint64_t, std::uint64_t>> pairs;
-  if (touching == nullptr) {
-    std::vector<Triangle> triangles;
-    std::vector<std::uint64_t> polygon_of;  // per triangle
-    for (const std::uint64_t p : subset) {
-      split_polygon(set.offsets[p + 1] - set.offsets[p], corner_of(p), triangles);
-      polygon_of.resize(triangles.size(), p);
-    }
-    std::vector<Box> boxes;
-    boxes.reserve(triangles.size());
-    for (std::size_t t = 0; t < triangles.size(); ++t) boxes.emplace_back(triangles[t].bbox(), t);
-    CGAL::box_self_intersection_d(boxes.begin(), boxes.end(), [&](const Box& x, const Box& y) {
-      std::uint64_t p = polygon_of[x.info()], q = polygon_of[y.info()];
-      if (p == q) return;
-      if (p > q) std::swap(p, q);
-      if (share_a_node(set, p, q)) return;
-      if (CGAL::do_intersect(triangles[x.info()], triangles[y.info()])) pairs.emplace_back(p, q);
-    });
-  } else {
-    // The touching polygons against all, box against box per polygon first:
-    // a few polygons among many, so only the pairs whose boxes meet are split
-    // into triangles (the same triangles, so the same pairs as above).
-    const auto polygon_box = [&](std::uint64_t p) {
-      CGAL::Bbox_3 box;
-      for (std::uint64_t k = set.offsets[p]; k < set.offsets[p + 1]; ++k) {
-        const std::array<double, 3>& x = set.points[set.nodes[k]];
-        box += CGAL::Bbox_3(x[0], x[1], x[2], x[0], x[1], x[2]);
-      }
-      return box;
+  std::vector<Triangle> tp, tq;
+  for (const auto& [p, q] : candidates) {
+    tp.clear(), tq.clear();
+    split_polygon(set.offsets[p + 1] - set.offsets[p], corner_of(p), tp);
+    split_polygon(set.offsets[q + 1] - set.offsets[q], corner_of(q), tq);
+    const auto meet = [&] {
+      for (const Triangle& s : tp)
+        for (const Triangle& t : tq)
+          if (CGAL::do_overlap(s.bbox(), t.bbox()) && CGAL::do_intersect(s, t)) return true;
+      return false;
     };
-    std::vector<Box> all, moved;
-    all.reserve(subset.size());
-    for (const std::uint64_t p : subset) {
-      all.emplace_back(polygon_box(p), p);
-      if (std::binary_search(touching->begin(), touching->end(), p)) moved.push_back(all.back());
-    }
-    std::vector<std::pair<std::uint64_t, std::uint64_t>> candidates;
-    CGAL::box_intersection_d(moved.begin(), moved.end(), all.begin(), all.end(), [&](const Box& x, const Box& y) {
-      std::uint64_t p = x.info(), q = y.info();
-      if (p == q) return;
-      if (p > q) std::swap(p, q);
-      candidates.emplace_back(p, q);
-    });
-    // Pairs of two touching polygons come twice.
-    std::sort(candidates.begin(), candidates.end());
-    candidates.erase(std::unique(candidates.begin(), candidates.end()), candidates.end());
-    std::vector<Triangle> tp, tq;
-    for (const auto& [p, q] : candidates) {
-      if (share_a_node(set, p, q)) continue;
-      tp.clear(), tq.clear();
-      split_polygon(set.offsets[p + 1] - set.offsets[p], corner_of(p), tp);
-      split_polygon(set.offsets[q + 1] - set.offsets[q], corner_of(q), tq);
-      const auto meet = [&] {
-        for (const Triangle& s : tp)
-          for (const Triangle& t : tq)
-            if (CGAL::do_overlap(s.bbox(), t.bbox()) && CGAL::do_intersect(s, t)) return true;
-        return false;
-      };
-      if (meet()) pairs.emplace_back(p, q);
-    }
+    if (meet()) pairs.emplace_back(p, q);
   }
-  std::sort(pairs.begin(), pairs.end());
-  pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
   return pairs;
 }
 

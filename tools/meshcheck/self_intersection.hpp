@@ -35,9 +35,9 @@ struct BoundaryCrossings {
 };
 
 // The crossings of MESH's boundary faces (face_neighbour < 0) with each other,
-// keeping the first KEEP pairs. Deterministic. Work: O(T log T) for T
-// triangles (CGAL's box intersection), plus one exact test per pair of boxes
-// that overlap.
+// keeping the first KEEP pairs. Deterministic. Work: O(F log F) for F faces
+// (CGAL's box intersection of the faces' boxes), plus exact tests of the
+// triangles of each pair of faces whose boxes overlap and that share no node.
 BoundaryCrossings boundary_crossings(const Mesh& mesh, std::size_t keep = 10);
 
 // Whether the polygons A and B (corner lists of at least 3, split into
