@@ -353,6 +353,7 @@ FilledCells fill_outside_cells(Mesh& mesh, std::vector<std::uint8_t> thin, std::
     const std::vector<std::uint8_t>& bad = judged->bad;
     const std::size_t nc = mesh.cell_count(), nf = mesh.face_count();
     std::vector<std::uint8_t> crossing(nc, 0);
+    std::vector<std::uint64_t> crossing_face(nc, 0);  // the wall face that crosses, for the report's place
     std::vector<std::pair<std::uint64_t, std::uint64_t>> crossing_pairs;
     if (crossing_walls) {
       // The whole boundary once; then only the faces a round made boundary
@@ -382,10 +383,9 @@ FilledCells fill_outside_cells(Mesh& mesh, std::vector<std::uint8_t> thin, std::
       };
       for (const auto& [a, b] : crossing_pairs) {
         const std::size_t ca = std::size_t(mesh.face_owner[a]), cb = std::size_t(mesh.face_owner[b]);
-        if (fillable[ca] && fillable[cb])
-          crossing[area(a) <= area(b) ? ca : cb] = 1;
-        else
-          crossing[fillable[ca] ? ca : cb] = 1;
+        const bool first = fillable[ca] && fillable[cb] ? area(a) <= area(b) : bool(fillable[ca]);
+        const std::size_t c = first ? ca : cb;
+        if (!crossing[c]) crossing[c] = 1, crossing_face[c] = first ? a : b;
       }
     }
     watched.clear();
@@ -395,7 +395,13 @@ FilledCells fill_outside_cells(Mesh& mesh, std::vector<std::uint8_t> thin, std::
       if ((bad[c] || in_solid[c] || crossing[c]) && fillable[c]) {
         cell_alive[c] = 0, ++taken;
         filled.in_solid += in_solid[c];
-        filled.crossing += !bad[c] && !in_solid[c];
+        if (!bad[c] && !in_solid[c]) {
+          if (filled.crossing++ == 0) {
+            const std::uint64_t f = crossing_face[c], b = mesh.face_offsets[f], e = mesh.face_offsets[f + 1];
+            for (std::uint64_t k = b; k < e; ++k)
+              for (int i = 0; i < 3; ++i) filled.first_crossing_at[i] += mesh.nodes[mesh.face_nodes[k]][i] / double(e - b);
+          }
+        }
         const std::size_t z = std::size_t(std::max(zone_of_cell[c], 0));
         if (z >= filled_per_zone.size()) filled_per_zone.resize(z + 1, 0);
         ++filled_per_zone[z];
@@ -448,6 +454,7 @@ FilledCells fill_outside_cells(Mesh& mesh, std::vector<std::uint8_t> thin, std::
     fillable = std::move(start->fillable), thin = std::move(start->thin), in_solid = std::move(start->in_solid);
     zone_of_cell = std::move(start->zone_of_cell);
     filled.gave_up_after = filled.cells, filled.cells = 0, filled.rounds = 0, filled.in_solid = 0, filled.crossing = 0;
+    filled.first_crossing_at = {0, 0, 0};
     filled_per_zone.clear();
   }
   // Cells taken out may have cut a part off from the rest.

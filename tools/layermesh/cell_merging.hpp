@@ -116,6 +116,7 @@ struct FilledCells {
   std::uint64_t cells = 0;           // cells taken out in the rounds
   std::uint64_t in_solid = 0;        // of them, cells of IN_SOLID (taken out whatever the gates)
   std::uint64_t crossing = 0;        // of them, cells with a wall through another wall (CROSSING_WALLS)
+  std::array<double, 3> first_crossing_at{0, 0, 0};  // with crossing > 0: the first such wall face's node mean
   std::uint64_t parts = 0;           // detached parts dropped after them
   std::uint64_t part_cells = 0;      // and their cells
   std::uint64_t outside_after = 0;   // cells still outside the gates

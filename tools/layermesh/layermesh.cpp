@@ -1635,6 +1635,11 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
                  "taken out (their walls: " + walls + ") were dropped: what joined them to the rest is narrower "
                  "than the cells; refine it (octmesh --level ZONE=N) to keep them");
   }
+  if (filled.crossing > 0)
+    log::warning(std::to_string(filled.crossing) + " cells whose walls crossed other walls were taken out as solid "
+                 "(the first near " + shown_point(filled.first_crossing_at) + "), so that the mesh does not overlap "
+                 "itself: the wall there is off the surface by up to a cell or a column of layers; refine there "
+                 "(octmesh --region, --level) to keep that fluid");
   if (crossings.face_pairs > 0)
     log::warning("the mesh's boundary passes through itself at " + std::to_string(crossings.face_pairs) +
                  " pairs of faces that share no node (the first near " + shown_point(crossings.first.front().at) +

@@ -460,6 +460,9 @@ TEST(LayermeshRepair, CellsWhoseWallsCrossOtherWallsGo) {
   EXPECT_GT(r.cells, 0u);
   EXPECT_LE(r.cells, 8u);
   EXPECT_EQ(r.crossing, r.cells);
+  // The place given is a wall face of the first block's last layer, which ends at x = 6.
+  EXPECT_GE(r.first_crossing_at[0], 5.0);
+  EXPECT_LE(r.first_crossing_at[0], 6.0);
   EXPECT_EQ(r.parts, 0u);
   EXPECT_EQ(mesh_problem(m), "");
   EXPECT_EQ(boundary_crossings(m).face_pairs, 0u);
