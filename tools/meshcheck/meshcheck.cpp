@@ -590,7 +590,7 @@ Assessment assess(const Mesh& mesh, const QualityGates& g, std::size_t worst_cel
     for (std::size_t blk = r.begin(); blk != r.end(); ++blk) {
       CellBlockTally& t = cell_blocks[blk];
       for (std::size_t c = blk * kCellBlock, end = std::min(nc, c + kCellBlock); c < end; ++c) {
-        const CellQuality q = cell_quality(mesh, fg, cg, c, cf.of(c), scratch);
+        const CellQuality q = cell_quality(mesh, fg, cg, c, cf.of(c), scratch, orthogonality.data());
         const double v = cg.volume[c];
         t.volume.take(v);
         t.total_volume += v;

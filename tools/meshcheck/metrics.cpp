@@ -125,10 +125,14 @@ void corner_angles(const Mesh& mesh, std::size_t f, std::vector<double>& angles)
     const V3 to_next = sub(node(mesh, b + (i + 1) % n), p);
     // atan2 keeps its accuracy near 0° and 180°, where acos of a cosine loses it.
     // Edges at exactly a right angle (every corner of an octree's hexahedra)
-    // take the value atan2 gives for any sine over a zero cosine, without the call.
-    const double sine = mag(cross(to_prev, to_next)), cosine = dot(to_prev, to_next);
+    // take the value atan2 gives for any sine over a zero cosine, without the
+    // call and without the sine's square root (the sine is positive exactly
+    // when its square is).
+    const V3 normal = cross(to_prev, to_next);
+    const double sine_squared = dot(normal, normal), cosine = dot(to_prev, to_next);
     static const double right_angle = rad_to_deg(std::atan2(1.0, 0.0));
-    angles.push_back(cosine == 0 && sine > 0 ? right_angle : rad_to_deg(std::atan2(sine, cosine)));
+    angles.push_back(cosine == 0 && sine_squared > 0 ? right_angle
+                                                     : rad_to_deg(std::atan2(std::sqrt(sine_squared), cosine)));
   }
 }
 
@@ -255,7 +259,7 @@ double face_skewness(const Mesh& mesh, const FaceGeometry& fg, const CellGeometr
 }
 
 double orthogonal_quality(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t c,
-                          FaceList faces) {
+                          FaceList faces, const double* face_cosine) {
   // §4.1.
   const V3& cc = cg.centre[c];
   double oq = 1;
@@ -264,7 +268,7 @@ double orthogonal_quality(const Mesh& mesh, const FaceGeometry& fg, const CellGe
     const V3 a_out = owned ? fg.area[f] : mul(-1.0, fg.area[f]);
     const V3 to_face = sub(fg.centre[f], cc);
     oq = std::min(oq, dot(a_out, to_face) / (mag(fg.area[f]) * mag(to_face) + kFoamRootVSmall));
-    if (mesh.face_neighbour[f] >= 0) oq = std::min(oq, face_orthogonality(mesh, fg, cg, f));
+    if (mesh.face_neighbour[f] >= 0) oq = std::min(oq, face_cosine ? face_cosine[f] : face_orthogonality(mesh, fg, cg, f));
   }
   return oq;
 }
@@ -325,7 +329,7 @@ FaceQuality face_quality(const Mesh& mesh, const FaceGeometry& fg, const CellGeo
 }
 
 CellQuality cell_quality(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t c,
-                         FaceList faces, CellQualityScratch& scratch) {
+                         FaceList faces, CellQualityScratch& scratch, const double* face_cosine) {
   CellQuality out;
   const V3& cc = cg.centre[c];
 
@@ -358,7 +362,7 @@ CellQuality cell_quality(const Mesh& mesh, const FaceGeometry& fg, const CellGeo
     return out;
   }
 
-  out.orthogonal_quality = orthogonal_quality(mesh, fg, cg, c, faces);
+  out.orthogonal_quality = orthogonal_quality(mesh, fg, cg, c, faces, face_cosine);
 
   // §4.2.
   double eas = 0;
@@ -407,10 +411,19 @@ CellQuality cell_quality(const Mesh& mesh, const FaceGeometry& fg, const CellGeo
     d_min = std::min(d_min, dist);
     d_max = std::max(d_max, dist);
   }
-  for (const std::uint32_t k : cell_nodes) {
-    const double dist = mag(sub(mesh.nodes[k], cc));
-    d_min = std::min(d_min, dist);
-    d_max = std::max(d_max, dist);
+  // The nearest and farthest node by their squared distances, one square root
+  // each: the same numbers, as a square root is correctly rounded and so never
+  // reverses an order.
+  if (!cell_nodes.empty()) {
+    double near2 = std::numeric_limits<double>::infinity(), far2 = 0;
+    for (const std::uint32_t k : cell_nodes) {
+      const V3 r = sub(mesh.nodes[k], cc);
+      const double d2 = dot(r, r);
+      near2 = std::min(near2, d2);
+      far2 = std::max(far2, d2);
+    }
+    d_min = std::min(d_min, std::sqrt(near2));
+    d_max = std::max(d_max, std::sqrt(far2));
   }
   out.fluent_aspect_ratio = d_min > 0 ? d_max / d_min : std::numeric_limits<double>::infinity();
   return out;
@@ -505,7 +518,7 @@ QualityMetrics compute_quality(const Mesh& mesh) {
       q.cell_non_orthogonality_deg[c] = max_non_orth;
       q.cell_skewness[c] = max_skew;
       q.cell_volume_ratio[c] = min_ratio;
-      const CellQuality cq = cell_quality(mesh, fg, cg, c, cf.of(c), scratch);
+      const CellQuality cq = cell_quality(mesh, fg, cg, c, cf.of(c), scratch, q.face_orthogonality.data());
       q.openness[c] = cq.openness;
       q.aspect_ratio[c] = cq.aspect_ratio;
       q.fluent_orthogonal_quality[c] = cq.orthogonal_quality;

@@ -108,8 +108,10 @@ double non_orthogonality_deg(double cosine);
 // QualityMetrics::skewness[F]: internal or boundary by F's neighbour.
 double face_skewness(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t f);
 // QualityMetrics::fluent_orthogonal_quality[C] from its faces FACES (at least one).
+// FACE_COSINE, when given, holds face_orthogonality() of every face, computed
+// once for the two cells of a face (the same number).
 double orthogonal_quality(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t c,
-                          FaceList faces);
+                          FaceList faces, const double* face_cosine = nullptr);
 
 // checkMesh's non-orthogonality statistics (METRICS.md §2.1), over internal
 // faces only (a single-process lm::Mesh has no coupled faces).
@@ -148,8 +150,9 @@ struct CellQualityScratch {
   std::vector<std::uint32_t> nodes;
   std::vector<double> angles;
 };
+// FACE_COSINE as for orthogonal_quality().
 CellQuality cell_quality(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t c,
-                         FaceList faces, CellQualityScratch& scratch);
+                         FaceList faces, CellQualityScratch& scratch, const double* face_cosine = nullptr);
 
 // Every metric of one mesh. Per-face vectors have face_count() entries,
 // per-cell vectors cell_count(). Boundary faces are those with neighbour -1.
