@@ -557,7 +557,8 @@ Assessment assess(const Mesh& mesh, const QualityGates& g, std::size_t worst_cel
   clock = log::Stopwatch();
   // Faces: every face metric reduced in its block; the orthogonality kept, for
   // checkMesh's serial statistics.
-  std::vector<double> orthogonality(nf);
+  // Filled by the loop below, whose threads touch its pages first.
+  FillLaterVector<double> orthogonality(nf);
   std::vector<FaceBlockTally> face_blocks((nf + kFaceBlock - 1) / kFaceBlock, FaceBlockTally(g));
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, face_blocks.size(), 1), [&](const auto& r) {
     for (std::size_t blk = r.begin(); blk != r.end(); ++blk) {
@@ -630,7 +631,7 @@ Assessment assess(const Mesh& mesh, const QualityGates& g, std::size_t worst_cel
   s.boundary_skewness = faces.boundary_skewness.summary();
   s.face_flatness = faces.flatness.summary();
   s.volume_ratio = faces.volume_ratio.summary();
-  s.non_orthogonality_stats = non_orthogonality_stats(mesh, orthogonality);
+  s.non_orthogonality_stats = non_orthogonality_stats(mesh, orthogonality.data());
   s.total_volume = cells.total_volume;
   s.orthogonal_quality_histogram = cells.oq_bins;
   s.equiangle_skewness_histogram = cells.eas_bins;

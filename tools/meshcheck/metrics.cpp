@@ -429,7 +429,7 @@ CellQuality cell_quality(const Mesh& mesh, const FaceGeometry& fg, const CellGeo
   return out;
 }
 
-NonOrthogonalityStats non_orthogonality_stats(const Mesh& mesh, const std::vector<double>& face_orthogonality) {
+NonOrthogonalityStats non_orthogonality_stats(const Mesh& mesh, const double* face_orthogonality) {
   NonOrthogonalityStats no;
   double min_cos = kFoamGreat, sum_cos = 0;
   const double severe_cos = std::cos(kNonOrthThresholdDeg * kPi / 180.0);  // degToRad: deg*pi/180
@@ -530,7 +530,7 @@ QualityMetrics compute_quality(const Mesh& mesh) {
 
   // Whole-mesh sums, serially in face order as checkMesh runs them.
   q.boundary_openness = boundary_openness(mesh, fg);
-  q.non_orthogonality = non_orthogonality_stats(mesh, q.face_orthogonality);
+  q.non_orthogonality = non_orthogonality_stats(mesh, q.face_orthogonality.data());
   for (std::size_t f = 0; f < nf; ++f) {
     q.pyramid_error_count += q.pyramid_errors[f];
     q.pyramid_error_faces += q.pyramid_errors[f] != 0;

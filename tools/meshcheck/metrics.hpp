@@ -124,7 +124,8 @@ struct NonOrthogonalityStats {
 };
 // The statistics from every face's orthogonality (QualityMetrics::face_orthogonality),
 // summed serially in face order as checkMesh sums them.
-NonOrthogonalityStats non_orthogonality_stats(const Mesh& mesh, const std::vector<double>& face_orthogonality);
+// FACE_ORTHOGONALITY has one entry per face of MESH.
+NonOrthogonalityStats non_orthogonality_stats(const Mesh& mesh, const double* face_orthogonality);
 // §2.3's Σ A_f / (Σ |A_f| + VSMALL) over the boundary faces, serially in face order.
 std::array<double, 3> boundary_openness(const Mesh& mesh, const FaceGeometry& fg);
 
