@@ -1624,9 +1624,9 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
                  "% of the field's surface area: features thinner than the cells (holes, slots) have no cells and "
                  "are missing; refine them (octmesh --gap-cells, --region, --level)");
   if (filled.gave_up_after > 0)
-    log::warning(std::to_string(filled.gave_up_after) + " thin cells outside the gates would have had to be taken out, "
-                 "more than 1% of the mesh: the gates do not suit this mesh, so none were (look at the quality floor, "
-                 "or refine where the cells fail)");
+    log::warning(std::to_string(filled.gave_up_after) + " thin cells outside the gates or with crossing walls would "
+                 "have had to be taken out, more than 1% of the mesh: the gates do not suit this mesh, so none were "
+                 "(look at the quality floor, or refine where the cells fail or the walls cross)");
   if (sealed.parts > 0) {
     std::string walls;
     for (const auto& [zone, faces] : sealed.boundary_faces_by_zone) walls += (walls.empty() ? "" : ", ") + zone_name(zone);
