@@ -731,6 +731,41 @@ void face_tests(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg
   take(skewness_margin(face_skewness(mesh, fg, cg, f), internal, g));
 }
 
+// face_tests()' verdict alone, the non-orthogonality gate judged on the
+// cosine: the angle falls as the cosine rises (acos, the scaling to degrees
+// and the margin each keep the order), so the cosines that pass are those from
+// the least passing one on, found once by bisection over the doubles, and no
+// face needs its arc cosine. The same verdict as inside() of every margin
+// face_tests() gives, NaN included (a NaN cosine is clamped to 180 degrees).
+class FaceVerdict {
+ public:
+  explicit FaceVerdict(const QualityGates& g) : g_(g) {
+    const auto passes = [&](double c) { return inside(non_orthogonality_margin(non_orthogonality_deg(c), g)); };
+    every_angle_passes_ = passes(-1.0);
+    none_passes_ = !passes(1.0);
+    double lo = -1.0, hi = 1.0;  // lo fails, hi passes
+    while (!every_angle_passes_ && !none_passes_) {
+      const double mid = lo + (hi - lo) / 2;
+      if (mid == lo || mid == hi) break;
+      (passes(mid) ? hi : lo) = mid;
+    }
+    least_passing_ = hi;
+  }
+  bool fails(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t f) const {
+    const bool internal = mesh.face_neighbour[f] >= 0;
+    if (internal && !every_angle_passes_) {
+      const double cosine = face_orthogonality(mesh, fg, cg, f);
+      if (none_passes_ || !(cosine >= least_passing_ || cosine > 1)) return true;
+    }
+    return !inside(skewness_margin(face_skewness(mesh, fg, cg, f), internal, g_));
+  }
+
+ private:
+  const QualityGates& g_;
+  bool every_angle_passes_ = false, none_passes_ = false;
+  double least_passing_ = 1.0;
+};
+
 }  // namespace
 
 std::vector<std::uint8_t> cells_outside_gates(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg,
@@ -739,9 +774,9 @@ std::vector<std::uint8_t> cells_outside_gates(const Mesh& mesh, const FaceGeomet
   // tests for both of its cells): a face's verdict first, then each cell's
   // own tests and its faces'.
   std::vector<std::uint8_t> face_fails(mesh.face_count(), 0);
+  const FaceVerdict verdict(g);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mesh.face_count(), 4096), [&](const auto& range) {
-    for (std::size_t f = range.begin(); f != range.end(); ++f)
-      face_tests(mesh, fg, cg, f, g, [&](double margin) { face_fails[f] |= !inside(margin); });
+    for (std::size_t f = range.begin(); f != range.end(); ++f) face_fails[f] = verdict.fails(mesh, fg, cg, f);
   });
   std::vector<std::uint8_t> bad(mesh.cell_count(), 0);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mesh.cell_count(), 2048), [&](const auto& range) {
