@@ -372,14 +372,8 @@ FilledCells fill_outside_cells(Mesh& mesh, std::vector<std::uint8_t> thin, std::
       // sliver's) where both may: the other's going is what the next round
       // sees, if the walls still cross.
       const auto area = [&](std::uint64_t f) {
-        std::array<double, 3> sum{0, 0, 0};
-        const std::array<double, 3>& o = mesh.nodes[mesh.face_nodes[mesh.face_offsets[f]]];
-        for (std::uint64_t k = mesh.face_offsets[f] + 1; k + 1 < mesh.face_offsets[f + 1]; ++k) {
-          const std::array<double, 3>&p = mesh.nodes[mesh.face_nodes[k]], &q = mesh.nodes[mesh.face_nodes[k + 1]];
-          const std::array<double, 3> u{p[0] - o[0], p[1] - o[1], p[2] - o[2]}, v{q[0] - o[0], q[1] - o[1], q[2] - o[2]};
-          sum[0] += u[1] * v[2] - u[2] * v[1], sum[1] += u[2] * v[0] - u[0] * v[2], sum[2] += u[0] * v[1] - u[1] * v[0];
-        }
-        return std::sqrt(sum[0] * sum[0] + sum[1] * sum[1] + sum[2] * sum[2]);
+        const std::array<double, 3>& v = judged->fg.area[f];
+        return std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
       };
       for (const auto& [a, b] : crossing_pairs) {
         const std::size_t ca = std::size_t(mesh.face_owner[a]), cb = std::size_t(mesh.face_owner[b]);

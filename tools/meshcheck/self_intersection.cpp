@@ -50,12 +50,8 @@ bool share_a_node(const PolygonSet& set, std::uint64_t p, std::uint64_t q) {
   return false;
 }
 
-}  // namespace
-
-bool polygons_cross(const std::vector<std::array<double, 3>>& a, const std::vector<std::array<double, 3>>& b) {
-  std::vector<Triangle> ta, tb;
-  split_polygon(a.size(), [&](std::size_t k) -> const std::array<double, 3>& { return a[k]; }, ta);
-  split_polygon(b.size(), [&](std::size_t k) -> const std::array<double, 3>& { return b[k]; }, tb);
+// Whether a triangle of TA meets one of TB (exactly; boxes first).
+bool triangles_meet(const std::vector<Triangle>& ta, const std::vector<Triangle>& tb) {
   CGAL::Bbox_3 box_b;
   for (const Triangle& t : tb) box_b += t.bbox();
   for (const Triangle& s : ta) {
@@ -64,6 +60,15 @@ bool polygons_cross(const std::vector<std::array<double, 3>>& a, const std::vect
       if (CGAL::do_overlap(s.bbox(), t.bbox()) && CGAL::do_intersect(s, t)) return true;
   }
   return false;
+}
+
+}  // namespace
+
+bool polygons_cross(const std::vector<std::array<double, 3>>& a, const std::vector<std::array<double, 3>>& b) {
+  std::vector<Triangle> ta, tb;
+  split_polygon(a.size(), [&](std::size_t k) -> const std::array<double, 3>& { return a[k]; }, ta);
+  split_polygon(b.size(), [&](std::size_t k) -> const std::array<double, 3>& { return b[k]; }, tb);
+  return triangles_meet(ta, tb);
 }
 
 bool move_crosses_anew(const PolygonSet& set, std::uint32_t moved, const std::array<double, 3>& before,
@@ -133,13 +138,7 @@ std::vector<std::pair<std::uint64_t, std::uint64_t>> crossing_polygons(const Pol
     tp.clear(), tq.clear();
     split_polygon(set.offsets[p + 1] - set.offsets[p], corner_of(p), tp);
     split_polygon(set.offsets[q + 1] - set.offsets[q], corner_of(q), tq);
-    const auto meet = [&] {
-      for (const Triangle& s : tp)
-        for (const Triangle& t : tq)
-          if (CGAL::do_overlap(s.bbox(), t.bbox()) && CGAL::do_intersect(s, t)) return true;
-      return false;
-    };
-    if (meet()) pairs.emplace_back(p, q);
+    if (triangles_meet(tp, tq)) pairs.emplace_back(p, q);
   }
   return pairs;
 }
