@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <memory>
 
 #include "libcommon/log.hpp"
@@ -73,23 +74,42 @@ struct PreparedTriangle {
     }
   }
 
-  // Squared distance from P. Inside the prism over the triangle it is the distance
-  // to the plane; elsewhere the closest point lies on an edge.
-  double distance2(const Vec& p) const {
+  // Where the point of the triangle nearest P lies. Inside the prism over the
+  // triangle it is P's foot on the plane (returns -1, H the height over the
+  // plane); elsewhere on an edge (returns its index I, at vertex[I] + T
+  // edge[I]). D2 is the squared distance either way.
+  int nearest(const Vec& p, double& h, double& t, double& d2) const {
     Vec rel[3];
     for (int i = 0; i < 3; ++i) rel[i] = sub(p, vertex[i]);
     if (has_plane && dot(rel[0], inward[0]) >= 0 && dot(rel[1], inward[1]) >= 0 &&
         dot(rel[2], inward[2]) >= 0) {
-      const double h = dot(rel[0], unit_normal);
-      return h * h;
+      h = dot(rel[0], unit_normal);
+      d2 = h * h;
+      return -1;
     }
-    double best = std::numeric_limits<double>::infinity();
+    int at = 0;
+    d2 = std::numeric_limits<double>::infinity();
     for (int i = 0; i < 3; ++i) {
-      const double t = std::clamp(dot(rel[i], edge[i]) * inv_edge_len2[i], 0.0, 1.0);
-      const Vec d = {rel[i][0] - t * edge[i][0], rel[i][1] - t * edge[i][1], rel[i][2] - t * edge[i][2]};
-      best = std::min(best, dot(d, d));
+      const double ti = std::clamp(dot(rel[i], edge[i]) * inv_edge_len2[i], 0.0, 1.0);
+      const Vec d = {rel[i][0] - ti * edge[i][0], rel[i][1] - ti * edge[i][1], rel[i][2] - ti * edge[i][2]};
+      if (dot(d, d) < d2) d2 = dot(d, d), at = i, t = ti;
     }
-    return best;
+    return at;
+  }
+
+  // Squared distance from P.
+  double distance2(const Vec& p) const {
+    double h, t, d2;
+    nearest(p, h, t, d2);
+    return d2;
+  }
+
+  // The point nearest P.
+  Vec closest_point(const Vec& p) const {
+    double h, t, d2;
+    const int i = nearest(p, h, t, d2);
+    if (i < 0) return {p[0] - h * unit_normal[0], p[1] - h * unit_normal[1], p[2] - h * unit_normal[2]};
+    return {vertex[i][0] + t * edge[i][0], vertex[i][1] + t * edge[i][1], vertex[i][2] + t * edge[i][2]};
   }
 };
 
@@ -288,6 +308,12 @@ BandDistance band_distance(const std::vector<std::array<double, 3>>& points,
     for (auto& leaf : tile.closest) result.closest->tree().addLeaf(leaf.release());
   }
   return result;
+}
+
+std::array<double, 3> closest_point_on_triangle(const std::vector<std::array<double, 3>>& points,
+                                                const std::array<std::uint32_t, 3>& triangle,
+                                                const std::array<double, 3>& p) {
+  return PreparedTriangle(points[triangle[0]], points[triangle[1]], points[triangle[2]]).closest_point(p);
 }
 
 }  // namespace lm

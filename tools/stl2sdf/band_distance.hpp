@@ -36,4 +36,10 @@ BandDistance band_distance(const std::vector<std::array<double, 3>>& points,
                            const std::vector<std::array<std::uint32_t, 3>>& triangles,
                            double band, double voxel);
 
+// The point of TRIANGLE (indices into POINTS, index space) nearest P, by the
+// same case analysis as the band's distances.
+std::array<double, 3> closest_point_on_triangle(const std::vector<std::array<double, 3>>& points,
+                                                const std::array<std::uint32_t, 3>& triangle,
+                                                const std::array<double, 3>& p);
+
 }  // namespace lm

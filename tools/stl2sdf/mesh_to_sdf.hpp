@@ -4,6 +4,7 @@
 // HEAVY HEADER (OpenVDB): include only from library translation units.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <vector>
 
@@ -27,6 +28,12 @@ struct MeshToSdfStats {
   std::uint64_t propagated_voxels = 0;   // of those, signed from neighbours on their side
   std::uint64_t defaulted_voxels = 0;    // of those, signed by any neighbour or left outside
   std::uint64_t distance_evaluations = 0;  // point-triangle distances computed
+  // Band voxels whose closest point lay on a piece of the surface with the
+  // same side on both faces (a fin: see mesh_to_sdf.cpp), given their distance
+  // to the surface that bounds the solid instead; of those, the ones that no
+  // such surface reached within the band (left at the band's edge).
+  std::uint64_t fin_voxels = 0, fin_voxels_beyond_band = 0;
+  std::array<double, 3> first_fin_voxel{0, 0, 0};  // world position of the first, in voxel order
   double seconds_distance = 0, seconds_sign = 0, seconds_zones = 0;
 };
 

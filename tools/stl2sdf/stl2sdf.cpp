@@ -10,6 +10,7 @@
 #include "libcommon/errors.hpp"
 #include "libcommon/io.hpp"
 #include "libcommon/log.hpp"
+#include "libcommon/numbers.hpp"
 #include "libcommon/version.hpp"
 #include "tools/stl2sdf/check_input.hpp"
 #include "tools/stl2sdf/mesh_to_sdf.hpp"
@@ -125,6 +126,8 @@ int run_stl2sdf(const Stl2SdfOptions& o, RunContext& ctx) {
                {"undecided_voxels", stats.undecided_voxels},
                {"propagated_voxels", stats.propagated_voxels},
                {"defaulted_voxels", stats.defaulted_voxels}};
+  r["fin_voxels"] = stats.fin_voxels;
+  r["fin_voxels_beyond_band"] = stats.fin_voxels_beyond_band;
   if (o.check_input) {
     r["check_input"] = Report::array();
     for (const auto& c : checks) r["check_input"].push_back(Report::parse(c.to_json()));
@@ -141,6 +144,12 @@ int run_stl2sdf(const Stl2SdfOptions& o, RunContext& ctx) {
               "and were not used for the sign; " + std::to_string(stats.undecided_voxels) +
               " voxels were signed from their neighbours");
 
+  if (stats.fin_voxels > 0)
+    log::warning(std::to_string(stats.fin_voxels) + " band voxels, the first near " +
+                 shown_point(stats.first_fin_voxel) +
+                 ", were nearest to surface that has the outside (or the inside) on both faces, such as a cap "
+                 "triangulated over a concave section or a stray sheet; they take their distance from the surface "
+                 "that bounds the solid, so the field crosses zero only there (check the input with --check-input)");
   log::Stopwatch write_clock;
   write_sdf(file, out.stream());
   out.commit();

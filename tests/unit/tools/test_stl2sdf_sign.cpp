@@ -307,6 +307,73 @@ TEST(Stl2SdfSign, OneSelfOverlappingPieceGivesTheUnion) {
   EXPECT_EQ(wrong, 0u) << "of " << checked;
 }
 
+// The unit cube [0,1]^3, facets wound outward, and with FIN a square sheet of
+// no thickness standing out of its +x face into the fluid (in the plane
+// z = 0.5, x from 1 to 1.4): the outside on both of the sheet's faces.
+Surface cube_with_fin(bool fin) {
+  Surface s;
+  for (int k = 0; k < 8; ++k) s.vertices.push_back({double(k & 1), double((k >> 1) & 1), double((k >> 2) & 1)});
+  const std::uint32_t quads[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4}, {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+  for (const auto& q : quads) {
+    s.triangles.push_back({q[0], q[1], q[2]});
+    s.triangles.push_back({q[0], q[2], q[3]});
+  }
+  if (fin) {
+    const auto base = std::uint32_t(s.vertices.size());
+    for (const P3& v : {P3{1, 0.2, 0.5}, P3{1.4, 0.2, 0.5}, P3{1.4, 0.8, 0.5}, P3{1, 0.8, 0.5}}) s.vertices.push_back(v);
+    s.triangles.push_back({base, base + 1, base + 2});
+    s.triangles.push_back({base, base + 2, base + 3});
+  }
+  s.triangle_zone.assign(s.triangles.size(), 0);
+  s.zone_names = {"wall"};
+  return s;
+}
+
+TEST(Stl2SdfFins, SurfaceWithTheOutsideOnBothFacesGivesNoZeroOfTheField) {
+  // The sheet lies on voxel centres (z = 0.5 is voxel 16 at 1/32): without
+  // the correction its voxels have phi = 0 exactly, outside on both sides.
+  const double voxel = 1.0 / 32;
+  MeshToSdfStats clean_stats, fin_stats;
+  const SdfFile clean = convert(cube_with_fin(false), voxel, &clean_stats);
+  const SdfFile with_fin = convert(cube_with_fin(true), voxel, &fin_stats);
+  EXPECT_EQ(clean_stats.fin_voxels, 0u);
+  EXPECT_GT(fin_stats.fin_voxels, 0u);
+  // On the sheet, from 3 voxels out: the distance to the cube's face, up to
+  // the band's edge beyond 5 voxels. Passed from voxel to voxel, it is never
+  // less than the exact distance (every point passed on lies on the cube) and
+  // at most the propagation's error more.
+  for (int i = 3; i <= 12; ++i) {
+    const double x = 1 + i * voxel;
+    const double exact = i * voxel, edge = 5 * voxel;
+    for (const double y : {0.3, 0.5, 0.7}) {
+      const double phi = phi_at(with_fin, {x, y, 0.5});
+      EXPECT_GE(phi, std::min(exact, edge) - 1e-6 * voxel) << "x = 1 + " << i << " voxels, y = " << y;
+      EXPECT_LE(phi, std::min(exact + 0.75 * voxel, edge) + 1e-6 * voxel) << "x = 1 + " << i << " voxels, y = " << y;
+    }
+  }
+  // Everywhere else the field is the cube's alone: wherever the cube is
+  // nearer than the sheet, and beside the sheet's root (within two and a half
+  // voxels of the face, where the sheet meets the solid and may stay nearest)
+  // it is the sheet's exact distance.
+  auto acc = with_fin.surface->getConstAccessor();
+  std::uint64_t compared = 0, beside_root = 0;
+  for (auto it = clean.surface->cbeginValueOn(); it; ++it) {
+    const openvdb::Vec3d w = clean.surface->indexToWorld(it.getCoord());
+    const double dx = std::max({1 - w[0], w[0] - 1.4, 0.0}), dy = std::max({0.2 - w[1], w[1] - 0.8, 0.0});
+    const double to_sheet = std::sqrt(dx * dx + dy * dy + (w[2] - 0.5) * (w[2] - 0.5));
+    const float phi = acc.getValue(it.getCoord());
+    if (to_sheet >= std::abs(*it)) {
+      EXPECT_FLOAT_EQ(phi, *it) << w;
+      ++compared;
+    } else if (w[0] <= 1 + 2.5 * voxel) {
+      EXPECT_NEAR(phi, to_sheet, 1e-6) << w;
+      ++beside_root;
+    }
+  }
+  EXPECT_GT(compared, 10000u);
+  EXPECT_GT(beside_root, 10u);
+}
+
 TEST(Stl2SdfAccuracy, BandDistanceIsExactToAThousandthOfAVoxel) {
   const Surface s = geometry("fandisk.stl");
   const double voxel = largest_extent(s) / 128;
