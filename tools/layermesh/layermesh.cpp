@@ -534,7 +534,10 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
         throw BadInputError(mesh_name + ": the front at " + shown_point(mesh.nodes[front.nodes[v]]) +
                             " finds no wall to project onto (" +
                             (outcome[v] == Field::Probe::Unknown ? "the way leaves the field's band" : "it sits between two walls") +
-                            "): the cells there are too coarse for the gap; refine it (octmesh --gap-cells or --region)");
+                            "): the cells there are too coarse for the gap; refine it (octmesh --gap-cells or --region), "
+                            "or, where the surface folds over itself in slivers thinner than a voxel (stl2sdf "
+                            "--check-input counts its self-intersecting pairs), close them in the field first "
+                            "(sdfedit --offset " + shown_number(2 * voxel) + " --offset=-" + shown_number(2 * voxel) + ")");
   }
   // Relaxation: each node of MOVING moves WEIGHT of the way to the mean of its
   // neighbours' wall points and is projected again (all at once per sweep, so
