@@ -564,7 +564,7 @@ Assessment assess(const Mesh& mesh, const QualityGates& g, std::size_t worst_cel
     for (std::size_t blk = r.begin(); blk != r.end(); ++blk) {
       FaceBlockTally& t = face_blocks[blk];
       for (std::size_t f = blk * kFaceBlock, end = std::min(nf, f + kFaceBlock); f < end; ++f) {
-        const FaceQuality q = face_quality(mesh, fg, cg, f);
+        const FaceQuality q = face_quality(mesh, fg, cg, f, /*pyramid_volumes=*/false);
         orthogonality[f] = q.orthogonality;
         const std::int64_t owner = mesh.face_owner[f];
         if (mesh.face_neighbour[f] >= 0) {

@@ -273,7 +273,8 @@ double orthogonal_quality(const Mesh& mesh, const FaceGeometry& fg, const CellGe
   return oq;
 }
 
-FaceQuality face_quality(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t f) {
+FaceQuality face_quality(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t f,
+                         bool pyramid_volumes) {
   FaceQuality out;
   const V3& fc = fg.centre[f];
   const V3& area = fg.area[f];
@@ -304,19 +305,51 @@ FaceQuality face_quality(const Mesh& mesh, const FaceGeometry& fg, const CellGeo
   out.flatness = flat;
 
   // §2.5 (primitiveMeshTools::facePyramidVolume, checkFacePyramids with -SMALL).
-  V3 pc, pn;
-  foam_face_centre_and_normal(mesh, f, pc, pn);
-  const double vo = -((1.0 / 3.0) * dot(pn, sub(co, pc)));
-  out.owner_pyramid_volume = vo;
-  std::uint8_t bad = vo < -kFoamSmall;
-  if (internal) {
-    const double vn = (1.0 / 3.0) * dot(pn, sub(cg.centre[nei], pc));
-    out.neighbour_pyramid_volume = vn;
-    bad += vn < -kFoamSmall;
+  // The pyramids use face::centre() and face::areaNormal(). The normal is
+  // this face's area vector to the bit (the same sum of the same cross
+  // products); the centre differs from fg.centre only in round-off (other
+  // cross products' arguments, the division last), by far less than
+  // 1e-12 of the coordinates' and the face's size. So where the volume with
+  // fg.centre is clear of -SMALL by more than that shift can change it, the
+  // verdict is the same, and OpenFOAM's centre is needed only near the
+  // threshold (or for the volumes themselves).
+  const auto pyramid_bad = [&](double volume) { return std::uint8_t(volume < -kFoamSmall); };
+  if (!pyramid_volumes) {
+    double scale = 0;
+    for (int k = 0; k < 3; ++k) {
+      scale = std::max({scale, std::abs(fc[k]), std::abs(co[k] - fc[k])});
+      if (internal) scale = std::max(scale, std::abs(cg.centre[nei][k] - fc[k]));
+    }
+    for (std::size_t k = b; k < e; ++k)
+      for (int a = 0; a < 3; ++a) scale = std::max(scale, std::abs(node(mesh, k)[a] - fc[a]));
+    const double margin = 1e-12 * (std::abs(area[0]) + std::abs(area[1]) + std::abs(area[2])) * scale;
+    const double vo = -((1.0 / 3.0) * dot(area, sub(co, fc)));
+    const double vn = internal ? (1.0 / 3.0) * dot(area, sub(cg.centre[nei], fc)) : 0.0;
+    const bool clear = margin > 0 && std::abs(vo + kFoamSmall) > margin && (!internal || std::abs(vn + kFoamSmall) > margin);
+    out.owner_pyramid_volume = out.neighbour_pyramid_volume = kNaN;
+    if (clear) {
+      out.pyramid_errors = std::uint8_t(pyramid_bad(vo) + (internal ? pyramid_bad(vn) : 0));
+    } else {
+      V3 pc, pn;
+      foam_face_centre_and_normal(mesh, f, pc, pn);
+      out.pyramid_errors = std::uint8_t(pyramid_bad(-((1.0 / 3.0) * dot(pn, sub(co, pc)))) +
+                                        (internal ? pyramid_bad((1.0 / 3.0) * dot(pn, sub(cg.centre[nei], pc))) : 0));
+    }
   } else {
-    out.neighbour_pyramid_volume = kNaN;
+    V3 pc, pn;
+    foam_face_centre_and_normal(mesh, f, pc, pn);
+    const double vo = -((1.0 / 3.0) * dot(pn, sub(co, pc)));
+    out.owner_pyramid_volume = vo;
+    std::uint8_t bad = pyramid_bad(vo);
+    if (internal) {
+      const double vn = (1.0 / 3.0) * dot(pn, sub(cg.centre[nei], pc));
+      out.neighbour_pyramid_volume = vn;
+      bad += pyramid_bad(vn);
+    } else {
+      out.neighbour_pyramid_volume = kNaN;
+    }
+    out.pyramid_errors = bad;
   }
-  out.pyramid_errors = bad;
 
   // §2.11 (polyMeshTools::volRatio).
   if (internal) {

@@ -137,7 +137,12 @@ struct FaceQuality {
   double owner_pyramid_volume = 0, neighbour_pyramid_volume = 0, volume_ratio = 1;
   std::uint8_t pyramid_errors = 0;
 };
-FaceQuality face_quality(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t f);
+// With PYRAMID_VOLUMES false the two pyramid volumes are left NaN and only
+// pyramid_errors is computed: the same verdict, without OpenFOAM's second
+// face centre wherever the volume is clear of the threshold by more than the
+// two centres' round-off can move it.
+FaceQuality face_quality(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t f,
+                         bool pyramid_volumes = true);
 
 // One cell's entries of the per-cell vectors of QualityMetrics that do not
 // take the maximum of a face metric (openness, aspect_ratio and the four

@@ -432,6 +432,43 @@ bool same_bits(const QualityMetrics& a, const QualityMetrics& b) {
          a.pyramid_error_count == b.pyramid_error_count;
 }
 
+// face_quality without the pyramid volumes (what meshcheck's assessment
+// runs) gives the pyramid verdicts of the exact computation on every face:
+// tangled cells (interior nodes moved up to 0.7 of a cell), flipped faces,
+// cells at a millionth of the unit, and faces of no area (where only the
+// exact computation can tell).
+TEST(MeshcheckMetrics, PyramidVerdictWithoutTheVolumesIsTheExactOne) {
+  std::vector<Mesh> meshes;
+  for (const double reach : {0.25, 0.7}) {
+    std::mt19937 rng(99);
+    std::uniform_real_distribution<double> u(-reach, reach);
+    meshes.push_back(block(8, 8, 8, [&](const V3& p) {
+      V3 q = p;
+      for (int a = 0; a < 3; ++a)
+        if (p[0] > 0 && p[0] < 8 && p[1] > 0 && p[1] < 8 && p[2] > 0 && p[2] < 8) q[a] += u(rng);
+      return q;
+    }));
+  }
+  meshes.push_back(block(2, 1, 1));
+  std::reverse(meshes.back().face_nodes.begin() + 1, meshes.back().face_nodes.begin() + 4);
+  meshes.push_back(block(3, 3, 3, [](const V3& p) { return V3{p[0] * 1e-6, p[1] * 1e-6, p[2] * 1e-6 + 1e3}; }));
+  meshes.push_back(block(2, 2, 2, [](const V3& p) { return V3{p[0], p[1], p[2] == 2 ? 1.0 : p[2]}; }));  // a layer of no height
+  std::uint64_t bad = 0, faces = 0;
+  for (const Mesh& m : meshes) {
+    const FaceGeometry fg = face_geometry(m);
+    const CellGeometry cg = cell_geometry(m, fg);
+    for (std::size_t f = 0; f < m.face_count(); ++f) {
+      const FaceQuality exact = face_quality(m, fg, cg, f), verdict = face_quality(m, fg, cg, f, false);
+      EXPECT_EQ(verdict.pyramid_errors, exact.pyramid_errors) << "face " << f;
+      EXPECT_TRUE(std::isnan(verdict.owner_pyramid_volume));
+      bad += exact.pyramid_errors != 0;
+      ++faces;
+    }
+  }
+  EXPECT_GT(bad, 10u);  // the tangled block and the flipped face have some
+  EXPECT_GT(faces, 2000u);
+}
+
 TEST(MeshcheckMetrics, PerturbedBlockInvariants) {
   const Mesh m = perturbed_block(12345);
   ASSERT_EQ(mesh_problem(m), "");
