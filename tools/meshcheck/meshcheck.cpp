@@ -7,6 +7,7 @@
 #include <tbb/parallel_sort.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -224,13 +225,34 @@ struct HashedItems {
 HashedItems sorted_by_hash(const FillLaterVector<std::uint64_t>& hash) {
   constexpr int kBits = 10;
   constexpr int kShift = 64 - kBits;
+  constexpr std::size_t kBuckets = std::size_t(1) << kBits;
   HashedItems h;
-  h.offsets.assign((std::size_t(1) << kBits) + 1, 0);
-  for (const std::uint64_t x : hash) ++h.offsets[(x >> kShift) + 1];
-  for (std::size_t b = 1; b < h.offsets.size(); ++b) h.offsets[b] += h.offsets[b - 1];
-  std::vector<std::size_t> next(h.offsets.begin(), h.offsets.end() - 1);
-  h.entries.resize(hash.size());
-  for (std::size_t i = 0; i < hash.size(); ++i) h.entries[next[hash[i] >> kShift]++] = {hash[i], std::uint32_t(i)};
+  // The counting sort in fixed chunks of items, counted and scattered on
+  // every core: chunk k's items of bucket b go after those of the chunks
+  // before it, so the result is the serial one.
+  const std::size_t n = hash.size(), chunk = std::size_t(1) << 20, chunks = (n + chunk - 1) / chunk;
+  std::vector<std::size_t> start(chunks * kBuckets, 0);  // chunk k, bucket b: start[k * kBuckets + b]
+  tbb::parallel_for(std::size_t(0), chunks, [&](std::size_t k) {
+    std::size_t* count = start.data() + k * kBuckets;
+    for (std::size_t i = k * chunk, end = std::min(n, i + chunk); i < end; ++i) ++count[hash[i] >> kShift];
+  });
+  h.offsets.assign(kBuckets + 1, 0);
+  std::size_t at = 0;
+  for (std::size_t b = 0; b < kBuckets; ++b) {
+    h.offsets[b] = at;
+    for (std::size_t k = 0; k < chunks; ++k) {
+      const std::size_t c = start[k * kBuckets + b];
+      start[k * kBuckets + b] = at;
+      at += c;
+    }
+  }
+  h.offsets[kBuckets] = at;
+  h.entries.resize(n);
+  tbb::parallel_for(std::size_t(0), chunks, [&](std::size_t k) {
+    std::size_t* next = start.data() + k * kBuckets;
+    for (std::size_t i = k * chunk, end = std::min(n, i + chunk); i < end; ++i)
+      h.entries[next[hash[i] >> kShift]++] = {hash[i], std::uint32_t(i)};
+  });
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, h.buckets(), 1), [&](const auto& r) {
     for (std::size_t b = r.begin(); b != r.end(); ++b)
       std::sort(h.entries.begin() + std::ptrdiff_t(h.offsets[b]), h.entries.begin() + std::ptrdiff_t(h.offsets[b + 1]));
@@ -480,9 +502,23 @@ TopologyCheck check_topology(const Mesh& mesh, const ClosureFigures& closure) {
     std::sort(collapsed.begin(), collapsed.end());
     t.collapsed_cells = std::uint64_t(std::unique(collapsed.begin(), collapsed.end()) - collapsed.begin());
   }
-  std::vector<bool> used(nn, false);
-  for (std::uint32_t v : mesh.face_nodes) used[v] = true;
-  t.unused_nodes = std::uint64_t(std::count(used.begin(), used.end(), false));
+  {
+    // Marked on every core: a byte per node, stored relaxed (only ever 1).
+    std::vector<std::atomic<std::uint8_t>> used(nn);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nn, 1 << 16), [&](const auto& r) {
+      for (std::size_t v = r.begin(); v != r.end(); ++v) used[v].store(0, std::memory_order_relaxed);
+    });
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mesh.face_nodes.size(), 1 << 16), [&](const auto& r) {
+      for (std::size_t k = r.begin(); k != r.end(); ++k) used[mesh.face_nodes[k]].store(1, std::memory_order_relaxed);
+    });
+    t.unused_nodes = tbb::parallel_reduce(
+        tbb::blocked_range<std::size_t>(0, nn, 1 << 16), std::uint64_t(0),
+        [&](const auto& r, std::uint64_t n) {
+          for (std::size_t v = r.begin(); v != r.end(); ++v) n += used[v].load(std::memory_order_relaxed) == 0;
+          return n;
+        },
+        std::plus<>());
+  }
   lap("unused nodes");
   return t;
 }

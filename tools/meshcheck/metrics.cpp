@@ -258,19 +258,30 @@ double face_skewness(const Mesh& mesh, const FaceGeometry& fg, const CellGeometr
   return skewness_of(mesh, f, fc, area, cpf, d, 0.4);
 }
 
-double orthogonal_quality(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t c,
-                          FaceList faces, const double* face_cosine) {
-  // §4.1.
+namespace {
+
+// §4.1, with AREA_MAGNITUDE[i] = |A| of the cell's i-th face when at hand.
+double orthogonal_quality_of(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t c,
+                             FaceList faces, const double* face_cosine, const double* area_magnitude) {
   const V3& cc = cg.centre[c];
   double oq = 1;
+  std::size_t i = 0;
   for (const std::size_t f : faces) {
     const bool owned = std::size_t(mesh.face_owner[f]) == c;
     const V3 a_out = owned ? fg.area[f] : mul(-1.0, fg.area[f]);
     const V3 to_face = sub(fg.centre[f], cc);
-    oq = std::min(oq, dot(a_out, to_face) / (mag(fg.area[f]) * mag(to_face) + kFoamRootVSmall));
+    const double m = area_magnitude ? area_magnitude[i++] : mag(fg.area[f]);
+    oq = std::min(oq, dot(a_out, to_face) / (m * mag(to_face) + kFoamRootVSmall));
     if (mesh.face_neighbour[f] >= 0) oq = std::min(oq, face_cosine ? face_cosine[f] : face_orthogonality(mesh, fg, cg, f));
   }
   return oq;
+}
+
+}  // namespace
+
+double orthogonal_quality(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t c,
+                          FaceList faces, const double* face_cosine) {
+  return orthogonal_quality_of(mesh, fg, cg, c, faces, face_cosine, nullptr);
 }
 
 FaceQuality face_quality(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t f,
@@ -395,7 +406,11 @@ CellQuality cell_quality(const Mesh& mesh, const FaceGeometry& fg, const CellGeo
     return out;
   }
 
-  out.orthogonal_quality = orthogonal_quality(mesh, fg, cg, c, faces, face_cosine);
+  // The faces' area magnitudes, for §4.1 and §4.4.
+  std::vector<double>& area_magnitude = scratch.area_magnitude;
+  area_magnitude.clear();
+  for (const std::size_t f : faces) area_magnitude.push_back(mag(fg.area[f]));
+  out.orthogonal_quality = orthogonal_quality_of(mesh, fg, cg, c, faces, face_cosine, area_magnitude.data());
 
   // §4.2.
   double eas = 0;
@@ -438,8 +453,9 @@ CellQuality cell_quality(const Mesh& mesh, const FaceGeometry& fg, const CellGeo
 
   // §4.4.
   double d_min = std::numeric_limits<double>::infinity(), d_max = 0;
-  for (const std::size_t f : faces) {
-    const double m = mag(fg.area[f]);
+  for (std::size_t i = 0; i < faces.count; ++i) {
+    const std::size_t f = faces.first[i];
+    const double m = area_magnitude[i];
     const double dist = m > kFoamRootVSmall ? std::abs(dot(div(fg.area[f], m), sub(fg.centre[f], cc))) : 0.0;
     d_min = std::min(d_min, dist);
     d_max = std::max(d_max, dist);
