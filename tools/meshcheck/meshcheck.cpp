@@ -371,13 +371,29 @@ TopologyCheck check_topology(const Mesh& mesh, const ClosureFigures& closure) {
   // "multiply connected" patches), so the boundary is watertight and
   // consistently oriented. Grouped by their lower node, then by the other.
   {
-    std::vector<std::uint64_t> first_edge(1, 0);  // per boundary face, where its edges start
-    std::vector<std::uint32_t> boundary;
-    for (std::size_t f = 0; f < nf; ++f)
-      if (mesh.face_neighbour[f] < 0) {
-        boundary.push_back(std::uint32_t(f));
-        first_edge.push_back(first_edge.back() + (mesh.face_offsets[f + 1] - mesh.face_offsets[f]));
-      }
+    // The boundary faces in face order, found in fixed chunks on every core.
+    const std::size_t chunk = std::size_t(1) << 18, chunks = (nf + chunk - 1) / chunk;
+    std::vector<std::size_t> chunk_faces(chunks + 1, 0), chunk_edges(chunks + 1, 0);
+    tbb::parallel_for(std::size_t(0), chunks, [&](std::size_t c) {
+      for (std::size_t f = c * chunk, end = std::min(nf, f + chunk); f < end; ++f)
+        if (mesh.face_neighbour[f] < 0)
+          ++chunk_faces[c + 1], chunk_edges[c + 1] += mesh.face_offsets[f + 1] - mesh.face_offsets[f];
+    });
+    for (std::size_t c = 0; c < chunks; ++c)
+      chunk_faces[c + 1] += chunk_faces[c], chunk_edges[c + 1] += chunk_edges[c];
+    std::vector<std::uint64_t> first_edge(chunk_faces[chunks] + 1);  // per boundary face, where its edges start
+    std::vector<std::uint32_t> boundary(chunk_faces[chunks]);
+    first_edge[chunk_faces[chunks]] = chunk_edges[chunks];
+    tbb::parallel_for(std::size_t(0), chunks, [&](std::size_t c) {
+      std::size_t i = chunk_faces[c];
+      std::uint64_t edge = chunk_edges[c];
+      for (std::size_t f = c * chunk, end = std::min(nf, f + chunk); f < end; ++f)
+        if (mesh.face_neighbour[f] < 0) {
+          boundary[i] = std::uint32_t(f);
+          first_edge[i++] = edge;
+          edge += mesh.face_offsets[f + 1] - mesh.face_offsets[f];
+        }
+    });
     FillLaterVector<std::array<std::uint32_t, 2>> edges(first_edge.back());  // low, high
     FillLaterVector<std::uint8_t> forward(edges.size());                      // 1: low -> high
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, boundary.size(), 1 << 12), [&](const auto& r) {
