@@ -5,7 +5,9 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
+#include <cstdint>
 #include <cerrno>
 #include <csignal>
 #include <cstring>
@@ -15,6 +17,7 @@
 #include <sstream>
 
 #include "libcommon/errors.hpp"
+#include "libcommon/memory.hpp"
 
 namespace lm {
 namespace {
@@ -99,21 +102,40 @@ std::string read_input_bytes(const std::string& path) {
 
 InputBytes::InputBytes(const std::string& path) {
   // Only a non-empty regular file is opened here (a FIFO is never opened
-  // twice); anything else, or a file that cannot be opened or mapped, goes to
-  // read_input_bytes, which reads it or says what is wrong.
+  // twice); anything else, or a file that cannot be opened or read whole,
+  // goes to read_input_bytes, which reads it or says what is wrong.
   struct stat st {};
-  const bool mappable = !is_std_stream(path) && ::stat(path.c_str(), &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0;
-  const int fd = mappable ? ::open(path.c_str(), O_RDONLY | O_CLOEXEC) : -1;
+  const bool regular = !is_std_stream(path) && ::stat(path.c_str(), &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0;
+  const int fd = regular ? ::open(path.c_str(), O_RDONLY | O_CLOEXEC) : -1;
   if (fd >= 0) {
     if (::fstat(fd, &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0) {
       const std::size_t size = static_cast<std::size_t>(st.st_size);
-      // MAP_POPULATE maps the pages up front: a fault per page would cost
-      // more than the copy the mapping saves.
-      void* map = ::mmap(nullptr, size, PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd, 0);
+      // Room for the file on whole 2 MiB pages, and one byte more to see
+      // that the file ends where fstat said.
+      constexpr std::size_t kHuge = std::size_t{1} << 21;
+      const std::size_t length = (size + 1 + 2 * kHuge - 1) / kHuge * kHuge;
+      void* map = ::mmap(nullptr, length, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
       if (map != MAP_FAILED) {
-        map_ = map;
-        data_ = static_cast<const char*>(map);
-        size_ = size;
+        char* base = static_cast<char*>(map);
+        char* aligned = reinterpret_cast<char*>((reinterpret_cast<std::uintptr_t>(base) + kHuge - 1) & ~(kHuge - 1));
+        advise_huge_pages(aligned, length - std::size_t(aligned - base));
+        std::size_t got = 0;
+        bool ok = true;
+        while (ok && got <= size) {
+          const ssize_t n = ::read(fd, aligned + got, std::min<std::size_t>(size + 1 - got, std::size_t{1} << 30));
+          if (n < 0 && errno == EINTR) continue;
+          if (n <= 0) break;
+          got += static_cast<std::size_t>(n);
+        }
+        ok = got == size;  // a file that shrank or grew while being read is read again below
+        if (ok) {
+          map_ = map;
+          map_length_ = length;
+          data_ = aligned;
+          size_ = size;
+        } else {
+          ::munmap(map, length);
+        }
       }
     }
     ::close(fd);
@@ -125,7 +147,7 @@ InputBytes::InputBytes(const std::string& path) {
 }
 
 InputBytes::~InputBytes() {
-  if (map_) ::munmap(map_, size_);
+  if (map_) ::munmap(map_, map_length_);
 }
 
 void install_output_cleanup_handlers() {

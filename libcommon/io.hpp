@@ -24,14 +24,17 @@ inline bool is_std_stream(const std::string& path) { return path.empty() || path
 std::string read_input_bytes(const std::string& path);
 
 // The whole content of an input, for the readers of big files (meshes of
-// gigabytes). A regular file is mapped, not read into memory: its pages are
-// the page cache's, so nothing is allocated, zeroed or copied for it — on this
-// kind of virtual machine the kernel's zeroing of fresh pages was half of
-// reading a mesh. Stdin, pipes and empty files are read as read_input_bytes
-// reads them. Same errors as read_input_bytes. The bytes stay valid while the
-// object lives; a file replaced by rename (as every levelmesh output is)
-// keeps its old pages, but one truncated in place by another program while it
-// is being read ends the process (SIGBUS).
+// gigabytes). A regular file is read into memory on 2 MiB pages. Why: on
+// this kind of virtual machine every 4 KiB page a process touches for the
+// first time costs microseconds in the hypervisor (shadow page tables), so a
+// mapping of the file's own (4 KiB) page-cache pages cost about a second per
+// 1.3 GB on its first pass in every process, while reading the same bytes
+// into huge pages takes 0.22 s (measured: zlib's CRC-32 over the mapping, 1.03 s
+// on the first pass and 0.22 s on the next; read() into advised memory 0.22 s,
+// then 0.22 s per pass). Stdin, pipes and empty files are read as
+// read_input_bytes reads them, and so is a file whose size changes while it
+// is read. Same errors as read_input_bytes. The bytes stay valid while the
+// object lives.
 class InputBytes {
  public:
   explicit InputBytes(const std::string& path);
@@ -41,10 +44,11 @@ class InputBytes {
   std::string_view view() const { return {data_, size_}; }
 
  private:
-  std::string read_;  // what was read when the file could not be mapped
+  std::string read_;  // what was read when the file could not be read whole into MAP_
   const char* data_ = nullptr;
   std::size_t size_ = 0;
-  void* map_ = nullptr;
+  void* map_ = nullptr;  // the file's bytes on huge pages, MAP_LENGTH_ bytes
+  std::size_t map_length_ = 0;
 };
 
 // Name to show in messages: the path, or "<stdin>".

@@ -102,10 +102,10 @@ TEST(ReadInput, NamesThePathWhenItCannotBeRead) {
   fs::remove(file);
 }
 
-// A mapped file gives the bytes read_input_bytes reads, an empty file no
-// bytes, and a missing file or a directory the same errors; a file replaced
-// by rename while mapped keeps the old bytes.
-TEST(ReadInput, MappedInputIsTheFilesBytes) {
+// A file read whole (onto huge pages) gives the bytes read_input_bytes
+// reads, an empty file no bytes, and a missing file or a directory the same
+// errors; a file replaced by rename while held keeps the old bytes.
+TEST(ReadInput, WholeInputIsTheFilesBytes) {
   EXPECT_THROW(InputBytes("/nonexistent-lm-input.lmsh"), BadInputError);
   EXPECT_THROW(InputBytes(fs::temp_directory_path().string()), BadInputError);
   const fs::path file = scratch() / "mapped.bin";
@@ -113,10 +113,10 @@ TEST(ReadInput, MappedInputIsTheFilesBytes) {
   for (std::size_t i = 0; i < content.size(); ++i) content[i] = char(i * 2654435761u >> 11);
   write_output_atomically(file.string(), content, true);
   {
-    const InputBytes mapped(file.string());
-    EXPECT_EQ(mapped.view(), content);
+    const InputBytes held(file.string());
+    EXPECT_EQ(held.view(), content);
     write_output_atomically(file.string(), "replaced", true);
-    EXPECT_EQ(mapped.view(), content);
+    EXPECT_EQ(held.view(), content);
   }
   EXPECT_EQ(InputBytes(file.string()).view(), "replaced");
   write_output_atomically(file.string(), "", true);
