@@ -16,7 +16,7 @@ set(vdb_sources ${common} ${PROJECT_SOURCE_DIR}/formats/vdb_file.cpp
   ${PROJECT_SOURCE_DIR}/formats/vdb_validate.cpp
   ${PROJECT_SOURCE_DIR}/formats/zones.cpp ${PROJECT_SOURCE_DIR}/libcommon/provenance.cpp
   ${PROJECT_SOURCE_DIR}/libcommon/sha256.cpp ${PROJECT_SOURCE_DIR}/libcommon/io.cpp
-  ${PROJECT_SOURCE_DIR}/libcommon/numbers.cpp)
+  ${PROJECT_SOURCE_DIR}/libcommon/memory.cpp ${PROJECT_SOURCE_DIR}/libcommon/numbers.cpp)
 
 function(lm_fuzz_test name libs)
   set(sources ${ARGN})
@@ -34,7 +34,8 @@ set(edit_text_sources ${common} ${PROJECT_SOURCE_DIR}/libcommon/numbers.cpp
   ${PROJECT_SOURCE_DIR}/tools/ffd/lattice.cpp ${PROJECT_SOURCE_DIR}/formats/cell_values.cpp)
 
 set(lmsh_sources ${common} ${PROJECT_SOURCE_DIR}/formats/lmsh.cpp ${PROJECT_SOURCE_DIR}/formats/crc32.cpp ${PROJECT_SOURCE_DIR}/formats/zones.cpp
-  ${PROJECT_SOURCE_DIR}/libcommon/io.cpp ${PROJECT_SOURCE_DIR}/libcommon/provenance.cpp ${PROJECT_SOURCE_DIR}/libcommon/sha256.cpp)
+  ${PROJECT_SOURCE_DIR}/libcommon/io.cpp ${PROJECT_SOURCE_DIR}/libcommon/memory.cpp
+  ${PROJECT_SOURCE_DIR}/libcommon/provenance.cpp ${PROJECT_SOURCE_DIR}/libcommon/sha256.cpp)
 
 set(fluent_msh_sources ${PROJECT_SOURCE_DIR}/formats/fluent_msh_read.cpp ${PROJECT_SOURCE_DIR}/formats/fluent_msh.cpp
   ${lmsh_sources})

@@ -6,7 +6,8 @@
 // (no InternalError) and read back to the same bytes.
 //
 //   clang++ -std=c++17 -g -O1 -fsanitize=fuzzer,address,undefined -I. tests/fuzz/fuzz_lmsh.cpp \
-//       formats/lmsh.cpp formats/zones.cpp libcommon/errors.cpp libcommon/io.cpp -o fuzz_lmsh
+//       formats/lmsh.cpp formats/zones.cpp formats/crc32.cpp libcommon/errors.cpp libcommon/io.cpp libcommon/memory.cpp \
+//       libcommon/provenance.cpp libcommon/sha256.cpp -lz -o fuzz_lmsh
 //   cp -r tests/fuzz/corpus/lmsh /tmp/corpus && ./fuzz_lmsh /tmp/corpus
 
 #include <cstddef>
