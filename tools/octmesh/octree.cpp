@@ -61,27 +61,6 @@ std::array<std::uint64_t, 3> cells_per_axis(const Brick& brick, int level) {
           std::uint64_t{brick.nz} << level};
 }
 
-std::uint64_t encode_code(const Brick& brick, int level, std::uint64_t gx, std::uint64_t gy,
-                          std::uint64_t gz) {
-  const std::uint64_t mask = (std::uint64_t{1} << level) - 1;
-  const std::uint64_t tree = (gx >> level) + brick.nx * ((gy >> level) + std::uint64_t{brick.ny} * (gz >> level));
-  const std::uint64_t local = morton_encode(std::uint32_t(gx & mask), std::uint32_t(gy & mask),
-                                            std::uint32_t(gz & mask));
-  return (tree << (3 * level)) | local;
-}
-
-std::array<std::uint64_t, 3> decode_code(const Brick& brick, int level, std::uint64_t code) {
-  const std::uint64_t tree = code >> (3 * level);
-  const std::uint64_t local = code & ((std::uint64_t{1} << (3 * level)) - 1);
-  std::uint32_t x, y, z;
-  morton_decode(local, x, y, z);
-  // Tree ids are below 2^32: 32-bit divisions, several times cheaper than 64-bit ones.
-  const std::uint32_t t = std::uint32_t(tree);
-  const std::uint32_t row = t / brick.nx;
-  const std::uint64_t tx = t - row * brick.nx, ty = row % brick.ny, tz = row / brick.ny;
-  return {(tx << level) | x, (ty << level) | y, (tz << level) | z};
-}
-
 OctKey LinearOctree::key(std::size_t i) const {
   const int l = level[i];
   const std::uint64_t leaf_code = code[i] >> (3 * (finest_level - l));

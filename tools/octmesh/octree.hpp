@@ -43,11 +43,31 @@ std::array<std::uint64_t, 3> cells_per_axis(const Brick& brick, int level);
 
 // The level-LEVEL code of the octant whose anchor is G (global coordinates in
 // level-LEVEL units, each < cells_per_axis(brick, level)). Not checked.
-std::uint64_t encode_code(const Brick& brick, int level, std::uint64_t gx, std::uint64_t gy,
-                          std::uint64_t gz);
+// Inline, as decode_code: the mesher's neighbour searches call them a score
+// of times per cell (as calls, 9% of octmesh's samples at 6M cells).
+inline std::uint64_t encode_code(const Brick& brick, int level, std::uint64_t gx, std::uint64_t gy,
+                                 std::uint64_t gz) {
+  const std::uint64_t mask = (std::uint64_t{1} << level) - 1;
+  const std::uint64_t tree = (gx >> level) + brick.nx * ((gy >> level) + std::uint64_t{brick.ny} * (gz >> level));
+  const std::uint64_t local = morton_encode(std::uint32_t(gx & mask), std::uint32_t(gy & mask),
+                                            std::uint32_t(gz & mask));
+  return (tree << (3 * level)) | local;
+}
 
 // Inverse of encode_code: the anchor of CODE in global level-LEVEL units.
-std::array<std::uint64_t, 3> decode_code(const Brick& brick, int level, std::uint64_t code);
+inline std::array<std::uint64_t, 3> decode_code(const Brick& brick, int level, std::uint64_t code) {
+  const std::uint64_t tree = code >> (3 * level);
+  const std::uint64_t local = code & ((std::uint64_t{1} << (3 * level)) - 1);
+  std::uint32_t x, y, z;
+  morton_decode(local, x, y, z);
+  // Tree ids are below 2^32: 32-bit divisions, several times cheaper than
+  // 64-bit ones, and none along an axis one tree wide (most bricks).
+  const std::uint32_t t = std::uint32_t(tree);
+  const std::uint32_t row = brick.nx == 1 ? t : t / brick.nx;
+  const std::uint64_t tx = t - row * brick.nx;
+  const std::uint64_t ty = brick.ny == 1 ? 0 : row % brick.ny, tz = brick.ny == 1 ? row : row / brick.ny;
+  return {(tx << level) | x, (ty << level) | y, (tz << level) | z};
+}
 
 // A complete linear octree over the brick: the leaves partition the domain.
 struct LinearOctree {
