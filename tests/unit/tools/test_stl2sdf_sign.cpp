@@ -452,6 +452,18 @@ TEST(Stl2SdfDeterminism, SameFieldAndZonesForOneAndManyThreads) {
   const test::FieldDifferences differ = test::field_differences(one, many);
   EXPECT_EQ(differ.values, 0u);
   EXPECT_EQ(differ.zones, 0u);
+  // And where fins take their distances from the bounding surface.
+  SdfFile fin_one, fin_many;
+  MeshToSdfStats stats;
+  {
+    tbb::global_control only_one(tbb::global_control::max_allowed_parallelism, 1);
+    fin_one = convert(cube_with_fin(true), 1.0 / 32);
+  }
+  fin_many = convert(cube_with_fin(true), 1.0 / 32, &stats);
+  EXPECT_GT(stats.fin_voxels, 0u);
+  const test::FieldDifferences fin_differ = test::field_differences(fin_one, fin_many);
+  EXPECT_EQ(fin_differ.values, 0u);
+  EXPECT_EQ(fin_differ.zones, 0u);
 }
 
 TEST(Stl2SdfZones, EachBandVoxelTakesTheZoneOfItsClosestSurface) {
