@@ -529,15 +529,30 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
       }
       if (!left || !progress) break;
     }
-    for (std::size_t v = 0; v < front_nodes; ++v)
-      if (outcome[v] != Field::Probe::Projected)
-        throw BadInputError(mesh_name + ": the front at " + shown_point(mesh.nodes[front.nodes[v]]) +
-                            " finds no wall to project onto (" +
-                            (outcome[v] == Field::Probe::Unknown ? "the way leaves the field's band" : "it sits between two walls") +
-                            "): the cells there are too coarse for the gap; refine it (octmesh --gap-cells or --region), "
-                            "or, where the surface folds over itself in slivers thinner than a voxel (stl2sdf "
-                            "--check-input counts its self-intersecting pairs), close them in the field first "
-                            "(sdfedit --offset " + shown_number(2 * voxel) + " --offset=-" + shown_number(2 * voxel) + ")");
+    // The closing to suggest: wide enough to fill the widest gap a node is
+    // stuck in. A node stuck between two walls sits about midway, so its
+    // distance to the wall is about half the gap's width; a voxel more, and
+    // never less than two (on the NASA blade at 256 voxels, two voxels left
+    // the gaps open and six closed them).
+    double closing = 2 * voxel;
+    std::size_t first_left = front_nodes;
+    for (std::size_t v = 0; v < front_nodes; ++v) {
+      if (outcome[v] == Field::Probe::Projected) continue;
+      if (first_left == front_nodes) first_left = v;
+      const Vec& x = mesh.nodes[front.nodes[v]];
+      if (p.known(x)) closing = std::max(closing, std::fabs(p.value(x)) + voxel);
+    }
+    if (first_left < front_nodes) {
+      const std::size_t v = first_left;
+      closing = std::ceil(closing / voxel) * voxel;
+      throw BadInputError(mesh_name + ": the front at " + shown_point(mesh.nodes[front.nodes[v]]) +
+                          " finds no wall to project onto (" +
+                          (outcome[v] == Field::Probe::Unknown ? "the way leaves the field's band" : "it sits between two walls") +
+                          "): the cells there are too coarse for the gap; refine it (octmesh --gap-cells or --region), "
+                          "or, where the surface folds over itself in slivers thinner than a voxel (stl2sdf "
+                          "--check-input counts its self-intersecting pairs), close them in the field first "
+                          "(sdfedit --offset " + shown_number(closing) + " --offset=-" + shown_number(closing) + ")");
+    }
   }
   // Relaxation: each node of MOVING moves WEIGHT of the way to the mean of its
   // neighbours' wall points and is projected again (all at once per sweep, so
