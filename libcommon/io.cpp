@@ -120,15 +120,13 @@ InputBytes::InputBytes(const std::string& path) {
         char* aligned = reinterpret_cast<char*>((reinterpret_cast<std::uintptr_t>(base) + kHuge - 1) & ~(kHuge - 1));
         advise_huge_pages(aligned, length - std::size_t(aligned - base));
         std::size_t got = 0;
-        bool ok = true;
-        while (ok && got <= size) {
+        while (got <= size) {
           const ssize_t n = ::read(fd, aligned + got, std::min<std::size_t>(size + 1 - got, std::size_t{1} << 30));
           if (n < 0 && errno == EINTR) continue;
           if (n <= 0) break;
           got += static_cast<std::size_t>(n);
         }
-        ok = got == size;  // a file that shrank or grew while being read is read again below
-        if (ok) {
+        if (got == size) {  // a file that shrank or grew while being read is read again below
           map_ = map;
           map_length_ = length;
           data_ = aligned;

@@ -422,23 +422,9 @@ TEST(LayermeshRepair, CellsWhoseWallsCrossOtherWallsGo) {
   // as their neighbours' walls come to cross, until no wall crosses; the
   // second block stays whole. Without, nothing goes.
   const auto folded = [] {
-    Mesh m = test::block(6, 4, 2);
-    const Mesh other = test::block(4, 4, 2, [](const Vec& p) { return Vec{p[0] + 5.5, p[1] + 0.25, p[2] + 0.25}; });
-    const std::uint32_t first_node = std::uint32_t(m.nodes.size());
-    const std::int64_t first_cell = std::int64_t(m.cell_count());
-    m.nodes.insert(m.nodes.end(), other.nodes.begin(), other.nodes.end());
-    for (std::size_t f = 0; f < other.face_count(); ++f) {
-      for (std::uint64_t k = other.face_offsets[f]; k < other.face_offsets[f + 1]; ++k)
-        m.face_nodes.push_back(other.face_nodes[k] + first_node);
-      m.face_offsets.push_back(m.face_nodes.size());
-      m.face_owner.push_back(other.face_owner[f] + first_cell);
-      m.face_neighbour.push_back(other.face_neighbour[f] < 0 ? -1 : other.face_neighbour[f] + first_cell);
-      m.face_zone.push_back(other.face_zone[f]);
-    }
-    m.cell_type.insert(m.cell_type.end(), other.cell_type.begin(), other.cell_type.end());
-    m.cell_key.insert(m.cell_key.end(), other.cell_key.begin(), other.cell_key.end());
-    m.cell_zone.insert(m.cell_zone.end(), other.cell_zone.begin(), other.cell_zone.end());
-    return m;
+    return side_by_side(test::block(6, 4, 2), test::block(4, 4, 2, [](const Vec& p) {
+                          return Vec{p[0] + 5.5, p[1] + 0.25, p[2] + 0.25};
+                        }));
   };
   Mesh m = folded();
   ASSERT_EQ(mesh_problem(m), "");
