@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <cstring>
+#include <optional>
 #include <ostream>
 #include <sstream>
 #include <type_traits>
@@ -11,10 +12,17 @@
 #include <unordered_map>
 #include <unordered_set>
 
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+
 #include "formats/crc32.hpp"
 #include "formats/zones.hpp"
 #include "libcommon/errors.hpp"
 #include "libcommon/io.hpp"
+#include "libcommon/sha256.hpp"
 
 namespace lm {
 
@@ -51,16 +59,158 @@ std::string fourcc_text(const std::string& id) {
   return s;
 }
 
-// Little-endian reader over one range of the file, with bounds checks that
-// name the file, the chunk and the offset.
+// The bytes of an LMSH file, consumed once from the start to the end: from
+// memory (the whole file in a view: stdin, the fuzzer, the tests), or from a
+// regular file in pieces, with every big array read by read() straight into
+// its vector. Why not the whole file in memory first: a 1.3 GB mesh then took
+// 2.6 GB, and on this class of virtual machine every fresh gigabyte costs
+// 0.5-2 s of the kernel's page clearing; streamed, it takes the mesh's 1.3 GB.
+// Keeps the CRC-32 of the bytes consumed since crc_restart(); in file mode
+// hands every byte read to a BackgroundSha256, in file order, for provenance.
+class Source {
+ public:
+  explicit Source(std::string_view all) : data_(all.data()), end_(all.size()), size_(all.size()) {}
+  // HASHER may be null (no digest wanted).
+  Source(int fd, std::uint64_t size, const std::string& name, BackgroundSha256* hasher)
+      : size_(size), fd_(fd), name_(&name), hasher_(hasher), buffer_(kBuffer) {
+    data_ = buffer_.data();
+  }
+
+  std::uint64_t size() const { return size_; }
+  std::uint64_t pos() const { return pos_; }
+
+  // The next N bytes without consuming them. N <= kBuffer and N <= size() -
+  // pos() (the caller checks); valid until the next call.
+  const char* peek(std::size_t n) {
+    if (pos_ + n > base_ + end_) refill();
+    return data_ + (pos_ - base_);
+  }
+  // The same, consumed.
+  const char* take(std::size_t n) {
+    const char* p = peek(n);
+    pos_ += n;
+    return p;
+  }
+  // Copies the next N bytes (N <= size() - pos()) to OUT; in file mode all
+  // but those already buffered come straight from the file. The hasher reads
+  // OUT later, on its own thread: OUT must stay as it is until quiesce()
+  // (the parse fills the mesh's arrays in place, and the mesh outlives it).
+  void take_into(char* out, std::size_t n) {
+    const std::size_t buffered = static_cast<std::size_t>(std::min<std::uint64_t>(n, base_ + end_ - pos_));
+    if (buffered > 0) std::memcpy(out, take(buffered), buffered);
+    if (buffered == n) return;
+    out += buffered;
+    n -= buffered;
+    if (n < kBuffer) {
+      std::memcpy(out, take(n), n);
+      return;
+    }
+    flush_crc();
+    for (std::size_t done = 0; done < n;) {
+      const std::size_t piece = std::min(kPiece, n - done);
+      read_fully(out + done, piece);
+      crc_ = crc32_update(crc_, out + done, piece);
+      if (hasher_) hasher_->add_borrowed(out + done, piece);
+      done += piece;
+    }
+    pos_ += n;
+    base_ = pos_;
+    end_ = 0;
+    crc_from_ = pos_;
+  }
+  // Consumes N bytes (N <= size() - pos()).
+  void skip(std::uint64_t n) {
+    while (n > 0) {
+      const std::size_t step = static_cast<std::size_t>(std::min<std::uint64_t>(n, kBuffer));
+      take(step);
+      n -= step;
+    }
+  }
+  void crc_restart() {
+    crc_ = 0xFFFFFFFFU;
+    crc_from_ = pos_;
+  }
+  // The CRC-32 of the bytes consumed since crc_restart().
+  std::uint32_t crc() {
+    flush_crc();
+    return ~crc_;
+  }
+  // Waits until the hasher holds no bytes of the caller's: before anything
+  // take_into() filled may be freed (parse_lmsh, on every exit).
+  void quiesce() {
+    if (hasher_) hasher_->drain();
+  }
+  // In file mode, throws unless the file ends where it did when it was opened.
+  void expect_end() {
+    if (fd_ < 0) return;
+    char extra = 0;
+    ssize_t n;
+    do n = ::read(fd_, &extra, 1);
+    while (n < 0 && errno == EINTR);
+    if (n > 0)
+      throw BadInputError(*name_ + ": the file grew while it was read (it had " + std::to_string(size_) +
+                          " bytes when opened); read it again when it is no longer being written");
+  }
+
+ private:
+  static constexpr std::size_t kBuffer = std::size_t{1} << 20;  // >= every take() and peek()
+  static constexpr std::size_t kPiece = std::size_t{4} << 20;   // of a direct read: hashing starts early
+
+  void flush_crc() {
+    if (pos_ > crc_from_) crc_ = crc32_update(crc_, data_ + (crc_from_ - base_), static_cast<std::size_t>(pos_ - crc_from_));
+    crc_from_ = pos_;
+  }
+  // Keeps the bytes not yet consumed and fills the rest of the buffer from
+  // the file (never past size()). Only in file mode: in memory every byte is
+  // there, and callers never ask for more than size().
+  void refill() {
+    flush_crc();
+    const std::size_t keep = static_cast<std::size_t>(base_ + end_ - pos_);
+    std::memmove(buffer_.data(), data_ + (pos_ - base_), keep);
+    base_ = pos_;
+    end_ = keep;
+    const std::size_t more = static_cast<std::size_t>(std::min<std::uint64_t>(kBuffer - keep, size_ - (base_ + end_)));
+    read_fully(buffer_.data() + keep, more);
+    if (hasher_) hasher_->add_copy(buffer_.data() + keep, more);
+    end_ += more;
+  }
+  void read_fully(char* out, std::size_t n) {
+    for (std::size_t got = 0; got < n;) {
+      const ssize_t r = ::read(fd_, out + got, std::min<std::size_t>(n - got, std::size_t{1} << 30));
+      if (r < 0 && errno == EINTR) continue;
+      if (r < 0) throw BadInputError(*name_ + ": read failed: " + std::strerror(errno) + "; check the disk and read it again");
+      if (r == 0)
+        throw BadInputError(*name_ + ": the file ended at offset " + std::to_string(read_offset_ + got) +
+                            " but had " + std::to_string(size_) +
+                            " bytes when opened: it changed while it was read; read it again when it is no longer being written");
+      got += static_cast<std::size_t>(r);
+    }
+    read_offset_ += n;
+  }
+
+  const char* data_ = nullptr;  // bytes [base_, base_ + end_) of the file
+  std::uint64_t base_ = 0;
+  std::size_t end_ = 0;
+  std::uint64_t pos_ = 0;       // bytes consumed
+  std::uint64_t size_ = 0;
+  std::uint32_t crc_ = 0xFFFFFFFFU;
+  std::uint64_t crc_from_ = 0;  // consumed bytes from here on are not in crc_ yet (all buffered)
+  int fd_ = -1;                 // file mode only, from here on
+  const std::string* name_ = nullptr;
+  BackgroundSha256* hasher_ = nullptr;
+  std::vector<char> buffer_;
+  std::uint64_t read_offset_ = 0;  // bytes read from the file
+};
+
+// Little-endian reader of one range of the file (up to END), with bounds
+// checks that name the file, the chunk and the offset.
 class In {
  public:
-  In(std::string_view bytes, std::size_t begin, std::size_t end, const std::string& name,
-     const std::string& chunk)
-      : bytes_(bytes), pos_(begin), end_(end), name_(name), chunk_(chunk) {}
+  In(Source& source, std::uint64_t end, const std::string& name, const std::string& chunk)
+      : source_(source), end_(end), name_(name), chunk_(chunk) {}
 
-  std::size_t pos() const { return pos_; }
-  std::size_t left() const { return end_ - pos_; }
+  std::uint64_t pos() const { return source_.pos(); }
+  std::uint64_t left() const { return end_ - source_.pos(); }
 
   // Throws unless N more bytes are present.
   void need(std::uint64_t n, const char* what) const {
@@ -73,10 +223,9 @@ class In {
 
   std::uint64_t le(int n, const char* what) {
     need(static_cast<std::uint64_t>(n), what);
+    const char* p = source_.take(static_cast<std::size_t>(n));
     std::uint64_t v = 0;
-    for (int i = 0; i < n; ++i)
-      v |= static_cast<std::uint64_t>(static_cast<unsigned char>(bytes_[pos_ + i])) << (8 * i);
-    pos_ += static_cast<std::size_t>(n);
+    for (int i = 0; i < n; ++i) v |= static_cast<std::uint64_t>(static_cast<unsigned char>(p[i])) << (8 * i);
     return v;
   }
   std::uint8_t u8(const char* w) { return static_cast<std::uint8_t>(le(1, w)); }
@@ -93,8 +242,8 @@ class In {
   }
   std::string raw(std::uint64_t n, const char* what) {
     need(n, what);
-    std::string s(bytes_.substr(pos_, static_cast<std::size_t>(n)));
-    pos_ += static_cast<std::size_t>(n);
+    std::string s(static_cast<std::size_t>(n), '\0');
+    copy_to(s.data(), s.size());
     return s;
   }
   std::string str16(const char* what) { return raw(u16(what), what); }
@@ -104,9 +253,10 @@ class In {
     // An empty array's destination may be null (vector::data() of an empty vector),
     // and memcpy's arguments must never be null, even for zero bytes.
     if (n == 0) return;
-    std::memcpy(out, bytes_.data() + pos_, n);
-    pos_ += n;
+    source_.take_into(static_cast<char*>(out), n);
   }
+  // Consumes what is left of the range.
+  void skip_rest() { source_.skip(left()); }
 
   [[noreturn]] void fail(const std::string& message) const {
     throw BadInputError(name_ + ": " + message);
@@ -126,30 +276,30 @@ class In {
   }
   std::string where() const {
     return (chunk_.empty() ? std::string("header") : "chunk " + fourcc_text(chunk_)) +
-           " at offset " + std::to_string(pos_);
+           " at offset " + std::to_string(pos());
   }
 
-  std::string_view bytes_;
-  std::size_t pos_;
-  std::size_t end_;
+  Source& source_;
+  std::uint64_t end_;
   const std::string& name_;
   std::string chunk_;
 };
 
-// Reads COUNT plain little-endian values of T after checking they fit (never
-// over-allocates): one copy on little-endian hosts (the file's byte order),
-// element by element elsewhere. The values are checked afterwards (mesh_problem).
+// Reads COUNT plain little-endian values of T into OUT after checking they
+// fit (never over-allocates): one copy on little-endian hosts (the file's
+// byte order). In place, so that OUT is the mesh's own array, which the
+// streaming hasher may still read after this returns (Source::take_into).
+// The values are checked afterwards (mesh_problem).
 template <typename T>
-std::vector<T> read_plain(In& in, std::uint64_t count, const char* what) {
+void read_plain(In& in, std::uint64_t count, const char* what, std::vector<T>& out) {
   static_assert(std::is_trivially_copyable<T>::value, "plain values only");
   in.need_array(count, sizeof(T), what);
-  std::vector<T> v(static_cast<std::size_t>(count));
+  out.resize(static_cast<std::size_t>(count));
 #if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
-  in.copy_to(v.data(), static_cast<std::size_t>(count) * sizeof(T));
+  in.copy_to(out.data(), static_cast<std::size_t>(count) * sizeof(T));
 #else
   static_assert(sizeof(T) == 0, "LMSH is little-endian; a big-endian host needs a byte-swapping read here");
 #endif
-  return v;
 }
 
 // Reads COUNT elements with READ after checking they fit (never over-allocates).
@@ -165,7 +315,7 @@ std::vector<T> read_array(In& in, std::uint64_t count, std::size_t size, const c
 void read_node(In& in, Mesh& m) {
   const std::uint64_t n = in.u64("the node count");
   static_assert(sizeof(std::array<double, 3>) == 24, "nodes are three packed doubles");
-  m.nodes = read_plain<std::array<double, 3>>(in, n, "nodes");
+  read_plain(in, n, "nodes", m.nodes);
 }
 
 void read_face(In& in, Mesh& m) {
@@ -173,15 +323,15 @@ void read_face(In& in, Mesh& m) {
   const std::uint64_t ni = in.u64("the face index count");
   // All per-face arrays together take 28 bytes per face, plus 8 for the last offset.
   in.need_array(nf, 28, "faces");
-  m.face_offsets = read_plain<std::uint64_t>(in, nf + 1, "face offsets");
+  read_plain(in, nf + 1, "face offsets", m.face_offsets);
   if (m.face_offsets.back() != ni)
     in.fail("chunk FACE: the last face offset is " + std::to_string(m.face_offsets.back()) +
             " but the chunk says " + std::to_string(ni) +
             " node indices; the file is corrupt, write it again");
-  m.face_nodes = read_plain<std::uint32_t>(in, ni, "face node indices");
-  m.face_owner = read_plain<std::int64_t>(in, nf, "face owners");
-  m.face_neighbour = read_plain<std::int64_t>(in, nf, "face neighbours");
-  m.face_zone = read_plain<std::int32_t>(in, nf, "face zones");
+  read_plain(in, ni, "face node indices", m.face_nodes);
+  read_plain(in, nf, "face owners", m.face_owner);
+  read_plain(in, nf, "face neighbours", m.face_neighbour);
+  read_plain(in, nf, "face zones", m.face_zone);
 }
 
 void read_cell(In& in, Mesh& m) {
@@ -193,7 +343,7 @@ void read_cell(In& in, Mesh& m) {
   for (OctKey& k : m.cell_key) k.tree = in.u32("a cell tree");
   for (OctKey& k : m.cell_key) k.morton = in.u64("a cell Morton code");
   for (OctKey& k : m.cell_key) k.level = in.u8("a cell level");
-  m.cell_zone = read_plain<std::int32_t>(in, n, "cell zones");
+  read_plain(in, n, "cell zones", m.cell_zone);
 }
 
 void read_zone(In& in, Mesh& m) {
@@ -210,8 +360,10 @@ void read_zone(In& in, Mesh& m) {
 
 void read_fild(In& in, Mesh& m) {
   const std::uint32_t n = in.u32("the field count");
-  m.fields = read_array<MeshField>(in, n, 12, "fields", [&] {  // >= 2 + 1 + 1 + 8 bytes each
-    MeshField f;
+  in.need_array(n, 12, "fields");  // >= 2 + 1 + 1 + 8 bytes each
+  m.fields.reserve(n);
+  for (std::uint32_t i = 0; i < n; ++i) {
+    MeshField& f = m.fields.emplace_back();  // in the mesh at once: see read_plain
     f.name = in.str16("a field name");
     const std::uint8_t location = in.u8("a field location");
     if (location != 1 && location != 2)
@@ -220,9 +372,8 @@ void read_fild(In& in, Mesh& m) {
     f.location = static_cast<FieldLocation>(location);
     f.components = in.u8("a field component count");
     const std::uint64_t count = in.u64("a field value count");
-    f.values = read_plain<double>(in, count, "field values");
-    return f;
-  });
+    read_plain(in, count, "field values", f.values);
+  }
 }
 
 void read_prov(In& in, Mesh& m) {
@@ -350,10 +501,29 @@ std::string mesh_problem(const Mesh& m) {
   return "";
 }
 
-Mesh read_lmsh_bytes(std::string_view bytes, const std::string& name) {
-  In head(bytes, 0, bytes.size(), name, "");
-  const std::size_t magic_len = std::min<std::size_t>(4, bytes.size());
-  if (bytes.compare(0, magic_len, std::string_view("LMSH", magic_len)) != 0 || bytes.empty())
+namespace {
+
+// The parse of both read_lmsh_bytes and a streamed file (read_lmsh): the
+// same checks and messages in the same order, whatever the source.
+void parse_lmsh_arrays(Source& source, const std::string& name, Mesh& m);
+
+Mesh parse_lmsh(Source& source, const std::string& name) {
+  Mesh m;  // outlives every exit below, so the hasher never reads freed arrays
+  try {
+    parse_lmsh_arrays(source, name, m);
+  } catch (...) {
+    source.quiesce();
+    throw;
+  }
+  source.quiesce();
+  return m;
+}
+
+// The parse proper, into M (empty).
+void parse_lmsh_arrays(Source& source, const std::string& name, Mesh& m) {
+  In head(source, source.size(), name, "");
+  const std::size_t magic_len = static_cast<std::size_t>(std::min<std::uint64_t>(4, source.size()));
+  if (magic_len == 0 || std::string_view(source.peek(magic_len), magic_len) != std::string_view("LMSH", magic_len))
     head.fail("not an LMSH mesh (it does not start with \"LMSH\"); give a .lmsh file written by levelmesh");
   head.raw(4, "the magic");
   const std::uint16_t major = head.u16("the major version");
@@ -366,28 +536,33 @@ Mesh read_lmsh_bytes(std::string_view bytes, const std::string& name) {
     head.fail("header flags are " + str(flags) + " (LMSH 1.0 has none); the file is corrupt, write it again");
   const std::uint32_t chunk_count = head.u32("the chunk count");
 
-  Mesh m;
   std::set<std::string> seen;
-  std::size_t pos = head.pos();
   for (std::uint32_t c = 0; c < chunk_count; ++c) {
-    In ch(bytes, pos, bytes.size(), name, "");
+    const std::uint64_t pos = source.pos();
+    In ch(source, source.size(), name, "");
     if (ch.left() < 12)
       ch.fail("chunk " + str(c + 1) + " of " + str(chunk_count) + " at offset " + str(pos) +
               " is cut off (" + str(ch.left()) + " bytes of its 12-byte chunk header); the file is truncated, write it again");
     const std::string id = ch.raw(4, "a chunk id");
     const std::uint64_t size = ch.u64("a chunk size");
-    const std::size_t payload = ch.pos();
+    const std::uint64_t payload = ch.pos();
     if (ch.left() < 4 || size > ch.left() - 4)
       ch.fail("chunk " + fourcc_text(id) + " at offset " + str(pos) + " says " + str(size) +
               " payload bytes but only " + str(ch.left() < 4 ? 0 : ch.left() - 4) +
               " remain before its checksum; the file is truncated or corrupt, write it again");
-    const auto psize = static_cast<std::size_t>(size);
-    In crc_in(bytes, payload + psize, bytes.size(), name, id);
-    const std::uint32_t stored = crc_in.u32("the checksum");
-    if (crc32(bytes.data() + payload, psize) != stored)
-      ch.fail("chunk " + fourcc_text(id) + " at offset " + str(pos) +
-              " fails its checksum; the file is corrupt, write it again");
-    pos = payload + psize + 4;
+    source.crc_restart();
+    In in(source, payload + size, name, id);
+    // The payload's checksum is judged before anything read from it: a
+    // corrupt chunk says so, whatever its content made of the parse. So every
+    // failure inside the payload first consumes the rest of it and its CRC.
+    const auto check_crc = [&] {
+      in.skip_rest();
+      const std::uint32_t actual = source.crc();
+      In crc_in(source, payload + size + 4, name, id);
+      if (crc_in.u32("the checksum") != actual)
+        ch.fail("chunk " + fourcc_text(id) + " at offset " + str(pos) +
+                " fails its checksum; the file is corrupt, write it again");
+    };
 
     using Reader = void (*)(In&, Mesh&);
     static const std::pair<const char*, Reader> known[] = {
@@ -395,39 +570,110 @@ Mesh read_lmsh_bytes(std::string_view bytes, const std::string& name) {
         {"ZONE", read_zone}, {"FILD", read_fild}, {"PROV", read_prov}};
     for (const auto& k : known) {
       if (id != k.first) continue;
-      if (!seen.insert(id).second)
+      if (!seen.insert(id).second) {
+        check_crc();
         ch.fail("chunk " + id + " appears twice (second at offset " + str(payload - 12) +
                 "); the file is corrupt, write it again");
-      In in(bytes, payload, payload + psize, name, id);
-      k.second(in, m);
-      if (in.left() != 0 && minor <= kLmshMinor)
-        in.fail("chunk " + id + " has " + str(in.left()) + " bytes after its content at offset " +
-                str(in.pos()) + "; the file is corrupt, write it again");
+      }
+      try {
+        k.second(in, m);
+      } catch (const BadInputError&) {
+        check_crc();
+        throw;
+      }
+      if (in.left() != 0 && minor <= kLmshMinor) {
+        const std::string message = "chunk " + id + " has " + str(in.left()) + " bytes after its content at offset " +
+                                    str(in.pos()) + "; the file is corrupt, write it again";
+        check_crc();
+        in.fail(message);
+      }
     }
+    check_crc();  // also skips what a newer minor version added, and chunks not known here
   }
-  if (pos != bytes.size())
-    head.fail(str(bytes.size() - pos) + " bytes follow the last of the " + str(chunk_count) +
-              " chunks at offset " + str(pos) + "; the file is corrupt, write it again");
+  if (source.pos() != source.size())
+    head.fail(str(source.size() - source.pos()) + " bytes follow the last of the " + str(chunk_count) +
+              " chunks at offset " + str(source.pos()) + "; the file is corrupt, write it again");
+  source.expect_end();
   for (const char* required : {"NODE", "FACE", "CELL", "ZONE"})
     if (!seen.count(required))
       head.fail("required chunk " + std::string(required) +
                 " is missing; the file is incomplete, write it again");
   const std::string problem = mesh_problem(m);
   if (!problem.empty()) head.fail(problem + "; the file is corrupt, write it again");
-  return m;
+}
+
+// The open regular file PATH, non-empty, or -1 (stdin, a pipe, a FIFO, an
+// empty file or one that cannot be opened: read_input_bytes says what is
+// wrong with those). SIZE gets its size.
+int open_regular_file(const std::string& path, std::uint64_t& size) {
+  struct stat st {};
+  if (path.empty() || path == "-" || ::stat(path.c_str(), &st) != 0 || !S_ISREG(st.st_mode) || st.st_size <= 0) return -1;
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return -1;
+  if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode) || st.st_size <= 0) {
+    ::close(fd);
+    return -1;
+  }
+  size = static_cast<std::uint64_t>(st.st_size);
+  return fd;
+}
+
+// Streams the regular file FD of SIZE bytes; its SHA-256 to *DIGEST unless
+// DIGEST is null.
+Mesh stream_lmsh(int fd, std::uint64_t size, const std::string& name, std::string* digest) {
+  struct Closer {
+    int fd;
+    ~Closer() { ::close(fd); }
+  } closer{fd};
+  (void)::posix_fadvise(fd, 0, 0, POSIX_FADV_SEQUENTIAL);  // advice: failure changes nothing
+  std::optional<BackgroundSha256> hasher;
+  if (digest) hasher.emplace();
+  Source source(fd, size, name, digest ? &*hasher : nullptr);
+  Mesh mesh = parse_lmsh(source, name);
+  if (digest) *digest = hasher->finish_hex();
+  return mesh;
+}
+
+}  // namespace
+
+Mesh read_lmsh_bytes(std::string_view bytes, const std::string& name) {
+  Source source(bytes);
+  return parse_lmsh(source, name);
 }
 
 Mesh read_lmsh(const std::string& path) {
+  std::uint64_t size = 0;
+  const int fd = open_regular_file(path, size);
+  if (fd >= 0) return stream_lmsh(fd, size, display_name(path), nullptr);
   const InputBytes bytes(path);
   return read_lmsh_bytes(bytes.view(), display_name(path));
 }
 
 Mesh read_lmsh(const std::string& path, Provenance& provenance) {
+  std::uint64_t size = 0;
+  const int fd = open_regular_file(path, size);
+  if (fd >= 0) {
+    std::string digest;
+    Mesh mesh = stream_lmsh(fd, size, display_name(path), &digest);
+    provenance.add_input_digest(path, digest);
+    return mesh;
+  }
   const InputBytes bytes(path);
   Mesh mesh;
   provenance.add_input_while(path, bytes.view(), [&] { mesh = read_lmsh_bytes(bytes.view(), display_name(path)); });
   return mesh;
 }
+
+bool is_lmsh_file(const std::string& path) {
+  std::uint64_t size = 0;
+  const int fd = open_regular_file(path, size);
+  if (fd < 0) return false;
+  char magic[4] = {};
+  const bool lmsh = size >= 4 && ::pread(fd, magic, 4, 0) == 4 && std::memcmp(magic, "LMSH", 4) == 0;
+  ::close(fd);
+  return lmsh;
+}
+
 
 namespace {
 

@@ -106,11 +106,21 @@ struct Mesh {
 // a newer minor version is read.
 Mesh read_lmsh_bytes(std::string_view bytes, const std::string& name);
 
-// Reads the LMSH file PATH ("-": stdin) via read_input_bytes; as read_lmsh_bytes.
+// Reads the LMSH file PATH ("-": stdin); the same checks and messages as
+// read_lmsh_bytes. A regular file is streamed: its arrays are read straight
+// into the mesh, so reading takes the mesh's memory and not twice that
+// (the 1.3 GB mesh of 6M cells: 1.3 GB, not 2.6), and its SHA-256 is taken
+// on a second thread meanwhile. A file that changes size while it is read is
+// refused (BadInputError). Other inputs are read whole first.
 Mesh read_lmsh(const std::string& path);
 // The same, recording PATH and its bytes' digest as an input of PROVENANCE
 // (what every tool that reads a mesh does before it writes anything).
 Mesh read_lmsh(const std::string& path, Provenance& provenance);
+
+// True when PATH is a regular file that starts with the LMSH magic (so that
+// a reader of several formats can stream it with read_lmsh). False for stdin
+// and pipes, whose first bytes cannot be looked at without consuming them.
+bool is_lmsh_file(const std::string& path);
 
 // Serialises MESH as LMSH 1.0. Throws InternalError (a levelmesh bug) when
 // mesh_problem(MESH) is not empty. Equal meshes give identical bytes.

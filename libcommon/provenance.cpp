@@ -19,6 +19,10 @@ void Provenance::add_input(const std::string& path, std::string_view bytes) {
   inputs.push_back({input_name(path), sha256_hex(bytes.data(), bytes.size())});
 }
 
+void Provenance::add_input_digest(const std::string& path, const std::string& sha256_hex) {
+  inputs.push_back({input_name(path), sha256_hex});
+}
+
 void Provenance::add_input_while(const std::string& path, std::string_view bytes,
                                  const std::function<void()>& work) {
   std::string digest;

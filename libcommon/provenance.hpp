@@ -32,6 +32,10 @@ struct Provenance {
   // rethrown after the digest is done (the input is then not recorded).
   void add_input_while(const std::string& path, std::string_view bytes, const std::function<void()>& work);
 
+  // Records an input whose digest was taken elsewhere (e.g. while it was
+  // streamed: formats/lmsh.cpp).
+  void add_input_digest(const std::string& path, const std::string& sha256_hex);
+
   std::string to_json() const;                         // deterministic: no time stamps
   static Provenance from_json(const std::string& json);  // throws BadInputError when malformed
 };

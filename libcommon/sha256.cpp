@@ -8,6 +8,8 @@
 #include <cstdio>
 #include <cstring>
 #include <memory>
+#include <system_error>
+#include <utility>
 #include <vector>
 
 #include "libcommon/errors.hpp"
@@ -258,6 +260,81 @@ std::string sha256_file_hex(const std::string& path) {
     }
   }
   return hasher.finish_hex();
+}
+
+BackgroundSha256::BackgroundSha256() {
+  try {
+    thread_ = std::thread([this] { work(); });
+  } catch (const std::system_error&) {
+    // No thread: add_* hash at once (see there).
+  }
+}
+
+BackgroundSha256::~BackgroundSha256() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stop_ = true;
+  }
+  changed_.notify_all();
+  if (thread_.joinable()) thread_.join();
+}
+
+void BackgroundSha256::add_borrowed(const void* data, std::size_t n) {
+  if (n == 0) return;
+  if (!thread_.joinable()) {
+    hasher_.update(data, n);
+    return;
+  }
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    queue_.push_back({static_cast<const char*>(data), n, {}});
+  }
+  changed_.notify_all();
+}
+
+void BackgroundSha256::add_copy(const void* data, std::size_t n) {
+  if (n == 0) return;
+  if (!thread_.joinable()) {
+    hasher_.update(data, n);
+    return;
+  }
+  constexpr std::size_t kMaxCopied = std::size_t{64} << 20;
+  Piece piece{nullptr, n, std::string(static_cast<const char*>(data), n)};
+  {
+    std::unique_lock<std::mutex> lock(mutex_);
+    changed_.wait(lock, [&] { return copied_bytes_ == 0 || copied_bytes_ + n <= kMaxCopied; });
+    copied_bytes_ += n;
+    queue_.push_back(std::move(piece));
+  }
+  changed_.notify_all();
+}
+
+void BackgroundSha256::drain() {
+  if (!thread_.joinable()) return;
+  std::unique_lock<std::mutex> lock(mutex_);
+  changed_.wait(lock, [&] { return queue_.empty() && !busy_; });
+}
+
+std::string BackgroundSha256::finish_hex() {
+  drain();
+  return hasher_.finish_hex();
+}
+
+void BackgroundSha256::work() {
+  std::unique_lock<std::mutex> lock(mutex_);
+  for (;;) {
+    changed_.wait(lock, [&] { return stop_ || !queue_.empty(); });
+    if (stop_) return;
+    Piece piece = std::move(queue_.front());
+    queue_.pop_front();
+    busy_ = true;
+    lock.unlock();
+    hasher_.update(piece.copy.empty() ? piece.data : piece.copy.data(), piece.size);
+    lock.lock();
+    busy_ = false;
+    if (!piece.copy.empty()) copied_bytes_ -= piece.size;
+    changed_.notify_all();
+  }
 }
 
 }  // namespace lm

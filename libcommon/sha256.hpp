@@ -7,9 +7,13 @@
 #pragma once
 
 #include <array>
+#include <condition_variable>
 #include <cstddef>
 #include <cstdint>
+#include <deque>
+#include <mutex>
 #include <string>
+#include <thread>
 
 namespace lm {
 
@@ -43,6 +47,48 @@ class Sha256 {
   std::size_t buffered_ = 0;             // how many bytes of buffer_ are in use
   std::uint64_t total_bytes_ = 0;        // message length so far, in bytes
   bool finished_ = false;                // finish() has consumed the state
+};
+
+// A Sha256 fed on a thread of its own, so that a reader can hash a file's
+// bytes while it parses them (a gigabyte mesh costs about 0.8 s of SHA-256,
+// more than the parse). Pieces are hashed in the order they are given. Use
+// from one thread; when no thread can be had, pieces are hashed at once.
+class BackgroundSha256 {
+ public:
+  BackgroundSha256();
+  // Stops the thread, dropping pieces not yet hashed (after an error).
+  ~BackgroundSha256();
+  BackgroundSha256(const BackgroundSha256&) = delete;
+  BackgroundSha256& operator=(const BackgroundSha256&) = delete;
+
+  // Appends N bytes at DATA without copying them: they must stay valid and
+  // unchanged until drain() (or finish_hex()) returns.
+  void add_borrowed(const void* data, std::size_t n);
+  // Appends a copy of the N bytes at DATA; waits while more than 64 MiB of
+  // copies are queued, so a fast producer does not pile up memory.
+  void add_copy(const void* data, std::size_t n);
+  // Waits until every piece given so far is hashed.
+  void drain();
+  // drain(), then the digest of all pieces, as 64 lowercase hex characters.
+  // Once only.
+  std::string finish_hex();
+
+ private:
+  struct Piece {
+    const char* data = nullptr;
+    std::size_t size = 0;
+    std::string copy;  // the bytes, when the piece was copied
+  };
+  void work();
+
+  Sha256 hasher_;
+  std::mutex mutex_;
+  std::condition_variable changed_;
+  std::deque<Piece> queue_;
+  std::size_t copied_bytes_ = 0;  // bytes of copies in queue_
+  bool busy_ = false;             // the thread is hashing a piece taken off queue_
+  bool stop_ = false;
+  std::thread thread_;  // last: started after every other member exists
 };
 
 // Digest of the n bytes at data, as 64 lowercase hex characters.

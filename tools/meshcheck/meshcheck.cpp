@@ -1032,8 +1032,10 @@ int run_meshcheck(const MeshcheckOptions& o, RunContext& ctx) {
   // OpenFOAM's foamMeshToFluent, judged on the same scale).
   const std::string name = display_name(o.input);
   Mesh mesh;
-  bool lmsh = false;
-  {
+  bool lmsh = is_lmsh_file(o.input);
+  if (lmsh) {
+    mesh = read_lmsh(o.input, provenance);  // streamed: the file is never in memory whole
+  } else {
     const InputBytes input(o.input);
     const std::string_view bytes = input.view();
     lmsh = bytes.substr(0, 4) == "LMSH";

@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <functional>
 #include <sstream>
 #include <string>
@@ -16,6 +17,8 @@
 #include "formats/lmsh.hpp"
 #include "libcommon/errors.hpp"
 #include "libcommon/io.hpp"
+#include "libcommon/provenance.hpp"
+#include "libcommon/sha256.hpp"
 
 #ifndef LM_TEST_DATA_DIR
 #error "LM_TEST_DATA_DIR must name the tests/data directory"
@@ -146,14 +149,49 @@ std::string edited(const std::string& id, const std::function<void(std::string&)
   return join(header, chunks);
 }
 
-// The message of the BadInputError that reading BYTES throws ("" if none).
+// BYTES written to a file of the test's temporary folder; its path.
+std::string written(const std::string& bytes, const std::string& file = "lmsh_streamed.lmsh") {
+  const std::string path = ::testing::TempDir() + "/" + file;
+  std::ofstream(path, std::ios::binary).write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  return path;
+}
+
+// The message of the BadInputError that reading BYTES throws ("" if none),
+// from memory; and the same bytes streamed from a file (read_lmsh of a
+// regular file) must fail alike, with the same message but for the name.
 std::string read_error(const std::string& bytes) {
+  std::string from_memory, from_file;
   try {
     read_lmsh_bytes(bytes, "t.lmsh");
   } catch (const BadInputError& e) {
-    return e.what();
+    from_memory = e.what();
   }
-  return "";
+  if (!bytes.empty()) {  // an empty file is read as stdin is, not streamed
+    const std::string path = written(bytes);
+    try {
+      read_lmsh(path);
+    } catch (const BadInputError& e) {
+      from_file = e.what();
+    }
+    std::remove(path.c_str());
+    const std::string prefix = path + ": ";
+    EXPECT_EQ(from_file.rfind(prefix, 0), from_file.empty() ? std::string::npos : 0U) << from_file;
+    EXPECT_EQ(from_file.empty() ? "" : "t.lmsh: " + from_file.substr(prefix.size()), from_memory);
+  }
+  return from_memory;
+}
+
+// TWO_HEXES with MORE unused nodes and a node field over them: arrays of
+// megabytes, beyond the streaming reader's 1 MiB buffer and its 4 MiB pieces.
+Mesh big_mesh(std::size_t more) {
+  Mesh m = two_hexes();
+  for (std::size_t i = 0; i < more; ++i) m.nodes.push_back({0.5 * double(i), 1e-3 * double(i % 977), -double(i % 13)});
+  for (MeshField& f : m.fields)
+    if (f.location == FieldLocation::Node) {
+      f.values.clear();
+      for (const auto& p : m.nodes) f.values.push_back(p[0] - 1.5);
+    }
+  return m;
 }
 
 TEST(Lmsh, RoundTripIsExactAndDeterministic) {
@@ -182,6 +220,41 @@ TEST(Lmsh, WritesAndReadsFilesAndStreams) {
 
 TEST(Lmsh, ReadsTheCommittedVersion1Fixture) {
   expect_same(read_lmsh(fixture_path()), two_hexes());
+}
+
+// A regular file is streamed (arrays straight into the mesh, the digest on a
+// second thread): the same mesh and digest as from memory, for arrays of a
+// few bytes to several of the reader's pieces, and unknown chunks as big.
+TEST(Lmsh, StreamsFilesToTheSameMeshAndDigest) {
+  for (std::size_t more : {std::size_t{0}, std::size_t{1000}, std::size_t{50000}, std::size_t{700000}}) {
+    const Mesh mesh = big_mesh(more);
+    std::string header;
+    auto chunks = split(write_lmsh_bytes(mesh), &header);
+    chunks.insert(chunks.begin() + 1, Chunk{"XTRA", std::string(more * 7 + 3, 'x'), 0});
+    const std::string bytes = join(header, chunks);
+    const std::string path = written(bytes);
+    Provenance provenance;
+    expect_same(read_lmsh(path, provenance), mesh);
+    ASSERT_EQ(provenance.inputs.size(), 1U);
+    EXPECT_EQ(provenance.inputs[0].sha256, sha256_hex(bytes.data(), bytes.size())) << more;
+    std::remove(path.c_str());
+  }
+}
+
+// Corruption deep inside a big array, a cut inside one, and a file that
+// ends inside the buffer: the streamed and the in-memory reader agree.
+TEST(Lmsh, StreamedBigFilesFailAsInMemory) {
+  const std::string bytes = write_lmsh_bytes(big_mesh(400000));
+  const auto chunks = split(bytes);
+  for (const Chunk& c : chunks) {
+    std::string bad = bytes;
+    bad[c.offset + c.payload.size() * 3 / 4] ^= 0x01;
+    const std::string e = read_error(bad);
+    EXPECT_NE(e.find("chunk " + c.id), std::string::npos) << e;
+    EXPECT_NE(e.find("checksum"), std::string::npos) << e;
+  }
+  for (std::size_t n : {std::size_t{100}, bytes.size() / 3, bytes.size() / 2, bytes.size() - 5})
+    EXPECT_NE(read_error(bytes.substr(0, n)), "") << n;
 }
 
 TEST(Lmsh, SkipsUnknownChunks) {

@@ -121,6 +121,35 @@ TEST(Sha256, StreamingEqualsOneShotForRandomSplits) {
   }
 }
 
+// The background hasher gives the one-shot digest for any mix of borrowed
+// and copied pieces, including empty ones, pieces drained midway, and a
+// producer that outruns the 64 MiB bound on queued copies.
+TEST(Sha256, BackgroundEqualsOneShotForMixedPieces) {
+  std::mt19937_64 rng(20261224);
+  for (int trial = 0; trial < 50; ++trial) {
+    const std::size_t length = rng() % 5000;
+    const std::vector<unsigned char> bytes = patterned_bytes(length, trial);
+    lm::BackgroundSha256 hasher;
+    std::size_t pos = 0;
+    while (pos < length) {
+      const std::size_t n = std::min<std::size_t>(rng() % 700, length - pos);
+      if (rng() % 2) hasher.add_borrowed(bytes.data() + pos, n);
+      else hasher.add_copy(bytes.data() + pos, n);
+      if (rng() % 7 == 0) hasher.drain();
+      pos += n;
+    }
+    EXPECT_EQ(hasher.finish_hex(), lm::sha256_hex(bytes.data(), bytes.size())) << "trial " << trial;
+  }
+  const std::vector<unsigned char> big = patterned_bytes(std::size_t{3} << 20, 3);
+  lm::BackgroundSha256 hasher;
+  lm::Sha256 expected;
+  for (int i = 0; i < 40; ++i) {  // 120 MiB of copies
+    hasher.add_copy(big.data(), big.size());
+    expected.update(big.data(), big.size());
+  }
+  EXPECT_EQ(hasher.finish_hex(), expected.finish_hex());
+}
+
 TEST(Sha256, FinishIsOnceOnly) {
   lm::Sha256 hasher;
   hasher.update("abc", 3);
