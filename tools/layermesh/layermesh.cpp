@@ -293,14 +293,16 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   int dilation = std::max(0, int(std::ceil(reach / voxel - band)) + 2);
   const auto widen = [&](int voxels) {
     if (voxels <= 0) return std::make_unique<Field>(file.surface, side);
-    // One thread: OpenVDB's parallel sweeps give values that depend on the
-    // number of threads, and the output must not.
-    openvdb::FloatGrid::Ptr grid;
-    tbb::task_arena(1).execute([&] {
-      grid = openvdb::tools::dilateSdf(*file.surface, voxels, openvdb::tools::NN_FACE_EDGE_VERTEX, 1,
-                                       side > 0 ? openvdb::tools::FastSweepingDomain::SWEEP_GREATER_THAN_ISOVALUE
-                                                : openvdb::tools::FastSweepingDomain::SWEEP_LESS_THAN_ISOVALUE);
-    });
+    // On every thread: the values do not depend on their number. Each of
+    // OpenVDB's sweeps goes through the voxels by planes i+j+k (or i+j-k,
+    // ...) = const, in order, and a voxel's update reads only its six axis
+    // neighbours, which lie in the planes before and after: the voxels of one
+    // plane, the ones updated in parallel, never read each other.
+    // (tests/tools/layermesh.test compares one core with all.)
+    openvdb::FloatGrid::Ptr grid =
+        openvdb::tools::dilateSdf(*file.surface, voxels, openvdb::tools::NN_FACE_EDGE_VERTEX, 1,
+                                  side > 0 ? openvdb::tools::FastSweepingDomain::SWEEP_GREATER_THAN_ISOVALUE
+                                           : openvdb::tools::FastSweepingDomain::SWEEP_LESS_THAN_ISOVALUE);
     return std::make_unique<Field>(grid, side);
   };
   std::unique_ptr<Field> field = widen(dilation);
