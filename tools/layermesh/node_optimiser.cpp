@@ -23,39 +23,66 @@ struct NodeUse {
   std::vector<std::uint32_t> cells, neighbours;
 };
 
-// Sorted, duplicate-free lists per node from (node, value) pairs.
-template <typename T>
-void group(std::vector<std::pair<std::uint32_t, T>>& pairs, std::size_t nodes, std::vector<std::uint64_t>& offsets,
-           std::vector<T>& values) {
-  std::sort(pairs.begin(), pairs.end());
-  pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
+// Sorted, duplicate-free lists per node of the (node, value) pairs that
+// EMIT gives its argument, ADD(node, value), in CSR. EMIT runs twice (a count,
+// then the fill): bucketing by node and sorting each node's few values is
+// what a sort of all the pairs gave, several times faster (a sixth of the
+// optimiser's time went into sorting the pairs).
+template <typename T, typename Emit>
+void group(std::size_t nodes, const Emit& emit, std::vector<std::uint64_t>& offsets, std::vector<T>& values) {
+  std::vector<std::uint64_t> start(nodes + 1, 0);
+  emit([&](std::uint32_t v, T) { ++start[v + 1]; });
+  for (std::size_t v = 0; v < nodes; ++v) start[v + 1] += start[v];
+  std::vector<T> raw(start[nodes]);
+  {
+    std::vector<std::uint64_t> next(start.begin(), start.end() - 1);
+    emit([&](std::uint32_t v, T x) { raw[next[v]++] = x; });
+  }
   offsets.assign(nodes + 1, 0);
-  for (const auto& p : pairs) ++offsets[p.first + 1];
-  for (std::size_t v = 0; v < nodes; ++v) offsets[v + 1] += offsets[v];
-  values.resize(pairs.size());
-  for (std::size_t i = 0; i < pairs.size(); ++i) values[i] = pairs[i].second;
+  values.clear();
+  values.reserve(raw.size());
+  for (std::size_t v = 0; v < nodes; ++v) {
+    const auto b = raw.begin() + std::ptrdiff_t(start[v]), e = raw.begin() + std::ptrdiff_t(start[v + 1]);
+    std::sort(b, e);
+    values.insert(values.end(), b, std::unique(b, e));
+    offsets[v + 1] = values.size();
+  }
 }
 
 NodeUse node_use(const Mesh& mesh, const std::vector<NodeFreedom>& freedom) {
   // Only movable nodes need lists; the others get empty ones.
-  std::vector<std::pair<std::uint32_t, std::uint64_t>> faces;
-  std::vector<std::pair<std::uint32_t, std::uint32_t>> cells, neighbours;
-  for (std::size_t f = 0; f < mesh.face_count(); ++f) {
-    const std::uint64_t b = mesh.face_offsets[f], e = mesh.face_offsets[f + 1];
-    for (std::uint64_t k = b; k < e; ++k) {
-      const std::uint32_t v = mesh.face_nodes[k];
-      if (freedom[v] == NodeFreedom::Fixed) continue;
-      faces.emplace_back(v, f);
-      cells.emplace_back(v, std::uint32_t(mesh.face_owner[f]));
-      if (mesh.face_neighbour[f] >= 0) cells.emplace_back(v, std::uint32_t(mesh.face_neighbour[f]));
-      neighbours.emplace_back(v, mesh.face_nodes[k + 1 < e ? k + 1 : b]);
-      neighbours.emplace_back(v, mesh.face_nodes[k > b ? k - 1 : e - 1]);
+  const auto each_use = [&](const auto& use) {
+    for (std::size_t f = 0; f < mesh.face_count(); ++f) {
+      const std::uint64_t b = mesh.face_offsets[f], e = mesh.face_offsets[f + 1];
+      for (std::uint64_t k = b; k < e; ++k) {
+        const std::uint32_t v = mesh.face_nodes[k];
+        if (freedom[v] != NodeFreedom::Fixed) use(v, f, k, b, e);
+      }
     }
-  }
+  };
   NodeUse use;
-  group(faces, mesh.nodes.size(), use.face_offsets, use.faces);
-  group(cells, mesh.nodes.size(), use.cell_offsets, use.cells);
-  group(neighbours, mesh.nodes.size(), use.neighbour_offsets, use.neighbours);
+  group<std::uint64_t>(
+      mesh.nodes.size(),
+      [&](const auto& add) { each_use([&](std::uint32_t v, std::size_t f, std::uint64_t, std::uint64_t, std::uint64_t) { add(v, f); }); },
+      use.face_offsets, use.faces);
+  group<std::uint32_t>(
+      mesh.nodes.size(),
+      [&](const auto& add) {
+        each_use([&](std::uint32_t v, std::size_t f, std::uint64_t, std::uint64_t, std::uint64_t) {
+          add(v, std::uint32_t(mesh.face_owner[f]));
+          if (mesh.face_neighbour[f] >= 0) add(v, std::uint32_t(mesh.face_neighbour[f]));
+        });
+      },
+      use.cell_offsets, use.cells);
+  group<std::uint32_t>(
+      mesh.nodes.size(),
+      [&](const auto& add) {
+        each_use([&](std::uint32_t v, std::size_t, std::uint64_t k, std::uint64_t b, std::uint64_t e) {
+          add(v, mesh.face_nodes[k + 1 < e ? k + 1 : b]);
+          add(v, mesh.face_nodes[k > b ? k - 1 : e - 1]);
+        });
+      },
+      use.neighbour_offsets, use.neighbours);
   return use;
 }
 
@@ -128,7 +155,19 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
       if (mesh.face_neighbour[f] >= 0)
         rejudge(across(mesh, f, c));
   };
-  for (std::size_t c = 0; c < nc; ++c) rejudge(c);
+  // Every cell judged afresh, on every thread (each verdict is the cell's
+  // own: the same for any thread count). STUCK is all clear here, as
+  // rejudge() would leave it.
+  const auto judge_all = [&] {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nc, 1024), [&](const auto& range) {
+      for (std::size_t c = range.begin(); c != range.end(); ++c)
+        out[c] = cell_standing(mesh, fg, cg, c, cf.of(c), gates).outside > 0;
+    });
+    std::fill(stuck.begin(), stuck.end(), 0);
+    outside = 0;
+    for (std::size_t c = 0; c < nc; ++c) outside += out[c];
+  };
+  judge_all();
 
   // The compass search of node V: true when it moved. Touches only V's
   // position, the geometry of V's faces and cells, and reads no further than
@@ -220,13 +259,14 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
   // a boundary face near it (three rings of boundary faces around it, fixed
   // nodes' faces too) that it did not cross from there.
   std::vector<std::uint64_t> boundary_offsets, boundary_faces;
-  {
-    std::vector<std::pair<std::uint32_t, std::uint64_t>> pairs;
-    for (std::size_t f = 0; f < mesh.face_count(); ++f)
-      if (mesh.face_neighbour[f] < 0)
-        for (std::uint64_t k = mesh.face_offsets[f]; k < mesh.face_offsets[f + 1]; ++k) pairs.emplace_back(mesh.face_nodes[k], f);
-    group(pairs, mesh.nodes.size(), boundary_offsets, boundary_faces);
-  }
+  group<std::uint64_t>(
+      mesh.nodes.size(),
+      [&](const auto& add) {
+        for (std::size_t f = 0; f < mesh.face_count(); ++f)
+          if (mesh.face_neighbour[f] < 0)
+            for (std::uint64_t k = mesh.face_offsets[f]; k < mesh.face_offsets[f + 1]; ++k) add(mesh.face_nodes[k], f);
+      },
+      boundary_offsets, boundary_faces);
   std::vector<std::uint32_t> node_seen(mesh.nodes.size(), std::numeric_limits<std::uint32_t>::max());
   std::vector<std::uint32_t> face_seen(mesh.face_count(), std::numeric_limits<std::uint32_t>::max());
   const auto crosses_wider = [&](std::uint32_t v, const Vec& from) {
@@ -300,7 +340,9 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
       moved.assign(batch.size(), 0);
       from.resize(batch.size());
       for (std::size_t i = 0; i < batch.size(); ++i) from[i] = mesh.nodes[batch[i]];
-      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, batch.size(), 8), [&](const auto& range) {
+      // One search per task: a batch has a few nodes (six on average on the
+      // benchmark's flange) of 0.1 ms each, which a grain of 8 ran on one core.
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, batch.size(), 1), [&](const auto& range) {
         for (std::size_t i = range.begin(); i != range.end(); ++i) moved[i] = search(batch[i]);
       });
       // A search sees only the boundary faces of the cells in its reach; a
@@ -436,8 +478,7 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
     result.patches += smooth_patches(2 + 2 * phase);
   }
   // The count kept along the way, checked by a full judgement.
-  outside = 0;
-  for (std::size_t c = 0; c < nc; ++c) out[c] = 0, rejudge(c);
+  judge_all();
   result.outside_after = outside;
   return result;
 }
