@@ -1,6 +1,9 @@
 // cell_merging.cpp — see cell_merging.hpp.
 #include "tools/layermesh/cell_merging.hpp"
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -550,10 +553,20 @@ CellMerging merge_outside_cells(Mesh& mesh, const std::vector<std::uint8_t>& may
     for (std::size_t g : group) touched[g] = 1;
   };
 
-  for (int round = 0; round < max_rounds; ++round) {
-    std::vector<std::size_t> outside;
+  // The live cells outside the gates, in order, judged on every thread (a
+  // verdict is the cell's own, so the list is the same for any number).
+  std::vector<std::uint8_t> is_outside(nc);
+  const auto live_cells_outside = [&] {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nc, 1024), [&](const auto& range) {
+      for (std::size_t c = range.begin(); c != range.end(); ++c) is_outside[c] = cell_alive[c] && standing(c).outside > 0;
+    });
+    std::vector<std::size_t> cells;
     for (std::size_t c = 0; c < nc; ++c)
-      if (cell_alive[c] && standing(c).outside > 0) outside.push_back(c);
+      if (is_outside[c]) cells.push_back(c);
+    return cells;
+  };
+  for (int round = 0; round < max_rounds; ++round) {
+    const std::vector<std::size_t> outside = live_cells_outside();
     if (round == 0) result.outside_before = outside.size();
     result.outside_after = outside.size();
     if (outside.empty()) break;
@@ -626,10 +639,7 @@ CellMerging merge_outside_cells(Mesh& mesh, const std::vector<std::uint8_t>& may
     result.merges += merges;
     if (merges == 0) break;
   }
-  if (result.merges > 0) {
-    result.outside_after = 0;
-    for (std::size_t c = 0; c < nc; ++c) result.outside_after += cell_alive[c] && standing(c).outside > 0;
-  }
+  if (result.merges > 0) result.outside_after = live_cells_outside().size();
   compact(mesh, cell_alive, face_alive, survivor, face_to);
   return result;
 }
