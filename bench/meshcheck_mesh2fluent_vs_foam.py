@@ -44,8 +44,18 @@ def main():
     parser.add_argument("--workdir", default=None, help="keep files here (default: a temporary directory)")
     args = parser.parse_args()
     foam_env()
-    work = args.workdir or tempfile.mkdtemp(prefix="mesh2fluent_bench_")
-    os.makedirs(work, exist_ok=True)
+    # Without --workdir the files (1.3 GB of mesh at level 8, and the exports)
+    # go with the temporary directory, whatever happens.
+    if args.workdir:
+        os.makedirs(args.workdir, exist_ok=True)
+        run(args, args.workdir)
+    else:
+        with tempfile.TemporaryDirectory(prefix="mesh2fluent_bench_") as work:
+            run(args, work)
+
+
+def run(args, work):
+    """Every measurement of main(), its files in WORK."""
     stl, _, triangles = unpack_blade(work)
     field = os.path.join(work, "blade.vdb")
     subprocess.run([os.path.join(args.bin, "stl2sdf"), stl, "--resolution", str(args.resolution), "-q",
