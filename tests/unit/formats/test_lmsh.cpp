@@ -3,6 +3,7 @@
 // bad input (truncation, corruption, out-of-range indices, huge sizes).
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <cmath>
@@ -149,9 +150,11 @@ std::string edited(const std::string& id, const std::function<void(std::string&)
   return join(header, chunks);
 }
 
-// BYTES written to a file of the test's temporary folder; its path.
-std::string written(const std::string& bytes, const std::string& file = "lmsh_streamed.lmsh") {
-  const std::string path = ::testing::TempDir() + "/" + file;
+// BYTES written to a file of the test's temporary folder; its path. The
+// name carries the process id: ctest runs each test in a process of its
+// own, two at a time, in the same folder.
+std::string written(const std::string& bytes) {
+  const std::string path = ::testing::TempDir() + "/lmsh_streamed_" + std::to_string(::getpid()) + ".lmsh";
   std::ofstream(path, std::ios::binary).write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
   return path;
 }
