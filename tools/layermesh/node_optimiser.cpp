@@ -51,12 +51,14 @@ void group(std::size_t nodes, const Emit& emit, std::vector<std::uint64_t>& offs
 
 NodeUse node_use(const Mesh& mesh, const std::vector<NodeFreedom>& freedom) {
   // Only movable nodes need lists; the others get empty ones.
-  const auto each_use = [&](const auto& use) {
+  // VISIT(v, f, k, b, e) for each movable node v of each face f, at
+  // face_nodes[k] of the face's [b, e).
+  const auto each_use = [&](const auto& visit) {
     for (std::size_t f = 0; f < mesh.face_count(); ++f) {
       const std::uint64_t b = mesh.face_offsets[f], e = mesh.face_offsets[f + 1];
       for (std::uint64_t k = b; k < e; ++k) {
         const std::uint32_t v = mesh.face_nodes[k];
-        if (freedom[v] != NodeFreedom::Fixed) use(v, f, k, b, e);
+        if (freedom[v] != NodeFreedom::Fixed) visit(v, f, k, b, e);
       }
     }
   };
