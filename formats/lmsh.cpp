@@ -72,7 +72,8 @@ class Source {
   explicit Source(std::string_view all) : data_(all.data()), end_(all.size()), size_(all.size()) {}
   // HASHER may be null (no digest wanted).
   Source(int fd, std::uint64_t size, const std::string& name, BackgroundSha256* hasher)
-      : size_(size), fd_(fd), name_(&name), hasher_(hasher), buffer_(kBuffer) {
+      : size_(size), fd_(fd), name_(&name), hasher_(hasher),
+        buffer_(static_cast<std::size_t>(std::min<std::uint64_t>(kBuffer, size))) {  // no more room than the file needs
     data_ = buffer_.data();
   }
 
