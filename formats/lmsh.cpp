@@ -145,10 +145,7 @@ class Source {
   void expect_end() {
     if (fd_ < 0) return;
     char extra = 0;
-    ssize_t n;
-    do n = ::read(fd_, &extra, 1);
-    while (n < 0 && errno == EINTR);
-    if (n > 0)
+    if (read_up_to(fd_, &extra, 1) > 0)
       throw BadInputError(*name_ + ": the file grew while it was read (it had " + std::to_string(size_) +
                           " bytes when opened); read it again when it is no longer being written");
   }
@@ -176,16 +173,12 @@ class Source {
     end_ += more;
   }
   void read_fully(char* out, std::size_t n) {
-    for (std::size_t got = 0; got < n;) {
-      const ssize_t r = ::read(fd_, out + got, std::min<std::size_t>(n - got, std::size_t{1} << 30));
-      if (r < 0 && errno == EINTR) continue;
-      if (r < 0) throw BadInputError(*name_ + ": read failed: " + std::strerror(errno) + "; check the disk and read it again");
-      if (r == 0)
-        throw BadInputError(*name_ + ": the file ended at offset " + std::to_string(read_offset_ + got) +
-                            " but had " + std::to_string(size_) +
-                            " bytes when opened: it changed while it was read; read it again when it is no longer being written");
-      got += static_cast<std::size_t>(r);
-    }
+    const long long got = read_up_to(fd_, out, n);
+    if (got < 0) throw BadInputError(*name_ + ": read failed: " + std::strerror(errno) + "; check the disk and read it again");
+    if (static_cast<std::size_t>(got) < n)
+      throw BadInputError(*name_ + ": the file ended at offset " + std::to_string(read_offset_ + std::uint64_t(got)) +
+                          " but had " + std::to_string(size_) +
+                          " bytes when opened: it changed while it was read; read it again when it is no longer being written");
     read_offset_ += n;
   }
 
@@ -504,22 +497,6 @@ std::string mesh_problem(const Mesh& m) {
 
 namespace {
 
-// The parse of both read_lmsh_bytes and a streamed file (read_lmsh): the
-// same checks and messages in the same order, whatever the source.
-void parse_lmsh_arrays(Source& source, const std::string& name, Mesh& m);
-
-Mesh parse_lmsh(Source& source, const std::string& name) {
-  Mesh m;  // outlives every exit below, so the hasher never reads freed arrays
-  try {
-    parse_lmsh_arrays(source, name, m);
-  } catch (...) {
-    source.quiesce();
-    throw;
-  }
-  source.quiesce();
-  return m;
-}
-
 // The parse proper, into M (empty).
 void parse_lmsh_arrays(Source& source, const std::string& name, Mesh& m) {
   In head(source, source.size(), name, "");
@@ -603,6 +580,20 @@ void parse_lmsh_arrays(Source& source, const std::string& name, Mesh& m) {
   if (!problem.empty()) head.fail(problem + "; the file is corrupt, write it again");
 }
 
+// The parse of both read_lmsh_bytes and a streamed file (read_lmsh): the
+// same checks and messages in the same order, whatever the source.
+Mesh parse_lmsh(Source& source, const std::string& name) {
+  Mesh m;  // outlives every exit below, so the hasher never reads freed arrays
+  try {
+    parse_lmsh_arrays(source, name, m);
+  } catch (...) {
+    source.quiesce();
+    throw;
+  }
+  source.quiesce();
+  return m;
+}
+
 // The open regular file PATH, non-empty, or -1 (stdin, a pipe, a FIFO, an
 // empty file or one that cannot be opened: read_input_bytes says what is
 // wrong with those). SIZE gets its size.
@@ -642,28 +633,30 @@ Mesh read_lmsh_bytes(std::string_view bytes, const std::string& name) {
   return parse_lmsh(source, name);
 }
 
-Mesh read_lmsh(const std::string& path) {
-  std::uint64_t size = 0;
-  const int fd = open_regular_file(path, size);
-  if (fd >= 0) return stream_lmsh(fd, size, display_name(path), nullptr);
-  const InputBytes bytes(path);
-  return read_lmsh_bytes(bytes.view(), display_name(path));
-}
+namespace {
 
-Mesh read_lmsh(const std::string& path, Provenance& provenance) {
+// read_lmsh, recording the input in PROVENANCE unless it is null.
+Mesh read_lmsh_recorded(const std::string& path, Provenance* provenance) {
   std::uint64_t size = 0;
   const int fd = open_regular_file(path, size);
   if (fd >= 0) {
     std::string digest;
-    Mesh mesh = stream_lmsh(fd, size, display_name(path), &digest);
-    provenance.add_input_digest(path, digest);
+    Mesh mesh = stream_lmsh(fd, size, display_name(path), provenance ? &digest : nullptr);
+    if (provenance) provenance->add_input_digest(path, digest);
     return mesh;
   }
   const InputBytes bytes(path);
+  if (!provenance) return read_lmsh_bytes(bytes.view(), display_name(path));
   Mesh mesh;
-  provenance.add_input_while(path, bytes.view(), [&] { mesh = read_lmsh_bytes(bytes.view(), display_name(path)); });
+  provenance->add_input_while(path, bytes.view(), [&] { mesh = read_lmsh_bytes(bytes.view(), display_name(path)); });
   return mesh;
 }
+
+}  // namespace
+
+Mesh read_lmsh(const std::string& path) { return read_lmsh_recorded(path, nullptr); }
+
+Mesh read_lmsh(const std::string& path, Provenance& provenance) { return read_lmsh_recorded(path, &provenance); }
 
 bool is_lmsh_file(const std::string& path) {
   std::uint64_t size = 0;

@@ -100,6 +100,19 @@ std::string read_input_bytes(const std::string& path) {
   return bytes;
 }
 
+long long read_up_to(int fd, void* out, std::size_t n) {
+  char* to = static_cast<char*>(out);
+  std::size_t got = 0;
+  while (got < n) {
+    const ssize_t r = ::read(fd, to + got, std::min<std::size_t>(n - got, std::size_t{1} << 30));
+    if (r < 0 && errno == EINTR) continue;
+    if (r < 0) return -1;
+    if (r == 0) break;
+    got += static_cast<std::size_t>(r);
+  }
+  return static_cast<long long>(got);
+}
+
 InputBytes::InputBytes(const std::string& path) {
   // Only a non-empty regular file is opened here (a FIFO is never opened
   // twice); anything else, or a file that cannot be opened or read whole,
@@ -119,14 +132,7 @@ InputBytes::InputBytes(const std::string& path) {
         char* base = static_cast<char*>(map);
         char* aligned = reinterpret_cast<char*>((reinterpret_cast<std::uintptr_t>(base) + kHuge - 1) & ~(kHuge - 1));
         advise_huge_pages(aligned, length - std::size_t(aligned - base));
-        std::size_t got = 0;
-        while (got <= size) {
-          const ssize_t n = ::read(fd, aligned + got, std::min<std::size_t>(size + 1 - got, std::size_t{1} << 30));
-          if (n < 0 && errno == EINTR) continue;
-          if (n <= 0) break;
-          got += static_cast<std::size_t>(n);
-        }
-        if (got == size) {  // a file that shrank or grew while being read is read again below
+        if (read_up_to(fd, aligned, size + 1) == static_cast<long long>(size)) {  // a file that shrank or grew while being read is read again below
           map_ = map;
           map_length_ = length;
           data_ = aligned;

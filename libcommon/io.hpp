@@ -51,6 +51,11 @@ class InputBytes {
   std::size_t map_length_ = 0;
 };
 
+// Reads from FD into OUT until N bytes are in or the file ends, retrying
+// reads that a signal interrupted. The bytes read, or -1 on an error (errno
+// says which). For the readers that stream a regular file.
+long long read_up_to(int fd, void* out, std::size_t n);
+
 // Name to show in messages: the path, or "<stdin>".
 std::string display_name(const std::string& path);
 

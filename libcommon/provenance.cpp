@@ -2,9 +2,6 @@
 
 #include <nlohmann/json.hpp>
 
-#include <system_error>
-#include <thread>
-
 #include "libcommon/errors.hpp"
 #include "libcommon/sha256.hpp"
 
@@ -25,24 +22,11 @@ void Provenance::add_input_digest(const std::string& path, const std::string& sh
 
 void Provenance::add_input_while(const std::string& path, std::string_view bytes,
                                  const std::function<void()>& work) {
-  std::string digest;
-  std::thread hasher;
-  try {
-    hasher = std::thread([&] { digest = sha256_hex(bytes.data(), bytes.size()); });
-  } catch (const std::system_error&) {
-    // No thread to be had: one after the other, as add_input does.
-    work();
-    add_input(path, bytes);
-    return;
-  }
-  try {
-    work();
-  } catch (...) {
-    hasher.join();
-    throw;
-  }
-  hasher.join();
-  inputs.push_back({input_name(path), digest});
+  // BYTES outlive the hasher (which joins on every exit), so they are lent.
+  BackgroundSha256 hasher;
+  hasher.add_borrowed(bytes.data(), bytes.size());
+  work();
+  inputs.push_back({input_name(path), hasher.finish_hex()});
 }
 
 std::string Provenance::to_json() const {

@@ -28,8 +28,9 @@ struct Provenance {
   void add_input(const std::string& path, std::string_view bytes);
   // The same, with the digest taken on a second thread while WORK (parsing
   // BYTES, say) runs on this one: a gigabyte mesh costs about a second of
-  // SHA-256, hidden so behind the parse. WORK's exception, if any, is
-  // rethrown after the digest is done (the input is then not recorded).
+  // SHA-256, hidden so behind the parse (a BackgroundSha256). WORK's
+  // exception, if any, is rethrown once the hasher has let go of BYTES (the
+  // input is then not recorded).
   void add_input_while(const std::string& path, std::string_view bytes, const std::function<void()>& work);
 
   // Records an input whose digest was taken elsewhere (e.g. while it was

@@ -281,10 +281,7 @@ BackgroundSha256::~BackgroundSha256() {
 
 void BackgroundSha256::add_borrowed(const void* data, std::size_t n) {
   if (n == 0) return;
-  if (!thread_.joinable()) {
-    hasher_.update(data, n);
-    return;
-  }
+  if (!thread_.joinable()) return hasher_.update(data, n);  // no thread: at once
   {
     std::lock_guard<std::mutex> lock(mutex_);
     queue_.push_back({static_cast<const char*>(data), n, {}});
@@ -294,10 +291,7 @@ void BackgroundSha256::add_borrowed(const void* data, std::size_t n) {
 
 void BackgroundSha256::add_copy(const void* data, std::size_t n) {
   if (n == 0) return;
-  if (!thread_.joinable()) {
-    hasher_.update(data, n);
-    return;
-  }
+  if (!thread_.joinable()) return hasher_.update(data, n);  // no thread: at once
   constexpr std::size_t kMaxCopied = std::size_t{64} << 20;
   Piece piece{nullptr, n, std::string(static_cast<const char*>(data), n)};
   {
