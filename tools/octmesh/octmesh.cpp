@@ -220,8 +220,11 @@ int voxel_level(const openvdb::Coord& ijk, float phi0, int zone_level, const Fea
 
 // Surface seeds: for every voxel within reach of the surface, the octants of
 // its zone's level that overlap its cube.
+// Seeds the cells the surface passes through (each near voxel's box), at each
+// voxel's level, and RINGS more cells of that level around them on every
+// side: the room layermesh needs between the wall and a coarser cell.
 void seed_surface(const SdfFile& file, const OctmeshDomain& d, const ZoneLevels& levels,
-                  const FeatureRefinement& features, const Comm& comm, std::vector<LevelCodes>& seeds) {
+                  const FeatureRefinement& features, int rings, const Comm& comm, std::vector<LevelCodes>& seeds) {
   const openvdb::FloatGrid& phi = *file.surface;
   const double h = file.voxel_size();
   const float reach = float(0.9 * h);  // sqrt(3)/2 plus room for interpolation
@@ -268,8 +271,8 @@ void seed_surface(const SdfFile& file, const OctmeshDomain& d, const ZoneLevels&
         bool inside = true;
         for (int a = 0; a < 3; ++a) {
           const double c = d.cell_edge(a, level);
-          const double first = std::floor((x[a] - 0.5 * h - d.lo[a]) / c);
-          const double last = std::floor((x[a] + 0.5 * h - d.lo[a]) / c);
+          const double first = std::floor((x[a] - 0.5 * h - d.lo[a]) / c) - rings;
+          const double last = std::floor((x[a] + 0.5 * h - d.lo[a]) / c) + rings;
           if (last < 0 || first >= double(n[a])) inside = false;
           lo[a] = std::uint64_t(std::max(0.0, first));
           hi[a] = std::uint64_t(std::min(double(n[a] - 1), last));
@@ -569,6 +572,8 @@ int run_octmesh(const OctmeshOptions& o, RunContext& ctx, const Comm& comm) {
   for (const auto& text : o.regions) regions.push_back(parse_region(text));
   if (!(o.grow >= 1)) throw UsageError("--grow must be at least 1 (got " + shown_number(o.grow) + ")");
   if (o.cells_between_levels < 1) throw UsageError("--cells-between-levels must be at least 1");
+  if (o.surface_cells < 1 || o.surface_cells > 16)
+    throw UsageError("--surface-cells must be from 1 to 16 (cells of the surface level out from the surface)");
   if (o.roots < 0) throw UsageError("--roots must be 0 (automatic) or positive");
   if (!(o.curvature >= 0)) throw UsageError("--curvature must be 0 (off) or positive");
   if (o.gap_cells < 0) throw UsageError("--gap-cells must be 0 (off) or positive");
@@ -682,9 +687,11 @@ int run_octmesh(const OctmeshOptions& o, RunContext& ctx, const Comm& comm) {
     double estimate = double(d.brick.nx) * d.brick.ny * d.brick.nz;
     for (int l = 0; l <= finest; ++l) {
       const double edge = d.cell_edge(0, l) * d.cell_edge(1, l) * d.cell_edge(2, l);
-      // A shell about two cells thick at the surface level, and the graded
-      // shells around it (each coarser level a quarter as many cells).
-      estimate += area[l] / std::pow(edge, 2.0 / 3.0) * (2.0 + 1.0 / 3.0 * 2.0 * o.cells_between_levels);
+      // A shell about two cells thick at the surface level (and its rings on
+      // both sides), and the graded shells around it (each coarser level a
+      // quarter as many cells).
+      estimate += area[l] / std::pow(edge, 2.0 / 3.0) *
+                  (2.0 * o.surface_cells + 1.0 / 3.0 * 2.0 * o.cells_between_levels);
     }
     for (const auto& region : regions)
       estimate += region.volume() / (d.cell_edge(0, region.level) * d.cell_edge(1, region.level) *
@@ -702,7 +709,7 @@ int run_octmesh(const OctmeshOptions& o, RunContext& ctx, const Comm& comm) {
   };
 
   std::vector<LevelCodes> seeds(finest + 1);
-  seed_surface(file, d, levels, features, comm, seeds);
+  seed_surface(file, d, levels, features, o.surface_cells - 1, comm, seeds);
   for (const auto& region : regions) seed_region(region, d, comm, seeds);
   phase_done("seed");
 

@@ -34,6 +34,7 @@ struct OctmeshOptions {
   std::string seed_point;            // X,Y,Z: keep the region containing it
   std::string keep = "fluid";        // fluid | solid
   int cells_between_levels = 1;      // grading, >= 1
+  int surface_cells = 1;             // cells of the surface level out from the surface, the cut one counted; >= 1
   std::vector<std::string> regions;  // box:...:L, sphere:...:L, cylinder:...:L
   double curvature = 0;              // |laplacian(phi)| * cell edge above it: one level more; 0 off
   int curvature_level = -1;          // most the curvature may refine to; -1: surface level + 2

@@ -52,6 +52,10 @@ void declare_octmesh_options(Tool& tool, OctmeshOptions& o) {
   tool.choice("--keep", o.keep, {"fluid", "solid"}, "Which side of the surface to mesh (fluid: phi > 0)");
   tool.option("--cells-between-levels", o.cells_between_levels,
               "Cells of each level between two level changes (1: plain 2:1 balance), as snappy's nCellsBetweenLevels");
+  tool.option("--surface-cells", o.surface_cells,
+              "Cells of the surface level from the surface outward, the one it passes through counted "
+              "(1: only the octants the surface passes through, as snappy; layermesh needs room for its layers "
+              "and says how many)");
   tool.option("--region", o.regions,
               "Refinement region, repeatable: box:X0,Y0,Z0,X1,Y1,Z1:L, sphere:CX,CY,CZ,R:L, "
               "cylinder:X0,Y0,Z0,X1,Y1,Z1,R:L or wake:DX,DY,DZ,LENGTH:L (the surface's box swept LENGTH "

@@ -593,6 +593,39 @@ TEST_F(OctmeshSphere, RegionsAndGradingRefineMore) {
   EXPECT_EQ(test::check_mesh(graded.mesh).open_cells, 0u);
 }
 
+// The cells of the surface level reach N - 1 cells out from the surface's
+// own, where plain refinement puts a coarser cell beside a cut one's octant.
+TEST_F(OctmeshSphere, SurfaceCellsKeepTheLevelOutFromTheSurface) {
+  const double edge = 4.0 / 32;  // one root 4 wide, level 5
+  // Cells of level below 5 whose centre is within DISTANCE of the sphere.
+  const auto coarse_near = [&](const Mesh& mesh, double distance) {
+    std::size_t n = 0;
+    for (std::size_t c = 0; c < mesh.cell_count(); ++c) {
+      const int level = mesh.cell_key[c].level;
+      if (level >= 5) continue;
+      double r2 = 0;
+      for (int a = 0; a < 3; ++a) {
+        const double x = -2.0 + (double(anchor(mesh.cell_key[c])[a]) + 0.5 * cell_size(level)) * 4.0 / double(kRootLength);
+        r2 += x * x;
+      }
+      n += std::fabs(std::sqrt(r2) - 1.0) < distance;
+    }
+    return n;
+  };
+  const MeshRun plain = mesh_run(options(), dir_);
+  EXPECT_GT(coarse_near(plain.mesh, 2 * edge), 0u);
+  OctmeshOptions o = options();
+  o.surface_cells = 3;
+  const MeshRun ringed = mesh_run(o, dir_);
+  // Two rings and half a coarser cell: none nearer than three edges.
+  EXPECT_EQ(coarse_near(ringed.mesh, 3 * edge), 0u);
+  EXPECT_GT(coarse_near(ringed.mesh, 6 * edge), 0u);  // and the level does not go on for ever
+  EXPECT_GT(int(ringed.report["cells_by_level"]["5"]), int(plain.report["cells_by_level"]["5"]));
+  EXPECT_EQ(test::check_mesh(ringed.mesh).open_cells, 0u);
+  o.surface_cells = 0;
+  EXPECT_THROW(mesh_run(o, dir_), UsageError);
+}
+
 TEST_F(OctmeshSphere, ZoneLevelsBoundaryZonesAndBudget) {
   OctmeshOptions o = options();
   o.level = "4,ball=5";
