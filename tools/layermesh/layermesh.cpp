@@ -66,6 +66,9 @@ void declare_layermesh_options(Tool& tool, LayermeshOptions& o) {
               "the gates fail); and so do those whose wall crosses another wall (across a gap or a wall thinner "
               "than the cells), until none does");
   tool.option("--relax", o.relax, "Tangential relaxation sweeps of the wall nodes on the surface (0: none)");
+  tool.option("--edge-relax", o.edge_relax,
+              "Relaxation sweeps after the nodes are put on the sharp edges: those stay, the others keep to their "
+              "side of the edge (0: none)");
   tool.option("--min-quality", o.min_quality,
               "Orthogonal quality every cell must keep: layers are taken off where a cell would fall below it");
   tool.option("--min-coverage", o.min_coverage,
@@ -185,6 +188,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   if (!(o.yplus >= 0)) throw UsageError("--yplus must be positive (or 0: not used)");
   if (o.yplus > 0 && o.first_height > 0) throw UsageError("give --first-height or --yplus, not both");
   if (o.relax < 0 || o.relax > 100) throw UsageError("--relax must be from 0 to 100 sweeps");
+  if (o.edge_relax < 0 || o.edge_relax > 100) throw UsageError("--edge-relax must be from 0 to 100 sweeps");
   if (o.smooth_front < 0 || o.smooth_front > 100) throw UsageError("--smooth-front must be from 0 to 100 sweeps");
   if (!(o.min_quality > 0 && o.min_quality < 1)) throw UsageError("--min-quality must lie between 0 and 1");
   if (!(o.min_coverage >= 0 && o.min_coverage <= 100)) throw UsageError("--min-coverage is a percentage, 0 to 100");
@@ -782,6 +786,51 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
       const std::uint32_t v = to_a <= to_b ? k.a : k.b;
       if (std::min(to_a, to_b) > 0.75 * norm(add(spec.surface[k.a], spec.surface[k.b], -1))) continue;
       if (move_wall_node(v, x, n, [] { return true; })) on_crease[v] = 1, ++crease_nodes;
+    }
+  }
+  // Relaxation again, the edges kept: the crease nodes stay, and every
+  // other wall node moves halfway to its neighbours' mean on the wall where
+  // its normal turns by less than kEdgeSide there (it stays on its side of
+  // an edge). Snapping nodes onto creases leaves the faces beside them
+  // sheared, and sheared wall faces make side faces of the columns that
+  // their cells' centres look along (non-orthogonal): on the flange at level
+  // 6 most of the layers the gates took off were there. Each sweep moves all
+  // nodes at once (any thread count, the same result); a face a sweep folds
+  // that was open gets all its nodes back, until no such face is left. The
+  // parting below finds any wall faces laid over others.
+  std::uint64_t edge_relaxed = 0;
+  {
+    constexpr double kEdgeSide = 20 * 3.14159265358979323846 / 180;
+    std::vector<Vec> target(front_nodes), target_normal(front_nodes), before(front_nodes), before_normal(front_nodes);
+    std::vector<std::uint8_t> moves(front_nodes), open_before(front_faces);
+    const std::vector<Vec> side_normal = spec.normal;  // the side each node keeps to, however many sweeps
+    for (int sweep = 0; sweep < o.edge_relax; ++sweep) {
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, front_nodes, 512), [&](const auto& range) {
+        Field::Probe& p = probe();
+        for (std::size_t v = range.begin(); v != range.end(); ++v) {
+          moves[v] = 0;
+          if (on_crease[v] || nb_offsets[v + 1] == nb_offsets[v]) continue;
+          const Vec mean = neighbour_mean(std::uint32_t(v), [&](std::uint32_t u) -> const Vec& { return spec.surface[u]; });
+          Vec x = add(spec.surface[v], add(mean, spec.surface[v], -1), 0.5), n;
+          if (p.project(x, n) != Field::Probe::Projected || dot(n, side_normal[v]) < std::cos(kEdgeSide)) continue;
+          target[v] = x, target_normal[v] = n, moves[v] = 1;
+        }
+      });
+      tbb::parallel_for(std::size_t(0), front_faces, [&](std::size_t f) { open_before[f] = !face_folded(f); });
+      before = spec.surface, before_normal = spec.normal;
+      for (std::size_t v = 0; v < front_nodes; ++v)
+        if (moves[v]) spec.surface[v] = target[v], spec.normal[v] = target_normal[v];
+      for (bool reverted = true; reverted;) {
+        reverted = false;
+        for (std::size_t f = 0; f < front_faces; ++f) {
+          if (!open_before[f] || !face_folded(f)) continue;
+          for (std::uint64_t k = front.face_offsets[f]; k < front.face_offsets[f + 1]; ++k) {
+            const std::uint32_t v = front.face_nodes[k];
+            if (moves[v]) moves[v] = 0, spec.surface[v] = before[v], spec.normal[v] = before_normal[v], reverted = true;
+          }
+        }
+      }
+      for (std::size_t v = 0; v < front_nodes; ++v) edge_relaxed += moves[v];
     }
   }
   // Wall faces that cross others they share no node with (slivers along a
@@ -1398,6 +1447,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   };
   std::map<std::int32_t, Coverage> coverage;
   Coverage all;
+  double squeezed_under_coarser = 0;
   for (std::size_t f = 0; f < front_faces; ++f) {
     const double a = info.wall_face[f] == kNoWallFace ? 0.0 : norm(judged.area[info.wall_face[f]]);
     Coverage& c = coverage[spec.wall_zone[f]];
@@ -1412,6 +1462,15 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
                                : planned_layers[f] < o.layers || slower_column[f] ? &Coverage::in_narrow_gaps
                                                                                   : &Coverage::for_quality;
     c.*reason += a, all.*reason += a;
+    // A column squeezed under a kept cell coarser than the wall there (its
+    // front face a part of the cell's side): no gap, but the surface level
+    // ending right at the wall (octmesh --surface-cells).
+    if (reason == &Coverage::in_narrow_gaps) {
+      const std::uint64_t g = front.mesh_face[f], b = mesh.face_offsets[g];
+      const double side_area = norm(loop_area(mesh.face_offsets[g + 1] - b,
+                                              [&](std::uint64_t k) -> const Vec& { return mesh.nodes[mesh.face_nodes[b + k]]; }));
+      if (std::sqrt(side_area) < 0.75 * edge[std::size_t(front.kept_cell[f])]) squeezed_under_coarser += a;
+    }
   }
   const auto percent = [](double part, double whole) { return whole > 0 ? 100 * part / whole : 0.0; };
   const auto zone_name = [&](std::int32_t id) {
@@ -1504,6 +1563,8 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   r["removed_cells"] = {{"cut", cut_cells}, {"near_wall", near_cells}, {"wrapped", wrapped}, {"front_repairs", repaired}};
   r["cells_kept_to_join_parts"] = kept_to_join;
   r["kept_in_narrow_gaps"] = narrow_cells;
+  // Of the wall: columns squeezed under cells coarser than the wall there.
+  r["squeezed_under_coarser_cells_percent"] = 100 * squeezed_under_coarser / std::max(all.area, 1e-300);
   r["front"] = {{"faces", front_faces}, {"nodes", front_nodes}};
   r["layers_requested"] = o.layers;
   r["first_height"] = {{"requested", first},
@@ -1556,6 +1617,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   r["field_band_dilated_voxels"] = dilation;
   r["wall_nodes_joined_on_edges"] = joined_nodes;
   r["wall_nodes_moved_onto_creases"] = crease_nodes;
+  r["wall_node_moves_after_creases"] = edge_relaxed;
   r["field_band_widenings"] = widenings;
   r["wall_faces_folded"] = {{"after_projection", folded_first}, {"after_untangling", folded_left}};
   r["wall_face_pairs_crossing"] = {{"before_parting", crossing_loops_first}, {"after_parting", crossing_loops_left}};
@@ -1643,6 +1705,11 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     log::warning("the mesh's wall is " + shown_number(percent(all.area, surface_area)) +
                  "% of the field's surface area: features thinner than the cells (holes, slots) have no cells and "
                  "are missing; refine them (octmesh --gap-cells, --region, --level)");
+  if (percent(squeezed_under_coarser, all.area) >= 1)
+    log::warning(shown_number(percent(squeezed_under_coarser, all.area)) +
+                 "% of the wall has fewer or thinner layers under cells coarser than the wall's, which lie within the "
+                 "layers' reach of it (the surface level ends at the wall): give octmesh --surface-cells 2 so that "
+                 "it reaches past the layers");
   if (filled.gave_up_after > 0)
     log::warning(std::to_string(filled.gave_up_after) + " thin cells outside the gates or with crossing walls would "
                  "have had to be taken out, more than 1% of the mesh: the gates do not suit this mesh, so none were "

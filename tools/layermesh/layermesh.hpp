@@ -33,7 +33,8 @@ struct LayermeshOptions {
   double ref_length = 0;      // reference length of the Reynolds number
   double velocity = 0;        // free-stream speed (with --viscosity: the Reynolds number)
   double viscosity = 0;       // kinematic viscosity
-  int relax = 3;              // tangential relaxation sweeps of the surface nodes
+  int relax = 15;             // tangential relaxation sweeps of the surface nodes
+  int edge_relax = 6;         // and after the creases are found, the crease nodes staying
   int smooth_front = 10;      // smoothing sweeps of the front before it is projected
   int optimise = 10;          // sweeps of node optimisation against the gates at the end
   int merge = 4;              // rounds of merging the cells still outside the gates
