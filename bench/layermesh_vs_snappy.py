@@ -38,10 +38,13 @@ itself, which no per-cell gate sees).
 
 How it is kept fair: the castellation is octmesh_vs_snappy.py's, with its helpers:
 stl2sdf (voxel = surface cell size / 2) and octmesh (--level L --roots 2 --grow 1.5
---cells-between-levels 1, seed point = snappy's locationInMesh) run first; octmesh's
+--cells-between-levels 1 --surface-cells N, seed point = snappy's locationInMesh) run first; octmesh's
 brick and domain from its report become snappy's background blockMesh exactly, with
 refinementSurfaces level (L L), nCellsBetweenLevels 1, no features, and the same
-locationInMesh, so the level-L wall cells of both are the same size. Both grow 5 layers
+locationInMesh, so the level-L wall cells of both are the same size. octmesh gets
+--surface-cells N (default 2: the layers need cells of the wall's level above them) and
+snappy the same shell, a refinementRegions entry of mode distance giving level L to the
+cells within N - 1/2 wall cells of the surface. Both grow 5 layers
 with expansion ratio 1.2 and the same nominal stack: snappy's layers are sized
 relative to the local cell (finalLayerThickness 0.3, minThickness 0.1), and layermesh
 gets --first-height 0.3 h / 1.2^4 for the wall cell edge h, so its final layer is 0.3 h
@@ -318,6 +321,7 @@ def bench_case(name, stl, bbox, level, args, work, bins):
     oct_time = ovs.run_quiet([bins["octmesh"], vdb, "--level", str(level), "--roots", str(args.roots),
                               "--grow", repr(args.grow),
                               "--cells-between-levels", str(args.cells_between_levels),
+                              "--surface-cells", str(args.surface_cells),
                               "--seed-point=" + ",".join(repr(float(x)) for x in location),
                               "--report", oct_report, "-o", lmsh])
     if oct_time is None:
@@ -343,6 +347,7 @@ def bench_case(name, stl, bbox, level, args, work, bins):
         if ovs.run_quiet([bins["octmesh"], vdb, "--level", str(level), "--roots", str(args.roots),
                           "--grow", repr(args.grow),
                           "--cells-between-levels", str(args.cells_between_levels),
+                          "--surface-cells", str(args.surface_cells),
                           "--seed-point=" + ",".join(repr(float(x)) for x in location),
                           "--report", oct_report, "-o", lmsh]) is None:
             row["notes"].append("octmesh failed")
@@ -353,13 +358,19 @@ def bench_case(name, stl, bbox, level, args, work, bins):
     # LAYERS layers on the surface's patches (one per STL solid: NAME or NAME_REGION)
     layers = {"patches": "%s(_.*)?" % foam.surface_name(stl), "n": LAYERS, "expansion": EXPANSION,
               "final": FINAL_THICKNESS, "min": MIN_THICKNESS}
+    # octmesh's --surface-cells N keeps level L up to N - 1 cells out from the cut cells;
+    # snappy gets the same shell as a distance region: cells whose centre is within
+    # N - 1/2 cells of the surface (the cut cells' centres are within half a cell of it).
+    wall_cell = row["root"] / 2 ** level
+    distance = (args.surface_cells - 0.5) * wall_cell if args.surface_cells > 1 else None
+    row["snappy_surface_distance"] = distance
     surface = foam.make_case(foam_dir, stl, dlo, dhi, brick, level, args.cells_between_levels,
-                             location, args.handle_snap_problems, snap=True, layers=layers)
+                             location, args.handle_snap_problems, snap=True, layers=layers,
+                             surface_distance=distance)
 
     lm_report = os.path.join(our_dir, "lm.json")
     # The same nominal stack as snappy's: its final layer is FINAL_THICKNESS of the wall
     # cell (relativeSizes), so the first is FINAL / EXPANSION^(LAYERS - 1) of it.
-    wall_cell = row["root"] / 2 ** level
     first_height = FINAL_THICKNESS * wall_cell / EXPANSION ** (LAYERS - 1)
     row["first_height_asked"] = first_height
     lm_cmd = [bins["layermesh"], lmsh, "--sdf", vdb, "--layers", str(LAYERS), "--growth", repr(EXPANSION),
@@ -538,6 +549,10 @@ def main():
     ap.add_argument("--no-handle-snap-problems", dest="handle_snap_problems", action="store_false",
                     help="castellate as octmesh_vs_snappy.py does (handleSnapProblems false); by "
                          "default snappy removes/baffles hard-to-snap cells, its default before snapping")
+    ap.add_argument("--surface-cells", type=int, default=2,
+                    help="octmesh --surface-cells (level L that many cells out from the surface, the "
+                         "layers' room), and snappy the same shell as a distance refinement region "
+                         "(default: 2; 1: plain refinement for both)")
     ap.add_argument("--workdir", help="keep the cases here (default: a temporary directory)")
     ap.add_argument("--keep", action="store_true", help="do not remove the temporary workdir")
     ap.add_argument("--markdown", help="write the result tables (Markdown) here too")
@@ -581,8 +596,8 @@ def main():
 
     main_table, details, distance = tables(rows)
     title = ("layermesh vs snappyHexMesh snap + addLayers: %d layers, expansion %g, roots %d, "
-             "grow %g, nCellsBetweenLevels %d, handleSnapProblems %s, median of %d alternating run(s)"
-             % (LAYERS, EXPANSION, args.roots, args.grow, args.cells_between_levels,
+             "grow %g, nCellsBetweenLevels %d, surface cells %d, handleSnapProblems %s, median of %d alternating run(s)"
+             % (LAYERS, EXPANSION, args.roots, args.grow, args.cells_between_levels, args.surface_cells,
                 "true" if args.handle_snap_problems else "false", args.repeats))
     text = "\n".join([title, ""] + ["- " + g for g in geometry_info] + [""] + main_table
                      + [""] + details + ["", "How close each mesh stays to the geometry (meshcheck --surface, exact "

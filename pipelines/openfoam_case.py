@@ -133,7 +133,7 @@ mergePatchPairs ();
 
 
 def write_snappy_dict(case, surface_file, surface, level, cells_between, location,
-                      handle_snap_problems=False, snap=False, layers=None):
+                      handle_snap_problems=False, snap=False, layers=None, surface_distance=None):
     """system/snappyHexMeshDict: castellation, and with SNAP the snap, and with LAYERS
     (a dict: "patches", a regex of the patches to grow on; "n" layers; "expansion",
     "final" and "min": expansionRatio, finalLayerThickness and minThickness, sizes
@@ -149,7 +149,9 @@ def write_snappy_dict(case, surface_file, surface, level, cells_between, locatio
     with snap and addLayers false, so they are written too, with ordinary values;
     meshQualityControls' minVol and minTetQuality are v1912's meshQualityDict values
     when snapping (they judge the snapped and layered cells), negligible otherwise.
-    With LAYERS snappy also writes its layer fields (nSurfaceLayers per wall face)."""
+    With LAYERS snappy also writes its layer fields (nSurfaceLayers per wall face).
+    With SURFACE_DISTANCE, cells within that distance of the surface get LEVEL too
+    (a refinementRegions entry of mode distance: octmesh's --surface-cells)."""
     grow = layers or {"patches": None, "n": 0, "expansion": 1.0, "final": 0.3, "min": 0.1}
     layer_block = ("{}" if not layers else
                    '\n    {\n        "%s"\n        {\n            nSurfaceLayers %d;\n        }\n    }'
@@ -189,7 +191,7 @@ castellatedMeshControls
     resolveFeatureAngle 180;
     planarAngle         30;
 
-    refinementRegions {}
+    refinementRegions %(regions)s
 
     locationInMesh %(location)s;
     allowFreeStandingZoneFaces true;
@@ -250,6 +252,9 @@ meshQualityControls
 mergeTolerance 1e-6;
 %(write_flags)s""" % {"file": surface_file, "name": surface, "limit": CELL_LIMIT, "between": cells_between,
        "level": level, "location": _vec(location),
+       "regions": ("{}" if not surface_distance else
+                   "\n    {\n        %s\n        {\n            mode distance;\n            levels ((%r %d));\n        }\n    }"
+                   % (surface, float(surface_distance), level)),
        "handle": "true" if handle_snap_problems else "false",
        "snap": "true" if snap or layers else "false", "add_layers": "true" if layers else "false",
        "layers": layer_block, "expansion": float(grow["expansion"]), "final": float(grow["final"]),
@@ -266,7 +271,7 @@ def surface_name(stl):
 
 
 def make_case(case, stl, lo, hi, brick, level, cells_between, location,
-              handle_snap_problems=False, snap=False, layers=None):
+              handle_snap_problems=False, snap=False, layers=None, surface_distance=None):
     """Creates (or refreshes) case directory CASE meshing surface file STL: copies it to
     constant/triSurface and writes all dictionaries. Returns the surface's name."""
     name = surface_name(stl)
@@ -278,7 +283,7 @@ def make_case(case, stl, lo, hi, brick, level, cells_between, location,
     write_fv_files(case)
     write_block_mesh_dict(case, lo, hi, brick)
     write_snappy_dict(case, surface_file, name, level, cells_between, location,
-                      handle_snap_problems, snap, layers)
+                      handle_snap_problems, snap, layers, surface_distance)
     return name
 
 
