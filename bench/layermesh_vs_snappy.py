@@ -43,8 +43,8 @@ brick and domain from its report become snappy's background blockMesh exactly, w
 refinementSurfaces level (L L), nCellsBetweenLevels 1, no features, and the same
 locationInMesh, so the level-L wall cells of both are the same size. octmesh gets
 --surface-cells N (default 2: the layers need cells of the wall's level above them) and
-snappy the same shell, a refinementRegions entry of mode distance giving level L to the
-cells within N - 1/2 wall cells of the surface. Both grow 5 layers
+snappy a shell of level L as a refinementRegions entry of mode distance, 2N wall cells
+(about octmesh's castellated cell count). Both grow 5 layers
 with expansion ratio 1.2 and the same nominal stack: snappy's layers are sized
 relative to the local cell (finalLayerThickness 0.3, minThickness 0.1), and layermesh
 gets --first-height 0.3 h / 1.2^4 for the wall cell edge h, so its final layer is 0.3 h
@@ -359,10 +359,12 @@ def bench_case(name, stl, bbox, level, args, work, bins):
     layers = {"patches": "%s(_.*)?" % foam.surface_name(stl), "n": LAYERS, "expansion": EXPANSION,
               "final": FINAL_THICKNESS, "min": MIN_THICKNESS}
     # octmesh's --surface-cells N keeps level L up to N - 1 cells out from the cut cells;
-    # snappy gets the same shell as a distance region: cells whose centre is within
-    # N - 1/2 cells of the surface (the cut cells' centres are within half a cell of it).
+    # snappy gets a distance region of 2N wall cells, which gives it about octmesh's
+    # castellated cell count (flange, level 6, N = 2: 93097 cells against octmesh's
+    # 92768; 1.5 cells gave 46309, hardly more than none, 46113: v1912 marks few cells
+    # for a distance below the coarser cells' size).
     wall_cell = row["root"] / 2 ** level
-    distance = (args.surface_cells - 0.5) * wall_cell if args.surface_cells > 1 else None
+    distance = 2 * args.surface_cells * wall_cell if args.surface_cells > 1 else None
     row["snappy_surface_distance"] = distance
     surface = foam.make_case(foam_dir, stl, dlo, dhi, brick, level, args.cells_between_levels,
                              location, args.handle_snap_problems, snap=True, layers=layers,
