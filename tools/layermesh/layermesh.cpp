@@ -91,6 +91,7 @@ using Sampler = openvdb::tools::GridSampler<openvdb::FloatGrid::ConstAccessor, o
 Vec add(const Vec& a, const Vec& b, double s = 1) { return {a[0] + s * b[0], a[1] + s * b[1], a[2] + s * b[2]}; }
 double dot(const Vec& a, const Vec& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
 double norm(const Vec& a) { return std::sqrt(dot(a, a)); }
+Vec cross(const Vec& a, const Vec& b) { return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]}; }
 Vec scaled(const Vec& a, double s) { return {a[0] * s, a[1] * s, a[2] * s}; }
 
 // The area vector of the polygon whose K-th of N corners is CORNER(k) (Newell).
@@ -1148,6 +1149,75 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     }
   }
 
+  // Steps: a column beside one with fewer layers has a layer cell beside the
+  // other's transition cell, whose centre stands far higher; across their
+  // side face the line between the centres then runs along the face more
+  // than across it (non-orthogonal), both fail, and the layer loop strips
+  // the column, after which its next neighbour stands beside a bare column
+  // in turn: on the blade at level 7 such waves ran along the rims for 40
+  // rounds, each rebuilding and judging the whole mesh. Here each round
+  // follows a wave to its end at once: a column is stripped of the layers
+  // above its neighbour's where the estimated non-orthogonality of that step
+  // exceeds the gate (centres as the mean of the corners, the side face from
+  // the wall edge and the mean normal). The gates still judge every cell.
+  const std::size_t stride = heights.size();
+  const auto height_at = [&](std::uint32_t v, int k) {
+    return spec.node_heights.empty() ? heights[std::size_t(k)] : spec.node_heights[v * stride + std::size_t(k)];
+  };
+  // The mean of column F's corners between the heights of levels LO and HI
+  // of its nodes (HI < 0: the front node).
+  const auto column_centre = [&](std::size_t f, int lo, int hi) {
+    Vec c{0, 0, 0};
+    const std::uint64_t b = front.face_offsets[f], e = front.face_offsets[f + 1];
+    for (std::uint64_t k = b; k < e; ++k) {
+      const std::uint32_t v = front.face_nodes[k];
+      const Vec bottom = add(spec.surface[v], spec.normal[v], height_at(v, lo));
+      const Vec top = hi < 0 ? mesh.nodes[front.nodes[v]] : add(spec.surface[v], spec.normal[v], height_at(v, hi));
+      c = add(c, add(bottom, top));
+    }
+    return scaled(c, 0.5 / double(e - b));
+  };
+  // The estimate's threshold, above the gate's 65 degrees: where the estimate
+  // errs, the gates still take the layers off (on the benchmark's four cases
+  // 68 degrees kept the coverage within 0.2 points of the rounds' own, in 9
+  // rounds instead of 31 and 47 at level 7; 65 cost up to 1.4 points).
+  const double step_cosine = std::cos(68.0 * 3.14159265358979323846 / 180);
+  // Whether the step from column HIGH (more layers) to LOW across edge E
+  // (nodes A, B) is estimated to fail.
+  const auto step_fails = [&](const LayerFront::Edge& e, std::size_t high, std::size_t low) {
+    const int k = spec.layers[low];
+    const Vec centre_high = column_centre(high, k, k + 1), centre_low = column_centre(low, k, -1);
+    const Vec& sa = spec.surface[e.a];
+    const Vec& sb = spec.surface[e.b];
+    const Vec up = add(spec.normal[e.a], spec.normal[e.b]);
+    Vec n = cross(add(sb, sa, -1), up);
+    // Toward LOW: away from HIGH's wall face's centre.
+    Vec wall_centre{0, 0, 0};
+    for (std::uint64_t j = front.face_offsets[high]; j < front.face_offsets[high + 1]; ++j)
+      wall_centre = add(wall_centre, spec.surface[front.face_nodes[j]]);
+    wall_centre = scaled(wall_centre, 1.0 / double(front.face_offsets[high + 1] - front.face_offsets[high]));
+    if (dot(n, add(scaled(add(sa, sb), 0.5), wall_centre, -1)) < 0) n = scaled(n, -1);
+    const Vec d = add(centre_low, centre_high, -1);
+    const double length = norm(d) * norm(n);
+    return length > 0 && dot(d, n) < step_cosine * length;
+  };
+  const auto strip_failing_steps = [&] {
+    std::uint64_t taken = 0;
+    for (bool changed = true; changed;) {
+      changed = false;
+      for (const auto& e : front.edges) {
+        const std::size_t f0 = e.face[0], f1 = e.face[1];
+        if (spec.layers[f0] == spec.layers[f1]) continue;
+        const std::size_t high = spec.layers[f0] > spec.layers[f1] ? f0 : f1, low = high == f0 ? f1 : f0;
+        if (!step_fails(e, high, low)) continue;
+        taken += std::uint64_t(spec.layers[high] - spec.layers[low]);
+        spec.layers[high] = spec.layers[low];
+        changed = true;
+      }
+    }
+    return taken;
+  };
+
   QualityGates gates;
   gates.min_orthogonal_quality = o.min_quality;
   // checkMesh fails boundary faces above the same skewness as internal ones
@@ -1157,8 +1227,9 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   Mesh layered;
   LayeredCells info;
   int iterations = 0;
-  std::uint64_t taken_off = 0, failing_left = 0;
+  std::uint64_t taken_off = 0, taken_at_steps = 0, failing_left = 0;
   for (;; ++iterations) {
+    taken_at_steps += strip_failing_steps();
     build_layered_mesh(mesh, removed, front, spec, zones, layered, info);
     const std::vector<std::uint8_t> bad = cells_outside_gates(layered, gates);
     // A failing column loses a layer, or where one of its layer cells fails,
@@ -1588,7 +1659,8 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
                    {"by_zone", coverage_report}};
   r["front_nodes_moved_off_the_wall_in_gaps"] = pushed_nodes;
   r["columns"] = {{"limited_by_gap", limited_by_gap}, {"growth_reduced_in_gaps", growth_reduced},
-                  {"layers_taken_off_for_quality", taken_off},
+                  {"layers_taken_off_for_quality", taken_off + taken_at_steps},
+                  {"layers_taken_off_at_estimated_steps", taken_at_steps},
                   {"quality_iterations", iterations}};
   r["node_optimisation"] = {{"sweeps", optimised.sweeps},
                             {"moves", optimised.moves},
