@@ -485,11 +485,15 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     });
   };
   project_front();
-  // Removal may reach further than the first widening foresaw (cells wrapped
-  // around, repairs): widen more and project again.
   seconds["project_first"] = clock.seconds();
+  // Removal may reach further than the first widening foresaw (cells wrapped
+  // around, repairs): widen more and project again. Not for a few nodes
+  // (at most one in a thousand), which start from their neighbours' wall
+  // points as below: on the flange at level 7 two nodes of 92,000 cost a
+  // second widening, 3 s of the 15. Only if that leaves some unprojected is
+  // the band widened after all.
   int widenings = 0;
-  for (int attempt = 0; attempt < 1 && std::count(outcome.begin(), outcome.end(), Field::Probe::Unknown) > 0; ++attempt) {
+  const auto widen_more = [&] {
     log::debug(std::to_string(std::count(outcome.begin(), outcome.end(), Field::Probe::Unknown)) +
                " front nodes beyond the widened band: widening it more");
     ++widenings;
@@ -497,11 +501,15 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     probes.clear();
     field = widen(dilation);
     project_front();
-  }
+  };
+  const auto unprojected = [&] {
+    return std::size_t(std::count_if(outcome.begin(), outcome.end(), [](std::uint8_t r) { return r != Field::Probe::Projected; }));
+  };
+  if (std::size_t(std::count(outcome.begin(), outcome.end(), Field::Probe::Unknown)) > front_nodes / 1000) widen_more();
   // A node whose way leaves the band, or that sits on a ridge of the field
   // (the gradient vanishes: the axis of a hole), starts again from the mean of
   // its projected neighbours' wall points, round after round.
-  {
+  const auto start_from_neighbours = [&] {
     Field::Probe& p = probe();
     // First, from points a voxel off the node in each direction: off the
     // ridge, the nearer wall wins.
@@ -536,6 +544,14 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
       }
       if (!left || !progress) break;
     }
+  };
+  start_from_neighbours();
+  if (unprojected() > 0 && widenings == 0) {
+    widen_more();
+    start_from_neighbours();
+  }
+  {
+    Field::Probe& p = probe();
     // The closing to suggest: wide enough to fill the widest gap a node is
     // stuck in. A node stuck between two walls sits about midway, so its
     // distance to the wall is about half the gap's width; a voxel more, and
