@@ -580,6 +580,15 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   // Relaxation: each node of MOVING moves WEIGHT of the way to the mean of its
   // neighbours' wall points and is projected again (all at once per sweep, so
   // the order of the nodes does not matter).
+  // Wall node V moved WEIGHT of the way to the mean of its neighbours' wall
+  // points and projected again, into X and N; false (X, N undefined) where
+  // it has no neighbours or the projection fails.
+  const auto toward_neighbours = [&](Field::Probe& p, std::uint32_t v, double weight, Vec& x, Vec& n) {
+    if (nb_offsets[v + 1] == nb_offsets[v]) return false;
+    const Vec mean = neighbour_mean(v, [&](std::uint32_t u) -> const Vec& { return spec.surface[u]; });
+    x = add(spec.surface[v], add(mean, spec.surface[v], -1), weight);
+    return p.project(x, n) == Field::Probe::Projected;
+  };
   const auto relax = [&](const std::vector<std::uint32_t>& moving, int sweeps, double weight) {
     std::vector<Vec> next(moving.size()), next_normal(moving.size());
     for (int sweep = 0; sweep < sweeps; ++sweep) {
@@ -587,12 +596,9 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
         Field::Probe& p = probe();
         for (std::size_t i = range.begin(); i != range.end(); ++i) {
           const std::uint32_t v = moving[i];
-          next[i] = spec.surface[v], next_normal[i] = spec.normal[v];
-          if (nb_offsets[v + 1] == nb_offsets[v]) continue;
-          const Vec mean = neighbour_mean(v, [&](std::uint32_t u) -> const Vec& { return spec.surface[u]; });
-          Vec x = add(spec.surface[v], add(mean, spec.surface[v], -1), weight);
-          Vec n;
-          if (p.project(x, n) == Field::Probe::Projected) next[i] = x, next_normal[i] = n;
+          Vec x, n;
+          if (toward_neighbours(p, v, weight, x, n)) next[i] = x, next_normal[i] = n;
+          else next[i] = spec.surface[v], next_normal[i] = spec.normal[v];
         }
       });
       for (std::size_t i = 0; i < moving.size(); ++i) spec.surface[moving[i]] = next[i], spec.normal[moving[i]] = next_normal[i];
@@ -826,10 +832,10 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
         Field::Probe& p = probe();
         for (std::size_t v = range.begin(); v != range.end(); ++v) {
           moves[v] = 0;
-          if (on_crease[v] || nb_offsets[v + 1] == nb_offsets[v]) continue;
-          const Vec mean = neighbour_mean(std::uint32_t(v), [&](std::uint32_t u) -> const Vec& { return spec.surface[u]; });
-          Vec x = add(spec.surface[v], add(mean, spec.surface[v], -1), 0.5), n;
-          if (p.project(x, n) != Field::Probe::Projected || dot(n, side_normal[v]) < std::cos(kEdgeSide)) continue;
+          Vec x, n;
+          if (on_crease[v] || !toward_neighbours(p, std::uint32_t(v), 0.5, x, n) ||
+              dot(n, side_normal[v]) < std::cos(kEdgeSide))
+            continue;
           target[v] = x, target_normal[v] = n, moves[v] = 1;
         }
       });
@@ -1176,10 +1182,6 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   // above its neighbour's where the estimated non-orthogonality of that step
   // exceeds the gate (centres as the mean of the corners, the side face from
   // the wall edge and the mean normal). The gates still judge every cell.
-  const std::size_t stride = heights.size();
-  const auto height_at = [&](std::uint32_t v, int k) {
-    return spec.node_heights.empty() ? heights[std::size_t(k)] : spec.node_heights[v * stride + std::size_t(k)];
-  };
   // The mean of column F's corners between the heights of levels LO and HI
   // of its nodes (HI < 0: the front node).
   const auto column_centre = [&](std::size_t f, int lo, int hi) {
@@ -1187,8 +1189,8 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     const std::uint64_t b = front.face_offsets[f], e = front.face_offsets[f + 1];
     for (std::uint64_t k = b; k < e; ++k) {
       const std::uint32_t v = front.face_nodes[k];
-      const Vec bottom = add(spec.surface[v], spec.normal[v], height_at(v, lo));
-      const Vec top = hi < 0 ? mesh.nodes[front.nodes[v]] : add(spec.surface[v], spec.normal[v], height_at(v, hi));
+      const Vec bottom = add(spec.surface[v], spec.normal[v], spec.height(v, lo));
+      const Vec top = hi < 0 ? mesh.nodes[front.nodes[v]] : add(spec.surface[v], spec.normal[v], spec.height(v, hi));
       c = add(c, add(bottom, top));
     }
     return scaled(c, 0.5 / double(e - b));

@@ -318,7 +318,7 @@ void build_layered_mesh(const Mesh& mesh, const std::vector<std::uint8_t>& remov
     }
     stack_base[v] = std::uint32_t(out.nodes.size());
     for (int k = 0; k <= n_node[v]; ++k) {
-      const double z = spec.node_heights.empty() ? spec.heights[k] : spec.node_heights[v * stride + std::size_t(k)];
+      const double z = spec.height(v, k);
       if (!std::isfinite(z)) throw InternalError("build_layered_mesh: a node carries more layers than its stack has heights");
       out.nodes.push_back({spec.surface[v][0] + spec.normal[v][0] * z, spec.surface[v][1] + spec.normal[v][1] * z,
                            spec.surface[v][2] + spec.normal[v][2] * z});

@@ -94,6 +94,12 @@ struct ColumnSpec {
   // (itself, or a lower index), where several front nodes land on one point
   // of a convex edge or corner. Nodes that share carry no layers. Empty: none.
   std::vector<std::uint32_t> same_as;
+
+  // Front node V's cumulative height of level K (0 .. heights.size() - 1):
+  // its own where node_heights is given, else the requested stack's.
+  double height(std::size_t v, int k) const {
+    return node_heights.empty() ? heights[std::size_t(k)] : node_heights[v * heights.size() + std::size_t(k)];
+  }
 };
 
 // The faces of FRONT whose surface loop, with the nodes SAME_AS joins, would
