@@ -5,6 +5,7 @@
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
 #include <tbb/parallel_sort.h>
+#include <tbb/task_group.h>
 
 #include <algorithm>
 #include <atomic>
@@ -354,11 +355,20 @@ ClosureFigures closure_figures(const QualityMetrics& q) {
   return c;
 }
 
-TopologyCheck check_topology(const Mesh& mesh, const ClosureFigures& closure) {
-  TopologyCheck t;
+TopologyCheck with_closure(TopologyCheck t, const ClosureFigures& closure) {
   t.open_cells = closure.open_cells;
+  t.boundary_open = false;
   for (double b : closure.boundary_openness) t.boundary_open = t.boundary_open || std::fabs(b) > kClosedThreshold;
   t.wrongly_oriented_faces = closure.pyramid_error_faces;
+  return t;
+}
+
+TopologyCheck check_topology(const Mesh& mesh, const ClosureFigures& closure) {
+  return with_closure(check_mesh_topology(mesh), closure);
+}
+
+TopologyCheck check_mesh_topology(const Mesh& mesh) {
+  TopologyCheck t;
   const std::size_t nf = mesh.face_count(), nn = mesh.nodes.size();
   log::Stopwatch clock;
   const auto lap = [&](const char* what) {
@@ -594,6 +604,29 @@ void keep_worst(std::vector<std::pair<double, std::size_t>>& candidates, std::si
 
 Assessment assess(const Mesh& mesh, const QualityGates& g, std::size_t worst_cells) {
   Assessment a;
+  // The topology needs only the mesh: it runs as a task of its own beside the
+  // geometry and the metrics, whose parallel loops take the cores it leaves
+  // idle in its serial steps (the counting sorts by node), and the other way
+  // round. Its findings are counts, the same whatever the interleaving.
+  TopologyCheck mesh_topology;
+  double topology_seconds = 0;
+  tbb::task_group topology;
+  topology.run([&] {
+    log::Stopwatch own;
+    mesh_topology = check_mesh_topology(mesh);
+    topology_seconds = own.seconds();
+  });
+  // Waited for on every way out, so the task never outlives what it reads (an
+  // error of its own, once the metrics have thrown theirs, is dropped).
+  struct Joiner {
+    tbb::task_group& group;
+    ~Joiner() {
+      try {
+        group.wait();
+      } catch (...) {
+      }
+    }
+  } joiner{topology};
   log::Stopwatch clock;
   const std::size_t nf = mesh.face_count(), nc = mesh.cell_count();
   a.faces = face_geometry(mesh);
@@ -692,8 +725,9 @@ Assessment assess(const Mesh& mesh, const QualityGates& g, std::size_t worst_cel
   s.closure.boundary_openness = boundary_openness(mesh, fg);
   s.closure.pyramid_error_faces = faces.pyramid_error_faces;
 
-  a.topology = check_topology(mesh, s.closure);
-  a.seconds[3] = clock.seconds();
+  topology.wait();
+  a.topology = with_closure(mesh_topology, s.closure);
+  a.seconds[3] = topology_seconds;
   a.gates.push_back(cells.volume_gate.result("volume > " + shown_number(g.min_volume)));
   a.gates.push_back(
       cells.orthogonal_quality_gate.result("orthogonal quality >= " + shown_number(g.min_orthogonal_quality)));

@@ -73,6 +73,11 @@ ClosureFigures closure_figures(const QualityMetrics& q);
 // counts. Linear in the mesh's size: faces, nodes and edges are grouped by a
 // hash (a counting sort) and only equal hashes are compared exactly.
 TopologyCheck check_topology(const Mesh& mesh, const ClosureFigures& closure);
+// The part of check_topology() that needs only the mesh (CLOSURE's fields
+// left at zero), so that it can run beside the metric pass; then
+// with_closure() adds what that pass found.
+TopologyCheck check_mesh_topology(const Mesh& mesh);
+TopologyCheck with_closure(TopologyCheck t, const ClosureFigures& closure);
 
 // One gate's outcome: the worst value found and how many entities are outside.
 struct GateResult {
@@ -119,7 +124,9 @@ struct Assessment {
   QualitySummary summary;
   TopologyCheck topology;
   std::vector<GateResult> gates;
-  // Wall seconds of each step: the geometry, the face metrics, the cell metrics, the topology.
+  // Wall seconds of each step: the geometry, the face metrics, the cell metrics,
+  // the topology. The topology runs beside the other three (its own wall time
+  // here), so the four overlap.
   std::array<double, 4> seconds{0, 0, 0, 0};
   bool passed() const;
 };
