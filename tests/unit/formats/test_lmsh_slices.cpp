@@ -29,6 +29,36 @@ TEST(Crc32, KnownValueAndCombination) {
   }
 }
 
+// The register after DATA, one bit at a time: the definition, to check the
+// folded computation against at every length, alignment and start register.
+std::uint32_t bitwise_update(std::uint32_t state, const std::string& data, std::size_t from, std::size_t n) {
+  for (std::size_t i = from; i < from + n; ++i) {
+    state ^= std::uint8_t(data[i]);
+    for (int bit = 0; bit < 8; ++bit) state = (state & 1U) ? (state >> 1) ^ 0xEDB88320U : state >> 1;
+  }
+  return state;
+}
+
+TEST(Crc32, EveryLengthAlignmentAndStartAgreeWithTheBitwiseDefinition) {
+  std::mt19937 rng(11);
+  std::string data(3000, '\0');
+  for (auto& ch : data) ch = char(rng());
+  std::size_t checked = 0;
+  for (std::size_t n = 0; n <= 600; ++n)
+    for (std::size_t from : {std::size_t(0), std::size_t(1), std::size_t(7), std::size_t(13)}) {
+      const std::uint32_t start = n % 3 == 0 ? 0xFFFFFFFFU : std::uint32_t(rng());
+      ASSERT_EQ(crc32_update(start, data.data() + from, n), bitwise_update(start, data, from, n))
+          << n << " bytes from " << from;
+      ++checked;
+    }
+  // Long runs: the four-block loop many times over, and every tail after it.
+  for (std::size_t n : {2048, 2049, 2063, 2064, 2111, 2999}) {
+    const std::uint32_t start = std::uint32_t(rng());
+    EXPECT_EQ(crc32_update(start, data.data() + 1, n), bitwise_update(start, data, 1, n)) << n;
+  }
+  EXPECT_EQ(checked, 601u * 4u);
+}
+
 // An N x N x N block of unit hexes with a cell and a node field.
 Mesh hex_block(int n) {
   Mesh m;
