@@ -214,16 +214,21 @@ std::uint64_t mixed(std::uint64_t h) {
   return h ^ (h >> 31);
 }
 
-// Items 0 .. n-1 with their 64-bit hashes, sorted by hash and then item: a
-// counting sort on the hash's top bits into a thousand buckets, then each
-// bucket sorted on its own, in cache and on every core. Items of equal hash
-// end up side by side, in index order, within one bucket.
+// Items 0 .. n-1 with their 64-bit hashes, grouped where their hashes repeat:
+// a counting sort on the hash's top bits into a thousand buckets, then in each
+// bucket, in cache and on every core, the items whose hash another item of the
+// bucket shares, found with a small open-addressing table and sorted by hash
+// and then item. Items of equal hash end up side by side, in index order, at
+// the start of one bucket; the bucket's other entries are in no order.
+// (Sorting every bucket whole took most of the coincident-node check, for
+// runs that in a sound mesh do not occur.)
 struct HashedItems {
   std::vector<std::size_t> offsets;  // bucket b holds entries[offsets[b] .. offsets[b + 1])
+  std::vector<std::size_t> repeated;  // the first repeated[b] of them: the repeating hashes, sorted
   std::vector<std::pair<std::uint64_t, std::uint32_t>> entries;
   std::size_t buckets() const { return offsets.size() - 1; }
 };
-HashedItems sorted_by_hash(const FillLaterVector<std::uint64_t>& hash) {
+HashedItems grouped_by_hash(const FillLaterVector<std::uint64_t>& hash) {
   constexpr int kBits = 10;
   constexpr int kShift = 64 - kBits;
   constexpr std::size_t kBuckets = std::size_t(1) << kBits;
@@ -254,15 +259,49 @@ HashedItems sorted_by_hash(const FillLaterVector<std::uint64_t>& hash) {
     for (std::size_t i = k * chunk, end = std::min(n, i + chunk); i < end; ++i)
       h.entries[next[hash[i] >> kShift]++] = {hash[i], std::uint32_t(i)};
   });
+  h.repeated.assign(kBuckets, 0);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, h.buckets(), 1), [&](const auto& r) {
-    for (std::size_t b = r.begin(); b != r.end(); ++b)
-      std::sort(h.entries.begin() + std::ptrdiff_t(h.offsets[b]), h.entries.begin() + std::ptrdiff_t(h.offsets[b + 1]));
+    constexpr std::uint32_t kEmpty = ~std::uint32_t(0);
+    std::vector<std::uint32_t> slots;  // place in the bucket of the first entry of a hash
+    std::vector<std::uint8_t> repeats;
+    std::vector<std::pair<std::uint64_t, std::uint32_t>> runs;
+    for (std::size_t b = r.begin(); b != r.end(); ++b) {
+      const auto first = h.entries.begin() + std::ptrdiff_t(h.offsets[b]);
+      const std::size_t n = h.offsets[b + 1] - h.offsets[b];
+      std::size_t size = 16;
+      while (size < 2 * n) size <<= 1;
+      slots.assign(size, kEmpty);
+      repeats.assign(n, 0);
+      bool any = false;
+      for (std::size_t i = 0; i < n; ++i) {
+        // The low bits pick the slot: the top ones are the bucket's own.
+        for (std::size_t at = first[std::ptrdiff_t(i)].first & (size - 1);; at = (at + 1) & (size - 1)) {
+          if (slots[at] == kEmpty) {
+            slots[at] = std::uint32_t(i);
+            break;
+          }
+          if (first[slots[at]].first == first[std::ptrdiff_t(i)].first) {
+            repeats[slots[at]] = repeats[i] = 1;
+            any = true;
+            break;
+          }
+        }
+      }
+      if (!any) continue;
+      runs.clear();
+      for (std::size_t i = 0; i < n; ++i)
+        if (repeats[i]) runs.push_back(first[std::ptrdiff_t(i)]);
+      std::sort(runs.begin(), runs.end());
+      // The others are not looked at again: the runs may overwrite them.
+      std::copy(runs.begin(), runs.end(), first);
+      h.repeated[b] = runs.size();
+    }
   });
   return h;
 }
 
-// Sums COUNT(first, last) over every run entries[first .. last) of equal
-// hashes, on every core (a count: the same whatever order the runs are
+// Sums COUNT(first, last) over every run entries[first .. last) of a
+// repeating hash, on every core (a count: the same whatever order the runs are
 // visited in).
 template <typename Count>
 std::uint64_t sum_over_runs(const HashedItems& h, const Count& count) {
@@ -270,7 +309,7 @@ std::uint64_t sum_over_runs(const HashedItems& h, const Count& count) {
       tbb::blocked_range<std::size_t>(0, h.buckets(), 8), std::uint64_t(0),
       [&](const tbb::blocked_range<std::size_t>& r, std::uint64_t n) {
         for (std::size_t b = r.begin(); b != r.end(); ++b)
-          for (std::size_t i = h.offsets[b], end = h.offsets[b + 1]; i < end;) {
+          for (std::size_t i = h.offsets[b], end = h.offsets[b] + h.repeated[b]; i < end;) {
             std::size_t j = i + 1;
             while (j < end && h.entries[j].first == h.entries[i].first) ++j;
             n += count(i, j);
@@ -500,7 +539,7 @@ TopologyCheck check_mesh_topology(const Mesh& mesh) {
         hash[i] = h;
       }
     });
-    const HashedItems h = sorted_by_hash(hash);
+    const HashedItems h = grouped_by_hash(hash);
     t.duplicate_nodes = sum_over_runs(h, [&](std::size_t first, std::size_t last) -> std::uint64_t {
       return repeats_among(
           last - first, [&](std::size_t k) { return h.entries[first + k].second; },

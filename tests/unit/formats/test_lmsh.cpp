@@ -388,6 +388,8 @@ TEST(Lmsh, WriterRefusesInvalidMeshesAsInternalErrors) {
       {"owner == neighbour", [](Mesh& m) { m.face_neighbour[0] = 0; }},
       {"two-node face", [](Mesh& m) { m.add_face({0, 1}, 0, -1, 2); }},
       {"unknown face zone", [](Mesh& m) { m.face_zone[1] = 9; }},
+      {"unknown face zone below the ids", [](Mesh& m) { m.face_zone[1] = -7; }},
+      {"unknown cell zone", [](Mesh& m) { m.cell_zone[1] = 0; }},
       {"boundary face in interior zone", [](Mesh& m) { m.face_zone[1] = 3; }},
       {"cell zone", [](Mesh& m) { m.cell_zone[0] = 2; }},
       {"field size", [](Mesh& m) { m.fields[1].values.pop_back(); }},
@@ -417,6 +419,29 @@ TEST(Lmsh, WriterRefusesInvalidMeshesAsInternalErrors) {
   keyless.fields[0].values = {1, 2, 3, 4};
   EXPECT_EQ(mesh_problem(keyless), "");
   expect_same(read_lmsh_bytes(write_lmsh_bytes(keyless), "t.lmsh"), keyless);
+}
+
+// Zone ids are any int32: ids too far apart for a table indexed by id are
+// looked up all the same, and an id between them that no zone has is found.
+TEST(Lmsh, ZoneIdsFarApartAreCheckedAsCloseOnes) {
+  Mesh m = two_hexes();
+  const auto renumber = [&](std::int32_t from, std::int32_t to) {
+    for (MeshZone& z : m.zones)
+      if (z.id == from) z.id = to;
+    for (std::int32_t& z : m.face_zone)
+      if (z == from) z = to;
+  };
+  renumber(1, -2000000000);
+  renumber(3, 2000000000);
+  EXPECT_EQ(mesh_problem(m), "");
+  expect_same(read_lmsh_bytes(write_lmsh_bytes(m), "t.lmsh"), m);
+  m.face_zone[1] = 5;
+  EXPECT_NE(mesh_problem(m).find("which the zone table lacks"), std::string::npos) << mesh_problem(m);
+  m.face_zone[1] = 2;  // the walls: another boundary zone, fine for this boundary face
+  EXPECT_EQ(mesh_problem(m), "");
+  m.zones.push_back({7, ZoneKind::Cell, "fluid", "fluid"});
+  m.face_zone[0] = 7;
+  EXPECT_NE(mesh_problem(m).find("a cell zone"), std::string::npos) << mesh_problem(m);
 }
 
 }  // namespace
