@@ -115,14 +115,17 @@ double skewness_of(const Mesh& mesh, std::size_t f, const V3& fc, const V3& area
   return mag(sv) / fd;
 }
 
-// The interior corner angles of face F, degrees, into ANGLES.
-void corner_angles(const Mesh& mesh, std::size_t f, std::vector<double>& angles) {
-  const std::size_t b = mesh.face_offsets[f], e = mesh.face_offsets[f + 1], n = e - b;
-  angles.clear();
-  for (std::size_t i = 0; i < n; ++i) {
-    const V3& p = node(mesh, b + i);
-    const V3 to_prev = sub(node(mesh, b + (i + n - 1) % n), p);
-    const V3 to_next = sub(node(mesh, b + (i + 1) % n), p);
+// The smallest and largest interior corner angle of face F, degrees. The
+// corners' neighbours are found without a modulo: two integer divisions per
+// corner were most of the equiangle skewness's time.
+std::pair<double, double> corner_angle_range(const Mesh& mesh, std::size_t f) {
+  const std::size_t b = mesh.face_offsets[f], e = mesh.face_offsets[f + 1];
+  static const double right_angle = rad_to_deg(std::atan2(1.0, 0.0));
+  double lo = 0, hi = 0;
+  for (std::size_t k = b; k < e; ++k) {
+    const V3& p = node(mesh, k);
+    const V3 to_prev = sub(node(mesh, k == b ? e - 1 : k - 1), p);
+    const V3 to_next = sub(node(mesh, k + 1 == e ? b : k + 1), p);
     // atan2 keeps its accuracy near 0° and 180°, where acos of a cosine loses it.
     // Edges at exactly a right angle (every corner of an octree's hexahedra)
     // take the value atan2 gives for any sine over a zero cosine, without the
@@ -130,10 +133,16 @@ void corner_angles(const Mesh& mesh, std::size_t f, std::vector<double>& angles)
     // when its square is).
     const V3 normal = cross(to_prev, to_next);
     const double sine_squared = dot(normal, normal), cosine = dot(to_prev, to_next);
-    static const double right_angle = rad_to_deg(std::atan2(1.0, 0.0));
-    angles.push_back(cosine == 0 && sine_squared > 0 ? right_angle
-                                                     : rad_to_deg(std::atan2(std::sqrt(sine_squared), cosine)));
+    const double angle = cosine == 0 && sine_squared > 0 ? right_angle
+                                                          : rad_to_deg(std::atan2(std::sqrt(sine_squared), cosine));
+    if (k == b) {
+      lo = hi = angle;
+    } else {
+      lo = std::min(lo, angle);
+      hi = std::max(hi, angle);
+    }
   }
+  return {lo, hi};
 }
 
 // (8√3/27) R³ for the tetrahedron A B C D; +inf when it has no finite circumsphere.
@@ -423,9 +432,8 @@ CellQuality cell_quality(const Mesh& mesh, const FaceGeometry& fg, const CellGeo
       break;
     }
     const double theta_e = n == 3 ? 60.0 : 90.0;
-    corner_angles(mesh, f, scratch.angles);
-    const auto [lo, hi] = std::minmax_element(scratch.angles.begin(), scratch.angles.end());
-    eas = std::max({eas, (*hi - theta_e) / (180.0 - theta_e), (theta_e - *lo) / theta_e});
+    const auto [lo, hi] = corner_angle_range(mesh, f);
+    eas = std::max({eas, (hi - theta_e) / (180.0 - theta_e), (theta_e - lo) / theta_e});
   }
   out.equiangle_skewness = eas;
 

@@ -154,7 +154,7 @@ struct CellQuality {
 };
 struct CellQualityScratch {
   std::vector<std::uint32_t> nodes;
-  std::vector<double> angles, area_magnitude;
+  std::vector<double> area_magnitude;
 };
 // FACE_COSINE as for orthogonal_quality().
 CellQuality cell_quality(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t c,
