@@ -17,7 +17,7 @@
 namespace lm {
 namespace {
 
-FaceList list(const std::vector<std::size_t>& faces) { return {faces.data(), faces.size()}; }
+FaceList list(const std::vector<std::uint32_t>& faces) { return {faces.data(), faces.size()}; }
 
 // MESH without the cells and faces flagged dead and the nodes no live face
 // uses; per-cell and per-node arrays and fields follow. SURVIVOR: new cell -> old.
@@ -469,7 +469,7 @@ CellMerging merge_outside_cells(Mesh& mesh, const std::vector<std::uint8_t>& may
   CellMerging result;
   const std::size_t nc = mesh.cell_count(), nf = mesh.face_count();
   const CellFaces cf = cell_faces(mesh);
-  std::vector<std::vector<std::size_t>> faces_of(nc);
+  std::vector<std::vector<std::uint32_t>> faces_of(nc);
   for (std::size_t c = 0; c < nc; ++c) faces_of[c].assign(cf.of(c).begin(), cf.of(c).end());
   FaceGeometry fg = face_geometry(mesh);
   CellGeometry cg = cell_geometry(mesh, fg);
@@ -484,7 +484,7 @@ CellMerging merge_outside_cells(Mesh& mesh, const std::vector<std::uint8_t>& may
   std::vector<std::pair<std::int64_t, std::int64_t>> was;
   struct Trial {
     GateStanding before, after;
-    std::vector<std::size_t> merged;
+    std::vector<std::uint32_t> merged;
   };
   const auto trial = [&](const std::vector<std::size_t>& group, std::size_t into) {
     ++stamp;

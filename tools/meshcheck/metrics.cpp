@@ -13,7 +13,10 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <string>
 #include <utility>
+
+#include "libcommon/errors.hpp"
 
 namespace lm {
 namespace {
@@ -51,6 +54,8 @@ constexpr std::size_t kFaceGrain = 4096, kCellGrain = 2048;
 
 CellFaces cell_faces(const Mesh& mesh) {
   const std::size_t nc = mesh.cell_count(), nf = mesh.face_count();
+  if (nf >= (std::uint64_t{1} << 32))
+    throw ResourceError("the mesh has " + std::to_string(nf) + " faces; its cells' face lists hold fewer than 2^32");
   CellFaces cf;
   cf.offsets.assign(nc + 1, 0);
   for (std::size_t f = 0; f < nf; ++f) {
@@ -64,9 +69,9 @@ CellFaces cell_faces(const Mesh& mesh) {
     std::fill(cf.faces.begin() + std::ptrdiff_t(begin), cf.faces.begin() + std::ptrdiff_t(end), 0);
   });
   std::vector<std::size_t> next(cf.offsets.begin(), cf.offsets.end() - 1);
-  for (std::size_t f = 0; f < nf; ++f) cf.faces[next[std::size_t(mesh.face_owner[f])]++] = f;
+  for (std::size_t f = 0; f < nf; ++f) cf.faces[next[std::size_t(mesh.face_owner[f])]++] = std::uint32_t(f);
   for (std::size_t f = 0; f < nf; ++f)
-    if (mesh.face_neighbour[f] >= 0) cf.faces[next[std::size_t(mesh.face_neighbour[f])]++] = f;
+    if (mesh.face_neighbour[f] >= 0) cf.faces[next[std::size_t(mesh.face_neighbour[f])]++] = std::uint32_t(f);
   return cf;
 }
 

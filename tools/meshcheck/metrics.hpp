@@ -71,15 +71,17 @@ CellGeometry cell_geometry(const Mesh& mesh, const FaceGeometry& faces);
 // CSR: cell c's faces are faces[offsets[c] .. offsets[c + 1]).
 // A list of faces of one cell (a view into a CellFaces, or any list a caller
 // holds, such as the faces of two cells about to be merged).
+// Face numbers are 32-bit (cell_faces() refuses a mesh of 2^32 faces or
+// more): half the memory of the lists, which take two entries per face.
 struct FaceList {
-  const std::size_t* first = nullptr;
+  const std::uint32_t* first = nullptr;
   std::size_t count = 0;
-  const std::size_t* begin() const { return first; }
-  const std::size_t* end() const { return first + count; }
+  const std::uint32_t* begin() const { return first; }
+  const std::uint32_t* end() const { return first + count; }
 };
 struct CellFaces {
   std::vector<std::size_t> offsets;
-  FillLaterVector<std::size_t> faces;
+  FillLaterVector<std::uint32_t> faces;
   FaceList of(std::size_t c) const { return {faces.data() + offsets[c], offsets[c + 1] - offsets[c]}; }
 };
 CellFaces cell_faces(const Mesh& mesh);
