@@ -215,7 +215,10 @@ void update_face_geometry(const Mesh& mesh, std::size_t f, FaceGeometry& fg) {
   }
   V3 xm = node(mesh, b);
   for (std::size_t k = b + 1; k < e; ++k) add_to(xm, node(mesh, k));
-  xm = div(xm, double(n));
+  // A quadrilateral's quarter as a product: division by 4 and multiplication
+  // by 0.25 round the same exact value, so the bits are OpenFOAM's, without
+  // three divisions for most faces of a mesh.
+  xm = n == 4 ? mul(0.25, xm) : div(xm, double(n));
   V3 sum_n{0, 0, 0}, sum_ac{0, 0, 0};
   double sum_a = 0;
   for (std::size_t k = b; k < e; ++k) {
