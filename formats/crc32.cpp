@@ -63,12 +63,12 @@ constexpr std::uint64_t fold_constant_for_high_half(int d) { return std::uint64_
 constexpr std::uint64_t fold_constant_for_low_half(int d) { return std::uint64_t(reversed32(x_to_the_mod_p(d - 1))) << 32; }
 
 // The high-power half is the block's low 64 bits (its first eight bytes).
-__attribute__((target("pclmul,sse2"))) inline __m128i folded(__m128i block, __m128i constants) {
+__attribute__((target("pclmul"))) inline __m128i folded(__m128i block, __m128i constants) {
   return _mm_xor_si128(_mm_clmulepi64_si128(block, constants, 0x00), _mm_clmulepi64_si128(block, constants, 0x11));
 }
 
-__attribute__((target("pclmul,sse2"))) std::uint32_t pclmul_update(std::uint32_t crc, const unsigned char* p,
-                                                                    std::size_t size) {
+__attribute__((target("pclmul"))) std::uint32_t pclmul_update(std::uint32_t crc, const unsigned char* p,
+                                                               std::size_t size) {
   static const __m128i by_one = _mm_set_epi64x(static_cast<long long>(fold_constant_for_low_half(128)),
                                                static_cast<long long>(fold_constant_for_high_half(128)));
   static const __m128i by_four = _mm_set_epi64x(static_cast<long long>(fold_constant_for_low_half(512)),
@@ -96,7 +96,7 @@ __attribute__((target("pclmul,sse2"))) std::uint32_t pclmul_update(std::uint32_t
 }
 
 bool has_pclmul() {
-  static const bool yes = __builtin_cpu_supports("pclmul") && __builtin_cpu_supports("sse2");
+  static const bool yes = __builtin_cpu_supports("pclmul");  // SSE2 is every x86-64's
   return yes;
 }
 #endif

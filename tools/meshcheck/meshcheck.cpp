@@ -649,23 +649,14 @@ Assessment assess(const Mesh& mesh, const QualityGates& g, std::size_t worst_cel
   // round. Its findings are counts, the same whatever the interleaving.
   TopologyCheck mesh_topology;
   double topology_seconds = 0;
+  // If the metrics throw, the group's destructor cancels the task and waits
+  // for it (oneTBB does, during unwinding), so it never outlives what it reads.
   tbb::task_group topology;
   topology.run([&] {
     log::Stopwatch own;
     mesh_topology = check_mesh_topology(mesh);
     topology_seconds = own.seconds();
   });
-  // Waited for on every way out, so the task never outlives what it reads (an
-  // error of its own, once the metrics have thrown theirs, is dropped).
-  struct Joiner {
-    tbb::task_group& group;
-    ~Joiner() {
-      try {
-        group.wait();
-      } catch (...) {
-      }
-    }
-  } joiner{topology};
   log::Stopwatch clock;
   const std::size_t nf = mesh.face_count(), nc = mesh.cell_count();
   a.faces = face_geometry(mesh);
