@@ -74,30 +74,38 @@ std::string to_hex(const std::array<std::uint8_t, 32>& digest) {
 // provenance digest of every input is on each tool's critical path. The
 // instructions keep the state as the word pairs ABEF and CDGH; the schedule
 // is W[4j..4j+3] = msg2(msg1(W[4j-16..], W[4j-12..]) + W[4j-7..4j-4], W[4j-4..]).
-__attribute__((target("sha,sse4.1"))) void compress_sha_ni(std::uint32_t* state, const std::uint8_t* block) {
+// COUNT blocks in one call, the state kept in that form between them and the
+// schedule as a rolling window of four vectors: the rounds are one chain of
+// dependent instructions, and converting and storing the state per block,
+// with the schedule in an array, added to it: 1.95 GB/s against 2.2 GB/s on
+// one core here (OpenSSL: 2.1).
+__attribute__((target("sha,sse4.1"))) void compress_sha_ni(std::uint32_t* state, const std::uint8_t* blocks,
+                                                           std::size_t count) {
   const __m128i byte_swap = _mm_set_epi64x(0x0c0d0e0f08090a0bULL, 0x0405060700010203ULL);
-  __m128i dcba = _mm_loadu_si128(reinterpret_cast<const __m128i*>(state));
-  __m128i hgfe = _mm_loadu_si128(reinterpret_cast<const __m128i*>(state + 4));
-  dcba = _mm_shuffle_epi32(dcba, 0xB1);                // CDAB
-  hgfe = _mm_shuffle_epi32(hgfe, 0x1B);                // EFGH
-  __m128i abef = _mm_alignr_epi8(dcba, hgfe, 8);       // ABEF
-  __m128i cdgh = _mm_blend_epi16(hgfe, dcba, 0xF0);    // CDGH
-  const __m128i abef_start = abef, cdgh_start = cdgh;
-  __m128i w[16];
-  for (int j = 0; j < 16; ++j) {
-    if (j < 4) {
-      w[j] = _mm_shuffle_epi8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(block + 16 * j)), byte_swap);
-    } else {
-      const __m128i partial = _mm_add_epi32(_mm_sha256msg1_epu32(w[j - 4], w[j - 3]), _mm_alignr_epi8(w[j - 1], w[j - 2], 4));
-      w[j] = _mm_sha256msg2_epu32(partial, w[j - 1]);
+  const auto load = [](const void* p) { return _mm_loadu_si128(static_cast<const __m128i*>(p)); };
+  __m128i dcba = _mm_shuffle_epi32(load(state), 0xB1);     // CDAB
+  __m128i hgfe = _mm_shuffle_epi32(load(state + 4), 0x1B); // EFGH
+  __m128i abef = _mm_alignr_epi8(dcba, hgfe, 8);            // ABEF
+  __m128i cdgh = _mm_blend_epi16(hgfe, dcba, 0xF0);         // CDGH
+  for (; count > 0; --count, blocks += kBlockBytes) {
+    const __m128i abef_start = abef, cdgh_start = cdgh;
+    __m128i w0 = _mm_shuffle_epi8(load(blocks), byte_swap), w1 = _mm_shuffle_epi8(load(blocks + 16), byte_swap);
+    __m128i w2 = _mm_shuffle_epi8(load(blocks + 32), byte_swap), w3 = _mm_shuffle_epi8(load(blocks + 48), byte_swap);
+#pragma GCC unroll 16
+    for (int j = 0; j < 16; ++j) {
+      const __m128i k = _mm_add_epi32(w0, load(kRoundConstants + 4 * j));
+      cdgh = _mm_sha256rnds2_epu32(cdgh, abef, k);
+      abef = _mm_sha256rnds2_epu32(abef, cdgh, _mm_shuffle_epi32(k, 0x0E));
+      // The four words after W3's (unused past the last group; cheaper than a branch).
+      const __m128i next = _mm_sha256msg2_epu32(_mm_add_epi32(_mm_sha256msg1_epu32(w0, w1), _mm_alignr_epi8(w3, w2, 4)), w3);
+      w0 = w1;
+      w1 = w2;
+      w2 = w3;
+      w3 = next;
     }
-    __m128i k = _mm_add_epi32(w[j], _mm_loadu_si128(reinterpret_cast<const __m128i*>(kRoundConstants + 4 * j)));
-    cdgh = _mm_sha256rnds2_epu32(cdgh, abef, k);
-    k = _mm_shuffle_epi32(k, 0x0E);
-    abef = _mm_sha256rnds2_epu32(abef, cdgh, k);
+    abef = _mm_add_epi32(abef, abef_start);
+    cdgh = _mm_add_epi32(cdgh, cdgh_start);
   }
-  abef = _mm_add_epi32(abef, abef_start);
-  cdgh = _mm_add_epi32(cdgh, cdgh_start);
   const __m128i feba = _mm_shuffle_epi32(abef, 0x1B);
   const __m128i dchg = _mm_shuffle_epi32(cdgh, 0xB1);
   _mm_storeu_si128(reinterpret_cast<__m128i*>(state), _mm_blend_epi16(feba, dchg, 0xF0));      // DCBA
@@ -121,13 +129,17 @@ bool has_sha_ni() {
 
 Sha256::Sha256() : state_(kInitialState), buffer_{} {}
 
-void Sha256::compress(const std::uint8_t* block) {
+void Sha256::compress(const std::uint8_t* blocks, std::size_t count) {
 #if defined(__x86_64__)
   if (has_sha_ni()) {
-    compress_sha_ni(state_.data(), block);
+    compress_sha_ni(state_.data(), blocks, count);
     return;
   }
 #endif
+  for (; count > 0; --count, blocks += kBlockBytes) compress_portable(blocks);
+}
+
+void Sha256::compress_portable(const std::uint8_t* block) {
   // Message schedule (6.2.2 step 1), expanded in full: 256 bytes on the stack
   // is cheaper than the index juggling of a rolling 16-word window.
   std::uint32_t w[64];
@@ -185,14 +197,13 @@ void Sha256::update(const void* data, std::size_t n) {
     bytes += take;
     n -= take;
     if (buffered_ < kBlockBytes) return;
-    compress(buffer_.data());
+    compress(buffer_.data(), 1);
     buffered_ = 0;
   }
-  while (n >= kBlockBytes) {
-    compress(bytes);
-    bytes += kBlockBytes;
-    n -= kBlockBytes;
-  }
+  const std::size_t full_blocks = n / kBlockBytes;
+  compress(bytes, full_blocks);
+  bytes += full_blocks * kBlockBytes;
+  n -= full_blocks * kBlockBytes;
   if (n > 0) {
     std::memcpy(buffer_.data(), bytes, n);
     buffered_ = n;
@@ -210,14 +221,14 @@ std::array<std::uint8_t, 32> Sha256::finish() {
   buffer_[buffered_++] = 0x80;
   if (buffered_ > kBlockBytes - 8) {
     std::memset(buffer_.data() + buffered_, 0, kBlockBytes - buffered_);
-    compress(buffer_.data());
+    compress(buffer_.data(), 1);
     buffered_ = 0;
   }
   std::memset(buffer_.data() + buffered_, 0, kBlockBytes - 8 - buffered_);
   for (int i = 0; i < 8; ++i) {
     buffer_[kBlockBytes - 1 - i] = static_cast<std::uint8_t>(total_bits >> (8 * i));
   }
-  compress(buffer_.data());
+  compress(buffer_.data(), 1);
   finished_ = true;
 
   std::array<std::uint8_t, 32> digest;

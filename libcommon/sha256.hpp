@@ -39,8 +39,11 @@ class Sha256 {
   std::string finish_hex();
 
  private:
-  // Mixes the 64 bytes at block into state_ (the FIPS 180-4 compression).
-  void compress(const std::uint8_t* block);
+  // Mixes the COUNT 64-byte blocks at BLOCKS into state_, in order (the
+  // FIPS 180-4 compression), with the SHA extensions where the CPU has them.
+  void compress(const std::uint8_t* blocks, std::size_t count);
+  // One block, without the SHA extensions.
+  void compress_portable(const std::uint8_t* block);
 
   std::array<std::uint32_t, 8> state_;   // running hash H0..H7
   std::array<std::uint8_t, 64> buffer_;  // bytes of the current partial block
