@@ -82,7 +82,7 @@ struct NodeTable {
   const LinearOctree& tree;
   std::array<U64, 3> extent;                     // domain in finest units
   const std::vector<std::uint32_t>* mask = nullptr;  // per leaf, owned node slots
-  const std::vector<U64>* base = nullptr;            // per leaf, (global) id of its first node
+  const std::vector<std::uint32_t>* base = nullptr;  // per leaf, (global) id of its first node
 
   // Slot of P in the lattice of leaf J (anchored at ANCHOR), or -1 when P is
   // not on it.
@@ -124,7 +124,7 @@ struct NodeTable {
     if (bit < 0) return -1;
     const std::uint32_t m = (*mask)[j];
     if (!((m >> bit) & 1u)) return -1;
-    return std::int64_t((*base)[j] + popcount27(m & ((1u << bit) - 1u)));
+    return std::int64_t((*base)[j]) + popcount27(m & ((1u << bit) - 1u));
   }
 };
 
@@ -338,8 +338,8 @@ std::vector<std::size_t> touching_leaves(const LinearOctree& tree, std::size_t b
 }
 
 void build_slice_mesh(const LinearOctree& view, const std::vector<std::uint8_t>& keep,
-                      const std::vector<std::uint32_t>& masks, const std::vector<std::uint64_t>& node_base,
-                      const std::vector<std::int64_t>& cell_id, const ConformalMeshSpec& spec, std::size_t begin,
+                      const std::vector<std::uint32_t>& masks, const std::vector<std::uint32_t>& node_base,
+                      const std::vector<std::int32_t>& cell_id, const ConformalMeshSpec& spec, std::size_t begin,
                       std::size_t end, Mesh& part, std::vector<std::uint32_t>& cell_leaf) {
   const std::size_t leaves = view.size();
   if (keep.size() != leaves || masks.size() != leaves || node_base.size() != leaves || cell_id.size() != leaves)
@@ -553,7 +553,7 @@ void build_slice_mesh(const LinearOctree& view, const std::vector<std::uint8_t>&
 }
 
 std::array<double, 3> node_position(const LinearOctree& view, const std::vector<std::uint32_t>& masks,
-                                    const std::vector<std::uint64_t>& node_base, const ConformalMeshSpec& spec,
+                                    const std::vector<std::uint32_t>& node_base, const ConformalMeshSpec& spec,
                                     std::uint64_t node) {
   // Ids grow along the Morton order, so the owner is the last leaf whose first id is <= NODE.
   const auto it = std::upper_bound(node_base.begin(), node_base.end(), node);
@@ -568,22 +568,30 @@ std::array<double, 3> node_position(const LinearOctree& view, const std::vector<
   return lattice_position(spec, half_unit_step(spec, view.finest_level), view.anchor(i), view.edge(i), bit);
 }
 
+void check_mesh_numbering(std::uint64_t nodes, std::uint64_t cells) {
+  if (nodes >= (U64{1} << 32)) throw ResourceError("octmesh: more than 2^32 nodes: mesh with fewer cells");
+  if (cells >= (U64{1} << 31)) throw ResourceError("octmesh: 2^31 cells or more: mesh with fewer cells");
+}
+
 void build_conformal_mesh(const LinearOctree& tree, const std::vector<std::uint8_t>& keep,
                           const ConformalMeshSpec& spec, Mesh& mesh, std::vector<std::uint32_t>& cell_leaf) {
   const std::size_t leaves = tree.size();
   if (keep.size() != leaves) throw InternalError("build_conformal_mesh: keep has the wrong size");
   const std::vector<std::uint32_t> masks = local_node_masks(tree, keep, 0, leaves);
-  std::vector<std::uint64_t> base(leaves);
-  std::uint64_t nodes = 0;
+  std::uint64_t nodes = 0, cells = 0;
   for (std::size_t i = 0; i < leaves; ++i) {
-    base[i] = nodes;
     nodes += popcount27(masks[i]);
+    cells += keep[i] != 0;
   }
-  if (nodes >= (U64{1} << 32)) throw ResourceError("octmesh: more than 2^32 nodes: mesh with fewer cells");
-  std::vector<std::int64_t> cell_id(leaves, -1);
-  std::int64_t cells = 0;
-  for (std::size_t i = 0; i < leaves; ++i)
-    if (keep[i]) cell_id[i] = cells++;
+  check_mesh_numbering(nodes, cells);
+  std::vector<std::uint32_t> base(leaves);
+  std::vector<std::int32_t> cell_id(leaves, -1);
+  nodes = cells = 0;
+  for (std::size_t i = 0; i < leaves; ++i) {
+    base[i] = std::uint32_t(nodes);
+    nodes += popcount27(masks[i]);
+    if (keep[i]) cell_id[i] = std::int32_t(cells++);
+  }
   build_slice_mesh(tree, keep, masks, base, cell_id, spec, 0, leaves, mesh, cell_leaf);
 }
 

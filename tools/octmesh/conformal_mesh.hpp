@@ -60,12 +60,17 @@ void build_conformal_mesh(const LinearOctree& tree, const std::vector<std::uint8
 std::vector<std::uint32_t> local_node_masks(const LinearOctree& view, const std::vector<std::uint8_t>& keep,
                                             std::size_t begin, std::size_t end);
 
+// Throws ResourceError unless the node ids fit 32 bits and the cell ids 31
+// (the per-leaf numbering arrays below hold them so, 8 bytes per leaf less
+// than 64-bit ones, at the face pass's peak of memory).
+void check_mesh_numbering(std::uint64_t nodes, std::uint64_t cells);
+
 // Pass 2: the local kept cells' faces (node ids and cell ids global), the
 // local leaves' nodes and the local cells, into PART; CELL_LEAF gets the view
 // index of each local cell.
 void build_slice_mesh(const LinearOctree& view, const std::vector<std::uint8_t>& keep,
-                      const std::vector<std::uint32_t>& masks, const std::vector<std::uint64_t>& node_base,
-                      const std::vector<std::int64_t>& cell_id, const ConformalMeshSpec& spec, std::size_t begin,
+                      const std::vector<std::uint32_t>& masks, const std::vector<std::uint32_t>& node_base,
+                      const std::vector<std::int32_t>& cell_id, const ConformalMeshSpec& spec, std::size_t begin,
                       std::size_t end, Mesh& part, std::vector<std::uint32_t>& cell_leaf);
 
 // The position of node NODE (a global id) of the view: the node of the view
@@ -73,7 +78,7 @@ void build_slice_mesh(const LinearOctree& view, const std::vector<std::uint8_t>&
 // build_slice_mesh), exactly as build_slice_mesh places it. Throws
 // InternalError when no view leaf owns it.
 std::array<double, 3> node_position(const LinearOctree& view, const std::vector<std::uint32_t>& masks,
-                                    const std::vector<std::uint64_t>& node_base, const ConformalMeshSpec& spec,
+                                    const std::vector<std::uint32_t>& node_base, const ConformalMeshSpec& spec,
                                     std::uint64_t node);
 
 // The leaves outside [begin, end) that touch one inside (faces, edges,

@@ -793,8 +793,8 @@ int run_octmesh(const OctmeshOptions& o, RunContext& ctx, const Comm& comm) {
   // before it; the ghosts' numbers come from their owners.
   const std::size_t leaves = tree.size();
   std::vector<std::uint32_t> masks(leaves, 0);
-  std::vector<std::uint64_t> node_base(leaves, 0);
-  std::vector<std::int64_t> cell_id(leaves, -1);
+  std::vector<std::uint32_t> node_base(leaves, 0);  // 32 bits: check_mesh_numbering
+  std::vector<std::int32_t> cell_id(leaves, -1);
   std::uint64_t first_node = 0;
   std::int64_t first_cell = 0;
   // The mesh phase's steps, timed apart, with the peak memory once each is done
@@ -811,17 +811,18 @@ int run_octmesh(const OctmeshOptions& o, RunContext& ctx, const Comm& comm) {
     std::uint64_t local_nodes = 0, local_cells = 0;
     for (std::size_t i = view.begin; i < view.end; ++i) {
       masks[i] = local_masks[i - view.begin];
-      node_base[i] = local_nodes;
       local_nodes += std::uint64_t(__builtin_popcount(masks[i]));
-      if (selection.keep[i]) cell_id[i] = std::int64_t(local_cells++);
+      local_cells += selection.keep[i] != 0;
     }
     first_node = comm.exclusive_sum(local_nodes);
     first_cell = std::int64_t(comm.exclusive_sum(local_cells));
-    if (comm.sum(local_nodes) >= (std::uint64_t{1} << 32))
-      throw ResourceError("octmesh: more than 2^32 nodes: mesh with fewer cells");
+    check_mesh_numbering(comm.sum(local_nodes), comm.sum(local_cells));
+    std::uint64_t node = first_node;
+    std::int64_t cell = first_cell;
     for (std::size_t i = view.begin; i < view.end; ++i) {
-      node_base[i] += first_node;
-      if (cell_id[i] >= 0) cell_id[i] += first_cell;
+      node_base[i] = std::uint32_t(node);
+      node += std::uint64_t(__builtin_popcount(masks[i]));
+      if (selection.keep[i]) cell_id[i] = std::int32_t(cell++);
     }
   }
   halo.share(masks);
@@ -866,8 +867,12 @@ int run_octmesh(const OctmeshOptions& o, RunContext& ctx, const Comm& comm) {
   step_done("wall_zones");
   // The numbering is in the faces now; its arrays go before the fields come.
   std::vector<std::uint32_t>().swap(masks);
-  std::vector<std::uint64_t>().swap(node_base);
-  std::vector<std::int64_t>().swap(cell_id);
+  std::vector<std::uint32_t>().swap(node_base);
+  std::vector<std::int32_t>().swap(cell_id);
+  // Arrays of this size may come from the heap (glibc raises its mmap
+  // threshold after big frees), whose freed pages stay resident unless given
+  // back; the fields would otherwise be added on top of them.
+  release_free_heap();
   // Faces per zone over all ranks: the zone table lists the zones in use.
   std::vector<std::uint64_t> faces_in_zone(std::size_t(next_id + 2), 0);
   for (std::int32_t z : mesh.face_zone) ++faces_in_zone[z];

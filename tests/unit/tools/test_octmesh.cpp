@@ -308,12 +308,12 @@ TEST(ConformalSlices, NodePositionsFromMasksAreTheMeshNodes) {
   spec.origin = {-1, 0.5, 2};
   spec.root_extent = {0.7, 1.3, 0.9};
   const std::vector<std::uint32_t> masks = local_node_masks(tree, keep, 0, tree.size());
-  std::vector<std::uint64_t> base(tree.size());
+  std::vector<std::uint32_t> base(tree.size());
   std::uint64_t nodes = 0;
-  std::vector<std::int64_t> cell(tree.size(), -1);
-  std::int64_t cells = 0;
+  std::vector<std::int32_t> cell(tree.size(), -1);
+  std::int32_t cells = 0;
   for (std::size_t i = 0; i < tree.size(); ++i) {
-    base[i] = nodes;
+    base[i] = std::uint32_t(nodes);
     nodes += std::uint64_t(__builtin_popcount(masks[i]));
     if (keep[i]) cell[i] = cells++;
   }
@@ -391,12 +391,12 @@ TEST(ConformalSlices, RankSlicesGiveTheBytesOfTheWholeMesh) {
       for (std::size_t i = 0; i < local.size(); ++i) mask[range(r) + i] = local[i];
     }
     // What the exchange would give every rank: global node and cell numbers.
-    std::vector<std::uint64_t> base(tree.size());
-    std::vector<std::int64_t> cell(tree.size(), -1);
+    std::vector<std::uint32_t> base(tree.size());
+    std::vector<std::int32_t> cell(tree.size(), -1);
     std::uint64_t nodes = 0;
-    std::int64_t cells = 0;
+    std::int32_t cells = 0;
     for (std::size_t i = 0; i < tree.size(); ++i) {
-      base[i] = nodes;
+      base[i] = std::uint32_t(nodes);
       nodes += std::uint64_t(__builtin_popcount(mask[i]));
       if (keep[i]) cell[i] = cells++;
     }
@@ -411,8 +411,8 @@ TEST(ConformalSlices, RankSlicesGiveTheBytesOfTheWholeMesh) {
       Rank& k = rank[r];
       std::vector<std::uint8_t> view_keep;
       std::vector<std::uint32_t> view_mask;
-      std::vector<std::uint64_t> view_base;
-      std::vector<std::int64_t> view_cell;
+      std::vector<std::uint32_t> view_base;
+      std::vector<std::int32_t> view_cell;
       for (std::size_t i : k.leaf) {
         view_keep.push_back(keep[i]);
         view_mask.push_back(mask[i]);
@@ -757,6 +757,14 @@ TEST(OctmeshOptions, ParsersRefuseBadText) {
   EXPECT_DOUBLE_EQ(d.root_extent[2], 1.95);
   EXPECT_EQ(automatic_roots({0, 0, 0}, {1, 1, 1}), 1);
   EXPECT_EQ(automatic_roots({0, 0, 0}, {2, 1, 1}), 2);
+}
+
+// The numbering arrays hold node ids in 32 bits and cell ids in 31: a mesh
+// beyond either is refused before they are filled, never wrapped.
+TEST(ConformalSlices, NumberingBeyondThirtyTwoBitsIsRefused) {
+  EXPECT_NO_THROW(check_mesh_numbering((std::uint64_t{1} << 32) - 1, (std::uint64_t{1} << 31) - 1));
+  EXPECT_THROW(check_mesh_numbering(std::uint64_t{1} << 32, 1), ResourceError);
+  EXPECT_THROW(check_mesh_numbering(1, std::uint64_t{1} << 31), ResourceError);
 }
 
 }  // namespace
