@@ -34,11 +34,18 @@ constexpr std::uint32_t kRootLength = std::uint32_t{1} << kMaxLevel;
 // One octree cell. Invariants (checked by every function taking a key):
 // level is in [0, kMaxLevel]; morton < 2^(3 * kMaxLevel); and the low
 // 3 * (kMaxLevel - level) bits of morton are zero (the anchor is aligned).
+// Made as OctKey{tree, morton, level}; the members are laid out widest
+// first, so that a key takes 16 bytes instead of 24 (meshes hold one per
+// cell: 8 bytes per cell less in every tool).
 struct OctKey {
-  std::uint32_t tree = 0;    // root cube id within the brick, see tree_id()
+  constexpr OctKey() = default;
+  constexpr OctKey(std::uint32_t tree_id, std::uint64_t morton_code, std::uint8_t cell_level)
+      : morton(morton_code), tree(tree_id), level(cell_level) {}
   std::uint64_t morton = 0;  // interleaved anchor: x bit i at bit 3i, y at 3i+1, z at 3i+2
+  std::uint32_t tree = 0;    // root cube id within the brick, see tree_id()
   std::uint8_t level = 0;    // 0 = the whole root cube, kMaxLevel = finest cell
 };
+static_assert(sizeof(OctKey) == 16, "a key is 16 bytes: the mesh holds one per cell");
 
 namespace morton_detail {
 
