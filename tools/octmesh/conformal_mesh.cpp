@@ -147,10 +147,12 @@ std::array<double, 3> lattice_position(const ConformalMeshSpec& spec, const std:
 // Faces made by one block of leaves, appended to the mesh in block order.
 // Cleared, not freed, between waves of blocks: the same few megabytes serve
 // every wave, so only the mesh's own arrays are ever first touched.
+// Cell ids fit 31 bits (check_mesh_numbering) and a face has at most 8
+// nodes: 32-bit fields, widened as they are appended to the mesh.
 struct FaceBlock {
-  std::vector<std::uint64_t> sizes;
+  std::vector<std::uint32_t> sizes;
   std::vector<std::uint32_t> nodes;
-  std::vector<std::int64_t> owner, neighbour;
+  std::vector<std::int32_t> owner, neighbour;
   std::vector<std::int32_t> zone;
   void clear() {
     sizes.clear();
@@ -350,7 +352,6 @@ void build_slice_mesh(const LinearOctree& view, const std::vector<std::uint8_t>&
   for (std::size_t i = begin; i < end; ++i)
     if (keep[i]) cell_leaf.push_back(std::uint32_t(i));
   const std::size_t cells = cell_leaf.size();
-  std::vector<std::uint8_t> polyhedron(cells, 0);
 
   const std::size_t block = 4096;
   const std::size_t blocks = (end - begin + block - 1) / block;
@@ -363,6 +364,7 @@ void build_slice_mesh(const LinearOctree& view, const std::vector<std::uint8_t>&
   // cell (the blade's figures) with room to spare: reserved pages that are
   // never written cost nothing, and where a mesh needs more the arrays grow.
   part = Mesh();
+  part.cell_type.resize(cells);  // set by the face pass: hexahedron or polyhedron
   part.face_offsets.clear();
   const std::size_t faces_expected = cells * 4 + 64;
   reserve_huge(part.face_offsets, faces_expected + 1);
@@ -373,7 +375,7 @@ void build_slice_mesh(const LinearOctree& view, const std::vector<std::uint8_t>&
   reserve_huge(part.face_zone, faces_expected);
   // Blocks are made in parallel a wave at a time and appended in order after
   // each wave, so the output is the same whatever the number of threads.
-  const std::size_t wave = std::min<std::size_t>(blocks, 8 * std::size_t(std::max(1, tbb::this_task_arena::max_concurrency())));
+  const std::size_t wave = std::min<std::size_t>(blocks, 4 * std::size_t(std::max(1, tbb::this_task_arena::max_concurrency())));
   std::vector<FaceBlock> parts(wave);
   const auto make_block = [&](std::size_t b) {
     FaceBlock& out = parts[b % wave];
@@ -388,7 +390,7 @@ void build_slice_mesh(const LinearOctree& view, const std::vector<std::uint8_t>&
       out.nodes.reserve(n * 15);
     }
     std::vector<std::uint32_t> loop;
-    const auto emit = [&](std::int64_t self, std::int64_t other, std::int32_t zone) {
+    const auto emit = [&](std::int32_t self, std::int32_t other, std::int32_t zone) {
       // LOOP is oriented out of SELF; the owner is the lower cell index.
       if (other >= 0 && other < self) {
         std::reverse(loop.begin(), loop.end());
@@ -399,7 +401,7 @@ void build_slice_mesh(const LinearOctree& view, const std::vector<std::uint8_t>&
         out.neighbour.push_back(other);
       }
       out.zone.push_back(zone);
-      out.sizes.push_back(loop.size());
+      out.sizes.push_back(std::uint32_t(loop.size()));
       out.nodes.insert(out.nodes.end(), loop.begin(), loop.end());
     };
     const auto need = [&](CellLattice& lattice, int bit) -> std::uint32_t {
@@ -411,7 +413,7 @@ void build_slice_mesh(const LinearOctree& view, const std::vector<std::uint8_t>&
     const std::size_t stop = std::min(end, begin + (b + 1) * block);
     for (std::size_t i = begin + b * block; i < stop; ++i) {
       if (!keep[i]) continue;
-      const std::int64_t self = cell_id[i];
+      const std::int32_t self = cell_id[i];
       bool poly = false;
       const Neighbourhood n = neighbourhood(view, nodes.extent, i);
       CellLattice lattice(nodes, n);
@@ -490,7 +492,7 @@ void build_slice_mesh(const LinearOctree& view, const std::vector<std::uint8_t>&
           }
         }
       }
-      polyhedron[local_cell++] = poly;
+      part.cell_type[local_cell++] = poly ? CellType::Polyhedron : CellType::Hex;
     }
   };
   // Appends one block to the mesh, growing its arrays (on huge pages) when
@@ -509,7 +511,7 @@ void build_slice_mesh(const LinearOctree& view, const std::vector<std::uint8_t>&
     grow_for(part.face_owner, p.owner.size());
     grow_for(part.face_neighbour, p.neighbour.size());
     grow_for(part.face_zone, p.zone.size());
-    for (std::uint64_t sz : p.sizes) part.face_offsets.push_back(part.face_offsets.back() + sz);
+    for (std::uint32_t sz : p.sizes) part.face_offsets.push_back(part.face_offsets.back() + sz);
     part.face_nodes.insert(part.face_nodes.end(), p.nodes.begin(), p.nodes.end());
     part.face_owner.insert(part.face_owner.end(), p.owner.begin(), p.owner.end());
     part.face_neighbour.insert(part.face_neighbour.end(), p.neighbour.begin(), p.neighbour.end());
@@ -520,7 +522,10 @@ void build_slice_mesh(const LinearOctree& view, const std::vector<std::uint8_t>&
     tbb::parallel_for(first, last, make_block);
     for (std::size_t b = first; b < last; ++b) append_block(parts[b % wave]);
   }
+  // The blocks' buffers are heap memory (a few megabytes), resident until
+  // given back: they would sit under the nodes and cell arrays that follow.
   parts.clear();
+  release_free_heap();
 
   // The local leaves' nodes, in id order, from their owners' lattice points.
   U64 local_nodes = 0;
@@ -543,13 +548,9 @@ void build_slice_mesh(const LinearOctree& view, const std::vector<std::uint8_t>&
     }
   });
 
-  part.cell_type.resize(cells);
   part.cell_key.resize(cells);
   part.cell_zone.assign(cells, -1);
-  for (std::size_t c = 0; c < cells; ++c) {
-    part.cell_type[c] = polyhedron[c] ? CellType::Polyhedron : CellType::Hex;
-    part.cell_key[c] = view.key(cell_leaf[c]);
-  }
+  for (std::size_t c = 0; c < cells; ++c) part.cell_key[c] = view.key(cell_leaf[c]);
 }
 
 std::array<double, 3> node_position(const LinearOctree& view, const std::vector<std::uint32_t>& masks,

@@ -735,7 +735,7 @@ int run_octmesh(const OctmeshOptions& o, RunContext& ctx, const Comm& comm) {
                         std::to_string(std::uint64_t(o.max_cells)) + "; use a coarser --level or raise the budget");
   clock = log::Stopwatch();
   repartition(comm, local_tree);
-  const RankView view = make_rank_view(comm, std::move(local_tree));
+  RankView view = make_rank_view(comm, std::move(local_tree));  // not const: its codes go before the fields
   const Halo halo(comm, view);
   const LinearOctree& tree = view.leaves;
   phase_done("partition");
@@ -829,6 +829,9 @@ int run_octmesh(const OctmeshOptions& o, RunContext& ctx, const Comm& comm) {
   halo.share(node_base);
   halo.share(cell_id);
   step_done("numbering");
+  // What the classification and numbering freed (their temporaries, about
+  // 8 MB at 1.2M cells) goes back before the mesh's arrays come.
+  release_free_heap();
   Mesh mesh;  // this rank's slice: its cells, the faces they make, its leaves' nodes
   std::vector<std::uint32_t> cell_leaf;
   build_slice_mesh(tree, selection.keep, masks, node_base, cell_id, spec, view.begin, view.end, mesh, cell_leaf);
@@ -869,6 +872,9 @@ int run_octmesh(const OctmeshOptions& o, RunContext& ctx, const Comm& comm) {
   std::vector<std::uint32_t>().swap(masks);
   std::vector<std::uint32_t>().swap(node_base);
   std::vector<std::int32_t>().swap(cell_id);
+  // So are the octree's codes (8 bytes per leaf): from here on only its
+  // levels are read, for the fields.
+  std::vector<std::uint64_t>().swap(view.leaves.code);
   // Arrays of this size may come from the heap (glibc raises its mmap
   // threshold after big frees), whose freed pages stay resident unless given
   // back; the fields would otherwise be added on top of them.
