@@ -44,6 +44,8 @@ void restart_with_huge_page_malloc() {
   if (tunables) setenv("GLIBC_TUNABLES", tunables, 1);
 }
 
+void use_one_malloc_arena() { (void)mallopt(M_ARENA_MAX, 1); }  // advice: a refusal changes nothing
+
 void release_free_heap() { malloc_trim(0); }
 
 }  // namespace lm

@@ -34,6 +34,14 @@ void advise_huge_pages(void* data, std::size_t bytes);
 // fails (the process then goes on with small pages).
 void restart_with_huge_page_malloc();
 
+// One malloc arena for every thread (glibc's M_ARENA_MAX = 1). Why: a worker
+// thread's own arena keeps what it freed resident, release_free_heap() or
+// not: octmesh's peak was 12.6 MB higher with two threads than with one at
+// 1.2M cells (303 against 290 bytes per cell), for the same time. Its big
+// arrays are mapped on their own, so the one arena's lock is seldom taken.
+// Call it first thing in main(), before any thread starts.
+void use_one_malloc_arena();
+
 // Hands the heap's free pages back to the kernel (glibc's malloc_trim). Why:
 // a structure of many small blocks (an OpenVDB grid's leaves, 2 KiB each)
 // freed in the middle of a run leaves its pages in the heap, where the big

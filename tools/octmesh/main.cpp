@@ -7,10 +7,12 @@
 #include <thread>
 
 #include "formats/lmsh.hpp"
+#include "libcommon/memory.hpp"
 #include "formats/vdb_version.hpp"
 #include "tools/octmesh/octmesh.hpp"
 
 int main(int argc, char** argv) {
+  lm::use_one_malloc_arena();  // before MPI's and TBB's threads: libcommon/memory.hpp
   lm::MpiSession mpi(argc, argv);  // under mpirun: one rank of the job
   lm::OctmeshOptions options;
   lm::Tool tool("octmesh", "Octree mesh (LMSH) from a distance field (.vdb)",
