@@ -1108,6 +1108,10 @@ int run_meshcheck(const MeshcheckOptions& o, RunContext& ctx) {
     });
   }
   if (mesh.cell_count() == 0) throw BadInputError(name + ": the mesh has no cells to check");
+  // The mesh's own fields (octmesh's level, cut and phi; 143 MB at 6M cells)
+  // were read and checked with the file; nothing here judges them, and the
+  // check's arrays come next.
+  std::vector<MeshField>().swap(mesh.fields);
   // The surface is read before the check so that a bad one fails at once.
   Surface surface;
   if (!o.surface.empty()) surface = read_surface(o.surface);
