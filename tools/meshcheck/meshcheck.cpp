@@ -1112,6 +1112,8 @@ int run_meshcheck(const MeshcheckOptions& o, RunContext& ctx) {
   // were read and checked with the file; nothing here judges them, and the
   // check's arrays come next.
   std::vector<MeshField>().swap(mesh.fields);
+  // So are the octree keys (16 bytes per cell), but for the worst cells' VTK file.
+  if (o.vtk.empty()) std::vector<OctKey>().swap(mesh.cell_key);
   // The surface is read before the check so that a bad one fails at once.
   Surface surface;
   if (!o.surface.empty()) surface = read_surface(o.surface);
