@@ -577,9 +577,6 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
                           "(sdfedit --offset " + shown_number(closing) + " --offset=-" + shown_number(closing) + ")");
     }
   }
-  // Relaxation: each node of MOVING moves WEIGHT of the way to the mean of its
-  // neighbours' wall points and is projected again (all at once per sweep, so
-  // the order of the nodes does not matter).
   // Wall node V moved WEIGHT of the way to the mean of its neighbours' wall
   // points and projected again, into X and N; false (X, N undefined) where
   // it has no neighbours or the projection fails.
@@ -589,6 +586,9 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     x = add(spec.surface[v], add(mean, spec.surface[v], -1), weight);
     return p.project(x, n) == Field::Probe::Projected;
   };
+  // Relaxation: each node of MOVING moves WEIGHT of the way to the mean of its
+  // neighbours' wall points and is projected again (all at once per sweep, so
+  // the order of the nodes does not matter).
   const auto relax = [&](const std::vector<std::uint32_t>& moving, int sweeps, double weight) {
     std::vector<Vec> next(moving.size()), next_normal(moving.size());
     for (int sweep = 0; sweep < sweeps; ++sweep) {

@@ -574,25 +574,36 @@ void check_mesh_numbering(std::uint64_t nodes, std::uint64_t cells) {
   if (cells >= (U64{1} << 31)) throw ResourceError("octmesh: 2^31 cells or more: mesh with fewer cells");
 }
 
+LeafCounts count_nodes_and_cells(const std::vector<std::uint32_t>& masks, const std::vector<std::uint8_t>& keep,
+                                 std::size_t begin, std::size_t end) {
+  LeafCounts n;
+  for (std::size_t i = begin; i < end; ++i) {
+    n.nodes += std::uint64_t(popcount27(masks[i]));
+    n.cells += keep[i] != 0;
+  }
+  return n;
+}
+
+void number_leaves(const std::vector<std::uint32_t>& masks, const std::vector<std::uint8_t>& keep, std::size_t begin,
+                   std::size_t end, std::uint64_t first_node, std::uint64_t first_cell,
+                   std::vector<std::uint32_t>& node_base, std::vector<std::int32_t>& cell_id) {
+  for (std::size_t i = begin; i < end; ++i) {
+    node_base[i] = std::uint32_t(first_node);
+    first_node += std::uint64_t(popcount27(masks[i]));
+    if (keep[i]) cell_id[i] = std::int32_t(first_cell++);
+  }
+}
+
 void build_conformal_mesh(const LinearOctree& tree, const std::vector<std::uint8_t>& keep,
                           const ConformalMeshSpec& spec, Mesh& mesh, std::vector<std::uint32_t>& cell_leaf) {
   const std::size_t leaves = tree.size();
   if (keep.size() != leaves) throw InternalError("build_conformal_mesh: keep has the wrong size");
   const std::vector<std::uint32_t> masks = local_node_masks(tree, keep, 0, leaves);
-  std::uint64_t nodes = 0, cells = 0;
-  for (std::size_t i = 0; i < leaves; ++i) {
-    nodes += popcount27(masks[i]);
-    cells += keep[i] != 0;
-  }
-  check_mesh_numbering(nodes, cells);
+  const LeafCounts counts = count_nodes_and_cells(masks, keep, 0, leaves);
+  check_mesh_numbering(counts.nodes, counts.cells);
   std::vector<std::uint32_t> base(leaves);
   std::vector<std::int32_t> cell_id(leaves, -1);
-  nodes = cells = 0;
-  for (std::size_t i = 0; i < leaves; ++i) {
-    base[i] = std::uint32_t(nodes);
-    nodes += popcount27(masks[i]);
-    if (keep[i]) cell_id[i] = std::int32_t(cells++);
-  }
+  number_leaves(masks, keep, 0, leaves, 0, 0, base, cell_id);
   build_slice_mesh(tree, keep, masks, base, cell_id, spec, 0, leaves, mesh, cell_leaf);
 }
 

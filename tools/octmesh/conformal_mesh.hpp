@@ -65,6 +65,21 @@ std::vector<std::uint32_t> local_node_masks(const LinearOctree& view, const std:
 // than 64-bit ones, at the face pass's peak of memory).
 void check_mesh_numbering(std::uint64_t nodes, std::uint64_t cells);
 
+// The nodes (set bits of MASKS) and the kept cells of leaves [begin, end).
+struct LeafCounts {
+  std::uint64_t nodes = 0, cells = 0;
+};
+LeafCounts count_nodes_and_cells(const std::vector<std::uint32_t>& masks, const std::vector<std::uint8_t>& keep,
+                                 std::size_t begin, std::size_t end);
+
+// Numbers leaves [begin, end) in order from FIRST_NODE and FIRST_CELL:
+// NODE_BASE[i] the id of leaf i's first node, CELL_ID[i] its cell's id (left
+// as it is where the leaf is not kept). The totals must have passed
+// check_mesh_numbering.
+void number_leaves(const std::vector<std::uint32_t>& masks, const std::vector<std::uint8_t>& keep, std::size_t begin,
+                   std::size_t end, std::uint64_t first_node, std::uint64_t first_cell,
+                   std::vector<std::uint32_t>& node_base, std::vector<std::int32_t>& cell_id);
+
 // Pass 2: the local kept cells' faces (node ids and cell ids global), the
 // local leaves' nodes and the local cells, into PART; CELL_LEAF gets the view
 // index of each local cell.

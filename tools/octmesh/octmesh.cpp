@@ -808,22 +808,13 @@ int run_octmesh(const OctmeshOptions& o, RunContext& ctx, const Comm& comm) {
   };
   {
     const std::vector<std::uint32_t> local_masks = local_node_masks(tree, selection.keep, view.begin, view.end);
-    std::uint64_t local_nodes = 0, local_cells = 0;
-    for (std::size_t i = view.begin; i < view.end; ++i) {
-      masks[i] = local_masks[i - view.begin];
-      local_nodes += std::uint64_t(__builtin_popcount(masks[i]));
-      local_cells += selection.keep[i] != 0;
-    }
-    first_node = comm.exclusive_sum(local_nodes);
-    first_cell = std::int64_t(comm.exclusive_sum(local_cells));
-    check_mesh_numbering(comm.sum(local_nodes), comm.sum(local_cells));
-    std::uint64_t node = first_node;
-    std::int64_t cell = first_cell;
-    for (std::size_t i = view.begin; i < view.end; ++i) {
-      node_base[i] = std::uint32_t(node);
-      node += std::uint64_t(__builtin_popcount(masks[i]));
-      if (selection.keep[i]) cell_id[i] = std::int32_t(cell++);
-    }
+    std::copy(local_masks.begin(), local_masks.end(), masks.begin() + std::ptrdiff_t(view.begin));
+    const LeafCounts local = count_nodes_and_cells(masks, selection.keep, view.begin, view.end);
+    first_node = comm.exclusive_sum(local.nodes);
+    first_cell = std::int64_t(comm.exclusive_sum(local.cells));
+    check_mesh_numbering(comm.sum(local.nodes), comm.sum(local.cells));
+    number_leaves(masks, selection.keep, view.begin, view.end, first_node, std::uint64_t(first_cell), node_base,
+                  cell_id);
   }
   halo.share(masks);
   halo.share(node_base);
