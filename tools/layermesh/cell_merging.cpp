@@ -36,37 +36,55 @@ void compact(Mesh& mesh, const std::vector<std::uint8_t>& cell_alive, const std:
   for (std::size_t v = 0; v < nn; ++v)
     if (node_to[v] == 0) node_to[v] = std::int64_t(node_from.size()), node_from.push_back(v);
 
+  // Every array sized first and filled in place: this runs once per round
+  // of taking cells out, on the whole mesh.
   Mesh out;
   face_to.assign(nf, -1);
-  out.nodes.reserve(node_from.size());
-  for (std::size_t v : node_from) out.nodes.push_back(mesh.nodes[v]);
+  std::size_t live_faces = 0, live_face_nodes = 0;
+  for (std::size_t f = 0; f < nf; ++f)
+    if (face_alive[f]) face_to[f] = std::int64_t(live_faces++), live_face_nodes += mesh.face_offsets[f + 1] - mesh.face_offsets[f];
+  out.nodes.resize(node_from.size());
+  for (std::size_t i = 0; i < node_from.size(); ++i) out.nodes[i] = mesh.nodes[node_from[i]];
+  out.face_offsets.resize(live_faces + 1);
+  out.face_nodes.resize(live_face_nodes);
+  out.face_owner.resize(live_faces);
+  out.face_neighbour.resize(live_faces);
+  out.face_zone.resize(live_faces);
+  std::uint64_t at = 0;
+  out.face_offsets[0] = 0;
   for (std::size_t f = 0; f < nf; ++f) {
     if (!face_alive[f]) continue;
-    face_to[f] = std::int64_t(out.face_owner.size());
+    const std::size_t g = std::size_t(face_to[f]);
     for (std::uint64_t k = mesh.face_offsets[f]; k < mesh.face_offsets[f + 1]; ++k)
-      out.face_nodes.push_back(std::uint32_t(node_to[mesh.face_nodes[k]]));
-    out.face_offsets.push_back(out.face_nodes.size());
-    out.face_owner.push_back(cell_to[std::size_t(mesh.face_owner[f])]);
-    out.face_neighbour.push_back(mesh.face_neighbour[f] < 0 ? -1 : cell_to[std::size_t(mesh.face_neighbour[f])]);
-    out.face_zone.push_back(mesh.face_zone[f]);
+      out.face_nodes[at++] = std::uint32_t(node_to[mesh.face_nodes[k]]);
+    out.face_offsets[g + 1] = at;
+    out.face_owner[g] = cell_to[std::size_t(mesh.face_owner[f])];
+    out.face_neighbour[g] = mesh.face_neighbour[f] < 0 ? -1 : cell_to[std::size_t(mesh.face_neighbour[f])];
+    out.face_zone[g] = mesh.face_zone[f];
   }
-  for (std::int64_t c : survivor) {
-    out.cell_type.push_back(mesh.cell_type[std::size_t(c)]);
-    out.cell_key.push_back(mesh.cell_key[std::size_t(c)]);
-    out.cell_zone.push_back(mesh.cell_zone[std::size_t(c)]);
+  const std::size_t kept_cells = survivor.size();
+  out.cell_type.resize(kept_cells);
+  out.cell_key.resize(kept_cells);
+  out.cell_zone.resize(kept_cells);
+  for (std::size_t c = 0; c < kept_cells; ++c) {
+    const std::size_t from = std::size_t(survivor[c]);
+    out.cell_type[c] = mesh.cell_type[from];
+    out.cell_key[c] = mesh.cell_key[from];
+    out.cell_zone[c] = mesh.cell_zone[from];
   }
   for (MeshField& field : mesh.fields) {
-    MeshField kept = field;
-    kept.values.clear();
+    MeshField kept;
+    kept.name = field.name;
+    kept.location = field.location;
+    kept.components = field.components;
     const std::size_t k = std::size_t(field.components);
-    const auto take = [&](std::size_t e) {
-      kept.values.insert(kept.values.end(), field.values.begin() + std::ptrdiff_t(e * k),
-                         field.values.begin() + std::ptrdiff_t((e + 1) * k));
-    };
-    if (field.location == FieldLocation::Cell)
-      for (std::int64_t c : survivor) take(std::size_t(c));
-    else
-      for (std::size_t v : node_from) take(v);
+    const bool on_cells = field.location == FieldLocation::Cell;
+    const std::size_t entities = on_cells ? kept_cells : node_from.size();
+    kept.values.resize(entities * k);
+    for (std::size_t e = 0; e < entities; ++e) {
+      const std::size_t from = on_cells ? std::size_t(survivor[e]) : node_from[e];
+      std::copy_n(field.values.begin() + std::ptrdiff_t(from * k), k, kept.values.begin() + std::ptrdiff_t(e * k));
+    }
     out.fields.push_back(std::move(kept));
   }
   out.zones = std::move(mesh.zones);
@@ -455,9 +473,15 @@ FilledCells fill_outside_cells(Mesh& mesh, std::vector<std::uint8_t> thin, std::
     filled_per_zone.clear();
   }
   // Cells taken out may have cut a part off from the rest.
+  const bool rolled_back = filled.gave_up_after > 0;
+  const std::uint64_t parts_before = filled.parts;
   drop_parts();
-  const std::vector<std::uint8_t> bad = cells_outside_gates(mesh, gates);
-  for (std::uint8_t b : bad) filled.outside_after += b;
+  // The rounds' verdict is the mesh's own unless it went back or lost parts.
+  if (judged && !rolled_back && filled.parts == parts_before) {
+    for (std::uint8_t b : judged->bad) filled.outside_after += b;
+  } else {
+    for (std::uint8_t b : cells_outside_gates(mesh, gates)) filled.outside_after += b;
+  }
   survivor = std::move(origin);
   face_to = std::move(face_now);
   return filled;
@@ -465,15 +489,16 @@ FilledCells fill_outside_cells(Mesh& mesh, std::vector<std::uint8_t> thin, std::
 
 CellMerging merge_outside_cells(Mesh& mesh, const std::vector<std::uint8_t>& may_merge, const QualityGates& gates,
                                 int max_rounds, std::vector<std::int64_t>& survivor,
-                                std::vector<std::int64_t>& face_to) {
+                                std::vector<std::int64_t>& face_to, const std::vector<std::uint8_t>* outside_now) {
   CellMerging result;
   const std::size_t nc = mesh.cell_count(), nf = mesh.face_count();
   const CellFaces cf = cell_faces(mesh);
   std::vector<std::vector<std::uint32_t>> faces_of(nc);
   for (std::size_t c = 0; c < nc; ++c) faces_of[c].assign(cf.of(c).begin(), cf.of(c).end());
   FaceGeometry fg = face_geometry(mesh);
-  CellGeometry cg = cell_geometry(mesh, fg);
+  CellGeometry cg = cell_geometry(mesh, fg, cf);
   std::vector<std::uint8_t> cell_alive(nc, 1), face_alive(nf, 1), touched(nc, 0);
+  std::vector<std::size_t> changed;  // cells whose verdict a merge may have changed since they were last judged
   const auto standing = [&](std::size_t c) { return cell_standing(mesh, fg, cg, c, list(faces_of[c]), gates); };
   // Merging a GROUP of live cells into its member INTO, tried and undone:
   // the standing of the group and the cells beside it before, and of the
@@ -550,16 +575,28 @@ CellMerging merge_outside_cells(Mesh& mesh, const std::vector<std::uint8_t>& may
     faces_of[into] = std::move(t.merged);
     mesh.cell_type[into] = CellType::Polyhedron;
     update_cell_geometry(mesh, fg, into, list(faces_of[into]), cg);
-    for (std::size_t g : group) touched[g] = 1;
+    for (std::size_t g : group) touched[g] = 1, changed.push_back(g);
+    // INTO's centre moved: the cells beside it are judged on it.
+    for (std::size_t f : faces_of[into])
+      if (mesh.face_neighbour[f] >= 0) changed.push_back(across(mesh, f, into));
   };
 
-  // The live cells outside the gates, in order, judged on every thread (a
-  // verdict is the cell's own, so the list is the same for any number).
-  std::vector<std::uint8_t> is_outside(nc);
+  // The live cells outside the gates, in order. The first time every cell is
+  // judged (cells_outside_gates(): standing()'s verdict, each face's tests
+  // once; every cell is alive then), unless the caller has; after that only
+  // the cells CHANGED lists (merged, or beside a merged cell), since no node
+  // moves and the others' faces and neighbours' centres are as they were.
+  std::vector<std::uint8_t> is_outside;
   const auto live_cells_outside = [&] {
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nc, 1024), [&](const auto& range) {
-      for (std::size_t c = range.begin(); c != range.end(); ++c) is_outside[c] = cell_alive[c] && standing(c).outside > 0;
-    });
+    if (is_outside.empty()) {
+      is_outside = outside_now != nullptr && outside_now->size() == nc ? *outside_now
+                                                                        : cells_outside_gates(mesh, fg, cg, cf, gates);
+    } else {
+      std::sort(changed.begin(), changed.end());
+      changed.erase(std::unique(changed.begin(), changed.end()), changed.end());
+      for (std::size_t c : changed) is_outside[c] = cell_alive[c] && standing(c).outside > 0;
+    }
+    changed.clear();
     std::vector<std::size_t> cells;
     for (std::size_t c = 0; c < nc; ++c)
       if (is_outside[c]) cells.push_back(c);

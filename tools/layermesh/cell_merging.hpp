@@ -145,7 +145,10 @@ std::uint64_t judge_cells_in_body(const Mesh& mesh, const CellFaces& cf, const s
                                   const std::function<bool(const std::array<double, 3>&, double&)>& distance,
                                   std::vector<std::uint8_t>& in_body);
 
+// OUTSIDE_NOW, when given, is cells_outside_gates() of MESH as it is, which
+// spares judging every cell again.
 CellMerging merge_outside_cells(Mesh& mesh, const std::vector<std::uint8_t>& may_merge, const QualityGates& gates,
-                                int max_rounds, std::vector<std::int64_t>& survivor, std::vector<std::int64_t>& face_to);
+                                int max_rounds, std::vector<std::int64_t>& survivor, std::vector<std::int64_t>& face_to,
+                                const std::vector<std::uint8_t>* outside_now = nullptr);
 
 }  // namespace lm

@@ -1246,10 +1246,12 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   LayeredCells info;
   int iterations = 0;
   std::uint64_t taken_off = 0, taken_at_steps = 0, failing_left = 0;
+  std::vector<std::uint8_t> outside_now;  // the verdict on LAYERED as it is, for the optimiser and merging
   for (;; ++iterations) {
     taken_at_steps += strip_failing_steps();
     build_layered_mesh(mesh, removed, front, spec, zones, layered, info);
-    const std::vector<std::uint8_t> bad = cells_outside_gates(layered, gates);
+    outside_now = cells_outside_gates(layered, gates);
+    const std::vector<std::uint8_t>& bad = outside_now;
     // A failing column loses a layer, or where one of its layer cells fails,
     // that layer and every layer above it (taking layers off the top never
     // mends a cell below them: on the flange, columns failing at layer 1 lost
@@ -1374,8 +1376,10 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
       };
       // The second time round only the cells beside merged ones have moved
       // on: a few sweeps.
-      const NodeOptimisation n =
-          optimise_nodes(layered, freedom, onto_wall, gates, cycle == 0 ? o.optimise : std::min(o.optimise, 3));
+      NodeOptimisation n = optimise_nodes(layered, freedom, onto_wall, gates,
+                                          cycle == 0 ? o.optimise : std::min(o.optimise, 3),
+                                          outside_now.empty() ? nullptr : &outside_now);
+      outside_now = std::move(n.outside);
       if (cycle == 0) optimised.outside_before = n.outside_before;
       optimised.sweeps += n.sweeps, optimised.moves += n.moves, optimised.patches += n.patches;
       optimised.outside_after = n.outside_after;
@@ -1387,7 +1391,11 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
       std::vector<std::uint8_t> may_merge(layered.cell_count());
       for (std::size_t c = 0; c < layered.cell_count(); ++c) may_merge[c] = info.layer[c] == 0;
       std::vector<std::int64_t> survivor, face_to;
-      const CellMerging m = merge_outside_cells(layered, may_merge, gates, o.merge, survivor, face_to);
+      const CellMerging m = merge_outside_cells(layered, may_merge, gates, o.merge, survivor, face_to,
+                                                outside_now.empty() ? nullptr : &outside_now);
+      // Merged cells' face lists are in another order now, which can move
+      // their centres' last bits: the next step judges afresh.
+      outside_now.clear();
       if (cycle == 0) merging.outside_before = m.outside_before;
       merging.rounds += m.rounds, merging.merges += m.merges;
       merging.outside_after = m.outside_after;

@@ -92,7 +92,7 @@ NodeUse node_use(const Mesh& mesh, const std::vector<NodeFreedom>& freedom) {
 
 NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& freedom,
                                 const std::function<bool(Vec&)>& onto_wall, const QualityGates& gates,
-                                int max_sweeps) {
+                                int max_sweeps, const std::vector<std::uint8_t>* outside_now) {
   NodeOptimisation result;
   const CellFaces cf = cell_faces(mesh);
   FaceGeometry fg = face_geometry(mesh);
@@ -157,19 +157,16 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
       if (mesh.face_neighbour[f] >= 0)
         rejudge(across(mesh, f, c));
   };
-  // Every cell judged afresh, on every thread (each verdict is the cell's
-  // own: the same for any thread count). STUCK is all clear here, as
-  // rejudge() would leave it.
-  const auto judge_all = [&] {
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nc, 1024), [&](const auto& range) {
-      for (std::size_t c = range.begin(); c != range.end(); ++c)
-        out[c] = cell_standing(mesh, fg, cg, c, cf.of(c), gates).outside > 0;
-    });
-    std::fill(stuck.begin(), stuck.end(), 0);
-    outside = 0;
-    for (std::size_t c = 0; c < nc; ++c) outside += out[c];
-  };
-  judge_all();
+  // Every cell judged at the start (cells_outside_gates(): cell_standing()'s
+  // verdict, each face's tests once), unless the caller has just done so.
+  // After that OUT stays exact without judging all again: a node's move, and
+  // a patch's, changes the geometry of its cells only, and rejudge_around()
+  // judges those and the cells beside them (judged through their centres).
+  if (outside_now != nullptr && outside_now->size() == nc)
+    out = *outside_now;
+  else
+    out = cells_outside_gates(mesh, fg, cg, cf, gates);
+  for (std::size_t c = 0; c < nc; ++c) outside += out[c];
 
   // The compass search of node V: true when it moved. Touches only V's
   // position, the geometry of V's faces and cells, and reads no further than
@@ -479,9 +476,8 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
     if (outside == 0 || phase == 2) break;
     result.patches += smooth_patches(2 + 2 * phase);
   }
-  // The count kept along the way, checked by a full judgement.
-  judge_all();
   result.outside_after = outside;
+  result.outside = std::move(out);
   return result;
 }
 

@@ -36,6 +36,7 @@ struct NodeOptimisation {
   std::uint64_t patches = 0;        // patches whose smoothing was kept
   std::uint64_t outside_before = 0; // cells outside the gates before
   std::uint64_t outside_after = 0;  // and after
+  std::vector<std::uint8_t> outside; // per cell of the result, 1 where it is outside the gates
 };
 
 // Moves, sweep after sweep (at most MAX_SWEEPS per phase), the non-fixed
@@ -51,8 +52,11 @@ struct NodeOptimisation {
 // and theirs beside them) that it did not cross before (polygons_cross(): the
 // gates do not see a wall laid over another). Stops early when no cell is
 // outside. FREEDOM has one entry per node. Topology is untouched.
+// OUTSIDE_NOW, when given, is cells_outside_gates() of MESH as it is, which
+// spares judging every cell again.
 NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& freedom,
                                 const std::function<bool(std::array<double, 3>&)>& onto_wall,
-                                const QualityGates& gates, int max_sweeps);
+                                const QualityGates& gates, int max_sweeps,
+                                const std::vector<std::uint8_t>* outside_now = nullptr);
 
 }  // namespace lm
