@@ -250,11 +250,12 @@ void front_neighbours(const LayerFront& front, std::vector<std::uint32_t>& offse
 }
 
 void drop_repeats(std::vector<std::uint32_t>& loop) {
-  std::vector<std::uint32_t> kept;
+  // In place: it runs for every face of every layered mesh built.
+  std::size_t kept = 0;
   for (std::size_t k = 0; k < loop.size(); ++k)
-    if (kept.empty() || kept.back() != loop[k]) kept.push_back(loop[k]);
-  while (kept.size() > 1 && kept.back() == kept.front()) kept.pop_back();
-  loop.swap(kept);
+    if (kept == 0 || loop[kept - 1] != loop[k]) loop[kept++] = loop[k];
+  while (kept > 1 && loop[kept - 1] == loop[0]) --kept;
+  loop.resize(kept);
 }
 
 std::vector<std::uint32_t> faces_badly_joined(const LayerFront& front, const std::vector<std::uint32_t>& same_as) {
@@ -329,6 +330,21 @@ void build_layered_mesh(const Mesh& mesh, const std::vector<std::uint8_t>& remov
     if (k == kTop) return std::uint32_t(node_id[front.nodes[v]]);
     return stack_base[v] + std::uint32_t(k);
   };
+
+  // The faces, about: the octree's, each column's wall face and caps, and
+  // each front edge's sides (reserved: this runs once per round of the
+  // layer loop).
+  {
+    std::size_t stack_faces = 0;
+    for (int n : spec.layers) stack_faces += std::size_t(n) + 1;
+    const std::size_t side_faces = front.edges.size() * std::size_t(max_layers + 1);
+    const std::size_t estimate = faces + stack_faces + side_faces;
+    out.face_offsets.reserve(estimate + 1);
+    out.face_owner.reserve(estimate);
+    out.face_neighbour.reserve(estimate);
+    out.face_zone.reserve(estimate);
+    out.face_nodes.reserve(mesh.face_nodes.size() + 4 * (stack_faces + side_faces));
+  }
 
   // Cells: the kept ones in order, then each column's layers and transition cell.
   std::vector<std::int64_t> cell_id(mesh.cell_count(), -1);
