@@ -1247,10 +1247,16 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   int iterations = 0;
   std::uint64_t taken_off = 0, taken_at_steps = 0, failing_left = 0;
   std::vector<std::uint8_t> outside_now;  // the verdict on LAYERED as it is, for the optimiser and merging
+  std::vector<int> judged_layers;         // the layer counts LAYERED had when OUTSIDE_NOW was found
   for (;; ++iterations) {
     taken_at_steps += strip_failing_steps();
     build_layered_mesh(mesh, removed, front, spec, zones, layered, info);
-    outside_now = cells_outside_gates(layered, gates);
+    // After the first round only the columns around those that changed are
+    // judged again (most rounds change a few hundred).
+    outside_now = judged_layers.empty()
+                      ? cells_outside_gates(layered, gates)
+                      : rejudge_layered_mesh(layered, info, front, removed, spec.layers, judged_layers, outside_now, gates);
+    judged_layers = spec.layers;
     const std::vector<std::uint8_t>& bad = outside_now;
     // A failing column loses a layer, or where one of its layer cells fails,
     // that layer and every layer above it (taking layers off the top never

@@ -6,7 +6,11 @@
 #include <limits>
 #include <numeric>
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 #include "libcommon/errors.hpp"
+#include "tools/meshcheck/metrics.hpp"
 
 namespace lm {
 namespace {
@@ -483,6 +487,110 @@ void build_layered_mesh(const Mesh& mesh, const std::vector<std::uint8_t>& remov
   for (std::int32_t id : used)
     if (id >= 0 && std::none_of(out.zones.begin(), out.zones.end(), [&](const MeshZone& z) { return z.id == id; }))
       throw InternalError("build_layered_mesh: zone " + std::to_string(id) + " is used but not in the table");
+}
+
+std::vector<std::uint8_t> rejudge_layered_mesh(const Mesh& layered, const LayeredCells& cells, const LayerFront& front,
+                                               const std::vector<std::uint8_t>& removed,
+                                               const std::vector<int>& layers, const std::vector<int>& layers_before,
+                                               const std::vector<std::uint8_t>& before, const QualityGates& gates) {
+  const std::size_t front_faces = front.face_count(), nc = layered.cell_count();
+  if (layers.size() != front_faces || layers_before.size() != front_faces)
+    throw InternalError("rejudge_layered_mesh: one layer count per front face expected");
+  // Each column's first cell, now and before (columns follow the octree cells in front order).
+  std::vector<std::int64_t> base(front_faces), base_before(front_faces);
+  std::int64_t next = cells.first_column_cell, next_before = cells.first_column_cell;
+  for (std::size_t f = 0; f < front_faces; ++f) {
+    base[f] = next, base_before[f] = next_before;
+    next += layers[f] + 1, next_before += layers_before[f] + 1;
+  }
+  if (std::size_t(next) != nc || std::size_t(next_before) != before.size())
+    throw InternalError("rejudge_layered_mesh: the meshes do not have the columns' cells");
+  // Front faces around each front node.
+  std::vector<std::uint32_t> at_offsets(front.nodes.size() + 1, 0), at;
+  for (std::uint32_t v : front.face_nodes) ++at_offsets[v + 1];
+  for (std::size_t v = 0; v < front.nodes.size(); ++v) at_offsets[v + 1] += at_offsets[v];
+  at.resize(at_offsets.back());
+  {
+    std::vector<std::uint32_t> fill(at_offsets.begin(), at_offsets.end() - 1);
+    for (std::size_t f = 0; f < front_faces; ++f)
+      for (std::uint64_t k = front.face_offsets[f]; k < front.face_offsets[f + 1]; ++k)
+        at[fill[front.face_nodes[k]]++] = std::uint32_t(f);
+  }
+  // One ring of nodes around the columns FROM marks the columns INTO.
+  const auto ring = [&](const std::vector<std::uint8_t>& from, std::vector<std::uint8_t>& into) {
+    for (std::size_t f = 0; f < front_faces; ++f) {
+      if (!from[f]) continue;
+      for (std::uint64_t k = front.face_offsets[f]; k < front.face_offsets[f + 1]; ++k) {
+        const std::uint32_t v = front.face_nodes[k];
+        for (std::uint32_t i = at_offsets[v]; i < at_offsets[v + 1]; ++i) into[at[i]] = 1;
+      }
+    }
+  };
+  // Changed columns; those whose cells' shape can change (a ring: a node's
+  // stack is as high as its highest column); those whose verdict can (a
+  // ring more: their neighbours' centres).
+  std::vector<std::uint8_t> changed(front_faces, 0), reshaped(front_faces, 0), rejudged(front_faces, 0);
+  for (std::size_t f = 0; f < front_faces; ++f) changed[f] = layers[f] != layers_before[f];
+  ring(changed, reshaped);
+  ring(reshaped, rejudged);
+
+  std::vector<std::uint8_t> bad(nc, 0);
+  const std::size_t octree_cells = std::size_t(cells.first_column_cell);
+  std::copy(before.begin(), before.begin() + std::ptrdiff_t(octree_cells), bad.begin());
+  std::vector<std::size_t> again;
+  for (std::size_t f = 0; f < front_faces; ++f)
+    for (int k = 0; k <= layers[f]; ++k) {
+      const std::size_t c = std::size_t(base[f] + k);
+      if (rejudged[f]) again.push_back(c);
+      else bad[c] = before[std::size_t(base_before[f] + k)];
+    }
+  // The octree cells on reshaped columns' front faces: their numbers in the
+  // layered mesh are their places among the kept cells.
+  {
+    std::vector<std::int64_t> kept_index(removed.size(), -1);
+    std::int64_t k = 0;
+    for (std::size_t c = 0; c < removed.size(); ++c)
+      if (!removed[c]) kept_index[c] = k++;
+    for (std::size_t f = 0; f < front_faces; ++f)
+      if (reshaped[f]) again.push_back(std::size_t(kept_index[std::size_t(front.kept_cell[f])]));
+  }
+  std::sort(again.begin(), again.end());
+  again.erase(std::unique(again.begin(), again.end()), again.end());
+
+  // The geometry those verdicts read: the cells judged and the cells beside
+  // them, and all their faces.
+  const CellFaces cf = cell_faces(layered);
+  std::vector<std::uint8_t> need_cell(nc, 0), need_face(layered.face_count(), 0);
+  for (std::size_t c : again) {
+    need_cell[c] = 1;
+    for (std::size_t f : cf.of(c))
+      if (layered.face_neighbour[f] >= 0) need_cell[across(layered, f, c)] = 1;
+  }
+  std::vector<std::size_t> centres;
+  for (std::size_t c = 0; c < nc; ++c)
+    if (need_cell[c]) {
+      centres.push_back(c);
+      for (std::size_t f : cf.of(c)) need_face[f] = 1;
+    }
+  std::vector<std::size_t> faces;
+  for (std::size_t f = 0; f < need_face.size(); ++f)
+    if (need_face[f]) faces.push_back(f);
+  FaceGeometry fg;
+  fg.centre.resize(layered.face_count()), fg.area.resize(layered.face_count());
+  CellGeometry cg;
+  cg.centre.resize(nc), cg.volume.resize(nc);
+  // Each value is its entity's own: the same for any number of threads.
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, faces.size(), 4096), [&](const auto& r) {
+    for (std::size_t i = r.begin(); i != r.end(); ++i) update_face_geometry(layered, faces[i], fg);
+  });
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, centres.size(), 2048), [&](const auto& r) {
+    for (std::size_t i = r.begin(); i != r.end(); ++i) update_cell_geometry(layered, fg, centres[i], cf.of(centres[i]), cg);
+  });
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, again.size(), 1024), [&](const auto& r) {
+    for (std::size_t i = r.begin(); i != r.end(); ++i)
+      bad[again[i]] = cell_standing(layered, fg, cg, again[i], cf.of(again[i]), gates).outside > 0;
+  });
+  return bad;
 }
 
 }  // namespace lm

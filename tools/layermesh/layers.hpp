@@ -27,6 +27,7 @@
 #include <vector>
 
 #include "formats/lmsh.hpp"
+#include "tools/meshcheck/meshcheck.hpp"
 
 namespace lm {
 
@@ -139,5 +140,19 @@ std::vector<int> node_layers(const LayerFront& front, const std::vector<int>& fa
 // The front's nodes' neighbours along front edges (CSR: offsets per front node).
 void front_neighbours(const LayerFront& front, std::vector<std::uint32_t>& offsets,
                       std::vector<std::uint32_t>& neighbours);
+
+// cells_outside_gates() of LAYERED (build_layered_mesh() of MESH, REMOVED and
+// FRONT with layer counts LAYERS, its cells described by CELLS), from
+// BEFORE, the verdict on the mesh built from the same with LAYERS_BEFORE
+// instead. Only cells whose geometry or whose neighbours' centres can differ
+// are judged again: the cells of every column within two rings of nodes of
+// one whose count changed, and the octree cells on the front faces of those
+// within one ring. Everything else is the same to the bit: octree cells keep
+// their faces and numbers, a column's cells are its own nodes' stacks and its
+// neighbours', and each list of faces keeps its order.
+std::vector<std::uint8_t> rejudge_layered_mesh(const Mesh& layered, const LayeredCells& cells, const LayerFront& front,
+                                               const std::vector<std::uint8_t>& removed,
+                                               const std::vector<int>& layers, const std::vector<int>& layers_before,
+                                               const std::vector<std::uint8_t>& before, const QualityGates& gates);
 
 }  // namespace lm

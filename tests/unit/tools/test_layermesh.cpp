@@ -281,6 +281,64 @@ TEST(LayeredMesh, ANarrowGapKeepsTheFirstHeightAndSlowsTheGrowth) {
   EXPECT_EQ(fitted_layer_heights(0, 0.1, 1.2, 1.0), std::vector<double>{0.0});
 }
 
+// The layer loop judges, after its first round, only the columns around those
+// whose count changed: the verdict must be the whole mesh's, cell for cell.
+TEST(LayeredMesh, JudgingAgainAroundChangedColumnsGivesTheWholeVerdict) {
+  const int n = 14;
+  const Mesh m = block(n);
+  std::vector<std::uint8_t> removed = remove_box(m, n, 3, 11);  // extract_front may add repairs
+  std::uint64_t repaired = 0;
+  FrontRefusal refusal;
+  const LayerFront front = extract_front(m, removed, repaired, refusal);
+  ASSERT_TRUE(refusal.reason.empty()) << refusal.reason;
+  ASSERT_EQ(front.face_count(), 6u * 8 * 8);
+  ColumnSpec spec = cube_columns(m, front, 7.0, 3.0, 3);
+  // Full stacks first; each column that then loses layers makes steps
+  // beside it, where its neighbours' layer cells fail non-orthogonality: the
+  // verdict of cells around a change changes, not only the changed column's.
+  QualityGates gates;
+  gates.max_non_orthogonality = 20;  // a step here leans about 25 degrees
+  const auto build = [&](Mesh& out, LayeredCells& cells) {
+    build_layered_mesh(m, removed, front, spec, zones_with_wall(m), out, cells);
+  };
+  Mesh before;
+  LayeredCells cells_before;
+  build(before, cells_before);
+  std::vector<std::uint8_t> verdict = cells_outside_gates(before, gates);
+  std::vector<int> layers_before = spec.layers;
+  // Rounds as the layer loop makes them: a few columns lose layers, once a
+  // handful far apart, once a patch, once none.
+  const std::vector<std::vector<std::size_t>> rounds = {{3, 101, 250, 377}, {40, 41, 42, 48, 49, 50, 56, 57, 58}, {}};
+  for (const auto& lower : rounds) {
+    for (std::size_t f : lower) spec.layers[f] = std::max(0, spec.layers[f] - 1 - int(f % 2));
+    Mesh now;
+    LayeredCells cells;
+    build(now, cells);
+    const std::vector<std::uint8_t> whole = cells_outside_gates(now, gates);
+    const std::vector<std::uint8_t> again =
+        rejudge_layered_mesh(now, cells, front, removed, spec.layers, layers_before, verdict, gates);
+    ASSERT_EQ(again.size(), whole.size());
+    std::size_t failing = 0, differ = 0, failing_in_changed = 0;
+    for (std::size_t c = 0; c < whole.size(); ++c) {
+      failing += whole[c], differ += whole[c] != again[c];
+      if (whole[c] && cells.column[c] >= 0 && spec.layers[cells.column[c]] != layers_before[cells.column[c]]) ++failing_in_changed;
+    }
+    EXPECT_EQ(differ, 0u);
+    EXPECT_LT(failing, whole.size());
+    // Cells fail outside the changed columns too (the steps beside them).
+    if (!lower.empty()) EXPECT_GT(failing, failing_in_changed);
+    verdict = again;
+    layers_before = spec.layers;
+  }
+  // Counts that do not fit the mesh are refused.
+  std::vector<int> wrong = spec.layers;
+  wrong[0] = wrong[0] == 0 ? 1 : 0;
+  Mesh now;
+  LayeredCells cells;
+  build(now, cells);
+  EXPECT_THROW(rejudge_layered_mesh(now, cells, front, removed, spec.layers, wrong, verdict, gates), InternalError);
+}
+
 TEST(LayeredMesh, HeightsAreCumulative) {
   const std::vector<double> z = layer_heights(3, 0.1, 2.0);
   ASSERT_EQ(z.size(), 4u);
