@@ -3,6 +3,7 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
 
 #include <algorithm>
 #include <cmath>
@@ -63,28 +64,39 @@ NodeUse node_use(const Mesh& mesh, const std::vector<NodeFreedom>& freedom) {
     }
   };
   NodeUse use;
-  group<std::uint64_t>(
-      mesh.nodes.size(),
-      [&](const auto& add) { each_use([&](std::uint32_t v, std::size_t f, std::uint64_t, std::uint64_t, std::uint64_t) { add(v, f); }); },
-      use.face_offsets, use.faces);
-  group<std::uint32_t>(
-      mesh.nodes.size(),
-      [&](const auto& add) {
-        each_use([&](std::uint32_t v, std::size_t f, std::uint64_t, std::uint64_t, std::uint64_t) {
-          add(v, std::uint32_t(mesh.face_owner[f]));
-          if (mesh.face_neighbour[f] >= 0) add(v, std::uint32_t(mesh.face_neighbour[f]));
-        });
+  // The three lists are independent: built side by side (each in node order,
+  // so the same for any number of threads).
+  tbb::parallel_invoke(
+      [&] {
+        group<std::uint64_t>(
+            mesh.nodes.size(),
+            [&](const auto& add) {
+              each_use([&](std::uint32_t v, std::size_t f, std::uint64_t, std::uint64_t, std::uint64_t) { add(v, f); });
+            },
+            use.face_offsets, use.faces);
       },
-      use.cell_offsets, use.cells);
-  group<std::uint32_t>(
-      mesh.nodes.size(),
-      [&](const auto& add) {
-        each_use([&](std::uint32_t v, std::size_t, std::uint64_t k, std::uint64_t b, std::uint64_t e) {
-          add(v, mesh.face_nodes[k + 1 < e ? k + 1 : b]);
-          add(v, mesh.face_nodes[k > b ? k - 1 : e - 1]);
-        });
+      [&] {
+        group<std::uint32_t>(
+            mesh.nodes.size(),
+            [&](const auto& add) {
+              each_use([&](std::uint32_t v, std::size_t f, std::uint64_t, std::uint64_t, std::uint64_t) {
+                add(v, std::uint32_t(mesh.face_owner[f]));
+                if (mesh.face_neighbour[f] >= 0) add(v, std::uint32_t(mesh.face_neighbour[f]));
+              });
+            },
+            use.cell_offsets, use.cells);
       },
-      use.neighbour_offsets, use.neighbours);
+      [&] {
+        group<std::uint32_t>(
+            mesh.nodes.size(),
+            [&](const auto& add) {
+              each_use([&](std::uint32_t v, std::size_t, std::uint64_t k, std::uint64_t b, std::uint64_t e) {
+                add(v, mesh.face_nodes[k + 1 < e ? k + 1 : b]);
+                add(v, mesh.face_nodes[k > b ? k - 1 : e - 1]);
+              });
+            },
+            use.neighbour_offsets, use.neighbours);
+      });
   return use;
 }
 
