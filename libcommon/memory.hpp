@@ -29,7 +29,8 @@ void advise_huge_pages(void* data, std::size_t bytes);
 // it. The tools that read whole meshes call it first thing in main() (before
 // MPI would start); octmesh does not: it advises its own big arrays
 // (reserve_huge), and the tunable's rounding of every large chunk to 2 MiB
-// pages raised its peak from 298 to 313 bytes per cell. It does nothing when
+// pages raised its peak from 298 to 313 bytes per cell; nor does layermesh,
+// which ran a tenth faster without it (its main.cpp). It does nothing when
 // the tunable is already there, when LM_NO_HUGE_PAGES is set, or when the exec
 // fails (the process then goes on with small pages).
 void restart_with_huge_page_malloc();

@@ -6,11 +6,14 @@
 // 3 bad input, 4 resource limit, 5 internal error.
 #include "formats/lmsh.hpp"
 #include "formats/vdb_version.hpp"
-#include "libcommon/memory.hpp"
 #include "tools/layermesh/layermesh.hpp"
 
 int main(int argc, char** argv) {
-  lm::restart_with_huge_page_malloc();  // it reads whole meshes: libcommon/memory.hpp
+  // No restart with huge-page malloc (libcommon/memory.hpp), unlike the tools
+  // that only read a whole mesh: layermesh builds many mid-sized arrays, which
+  // the tunable rounds up to 2 MiB pages each, and the exec loads OpenVDB's
+  // libraries twice. Without it, by hand on the benchmark's flange: level 6
+  // 2.49-2.67 -> 2.17-2.48 s, level 7 10.2-11.0 -> 8.9-9.3 s, half the system time.
   lm::LayermeshOptions options;
   lm::Tool tool("layermesh", "Viscous layers on octmesh's mesh, guided by the distance field",
                 "layermesh [IN.lmsh|-] --sdf IN.vdb [--layers N] [--first-height H | --yplus Y --reynolds RE "

@@ -326,7 +326,9 @@ TEST(LayeredMesh, JudgingAgainAroundChangedColumnsGivesTheWholeVerdict) {
     EXPECT_EQ(differ, 0u);
     EXPECT_LT(failing, whole.size());
     // Cells fail outside the changed columns too (the steps beside them).
-    if (!lower.empty()) EXPECT_GT(failing, failing_in_changed);
+    if (!lower.empty()) {
+      EXPECT_GT(failing, failing_in_changed);
+    }
     verdict = again;
     layers_before = spec.layers;
   }
