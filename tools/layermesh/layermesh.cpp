@@ -430,15 +430,8 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   std::vector<std::uint32_t> nb_offsets, nb;
   front_neighbours(front, nb_offsets, nb);
   // The front faces around each front node (CSR).
-  std::vector<std::uint32_t> node_face_offsets(front_nodes + 1, 0), node_faces(front.face_nodes.size());
-  for (std::uint32_t v : front.face_nodes) ++node_face_offsets[v + 1];
-  for (std::size_t v = 0; v < front_nodes; ++v) node_face_offsets[v + 1] += node_face_offsets[v];
-  {
-    std::vector<std::uint32_t> fill(node_face_offsets.begin(), node_face_offsets.end() - 1);
-    for (std::size_t f = 0; f < front_faces; ++f)
-      for (std::uint64_t k = front.face_offsets[f]; k < front.face_offsets[f + 1]; ++k)
-        node_faces[fill[front.face_nodes[k]]++] = std::uint32_t(f);
-  }
+  std::vector<std::uint32_t> node_face_offsets, node_faces;
+  front_faces_at_nodes(front, node_face_offsets, node_faces);
   // The mean of POSITION over front node V's neighbours (V has at least one).
   const auto neighbour_mean = [&](std::uint32_t v, const auto& position) {
     Vec mean{0, 0, 0};
@@ -1255,7 +1248,8 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     // judged again (most rounds change a few hundred).
     outside_now = judged_layers.empty()
                       ? cells_outside_gates(layered, gates)
-                      : rejudge_layered_mesh(layered, info, front, removed, spec.layers, judged_layers, outside_now, gates);
+                      : rejudge_layered_mesh(layered, info, front, node_face_offsets, node_faces, removed, spec.layers,
+                                             judged_layers, outside_now, gates);
     judged_layers = spec.layers;
     const std::vector<std::uint8_t>& bad = outside_now;
     // A failing column loses a layer, or where one of its layer cells fails,

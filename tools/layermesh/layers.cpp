@@ -253,6 +253,18 @@ void front_neighbours(const LayerFront& front, std::vector<std::uint32_t>& offse
     std::sort(neighbours.begin() + offsets[v], neighbours.begin() + offsets[v + 1]);
 }
 
+void front_faces_at_nodes(const LayerFront& front, std::vector<std::uint32_t>& offsets,
+                          std::vector<std::uint32_t>& faces) {
+  offsets.assign(front.nodes.size() + 1, 0);
+  for (std::uint32_t v : front.face_nodes) ++offsets[v + 1];
+  std::partial_sum(offsets.begin(), offsets.end(), offsets.begin());
+  faces.assign(offsets.back(), 0);
+  std::vector<std::uint32_t> fill(offsets.begin(), offsets.end() - 1);
+  for (std::size_t f = 0; f < front.face_count(); ++f)
+    for (std::uint64_t k = front.face_offsets[f]; k < front.face_offsets[f + 1]; ++k)
+      faces[fill[front.face_nodes[k]]++] = std::uint32_t(f);
+}
+
 void drop_repeats(std::vector<std::uint32_t>& loop) {
   // In place: it runs for every face of every layered mesh built.
   std::size_t kept = 0;
@@ -490,6 +502,8 @@ void build_layered_mesh(const Mesh& mesh, const std::vector<std::uint8_t>& remov
 }
 
 std::vector<std::uint8_t> rejudge_layered_mesh(const Mesh& layered, const LayeredCells& cells, const LayerFront& front,
+                                               const std::vector<std::uint32_t>& face_offsets,
+                                               const std::vector<std::uint32_t>& faces_at_nodes,
                                                const std::vector<std::uint8_t>& removed,
                                                const std::vector<int>& layers, const std::vector<int>& layers_before,
                                                const std::vector<std::uint8_t>& before, const QualityGates& gates) {
@@ -505,24 +519,15 @@ std::vector<std::uint8_t> rejudge_layered_mesh(const Mesh& layered, const Layere
   }
   if (std::size_t(next) != nc || std::size_t(next_before) != before.size())
     throw InternalError("rejudge_layered_mesh: the meshes do not have the columns' cells");
-  // Front faces around each front node.
-  std::vector<std::uint32_t> at_offsets(front.nodes.size() + 1, 0), at;
-  for (std::uint32_t v : front.face_nodes) ++at_offsets[v + 1];
-  for (std::size_t v = 0; v < front.nodes.size(); ++v) at_offsets[v + 1] += at_offsets[v];
-  at.resize(at_offsets.back());
-  {
-    std::vector<std::uint32_t> fill(at_offsets.begin(), at_offsets.end() - 1);
-    for (std::size_t f = 0; f < front_faces; ++f)
-      for (std::uint64_t k = front.face_offsets[f]; k < front.face_offsets[f + 1]; ++k)
-        at[fill[front.face_nodes[k]]++] = std::uint32_t(f);
-  }
+  if (face_offsets.size() != front.nodes.size() + 1)
+    throw InternalError("rejudge_layered_mesh: the faces at the nodes are not the front's");
   // One ring of nodes around the columns FROM marks the columns INTO.
   const auto ring = [&](const std::vector<std::uint8_t>& from, std::vector<std::uint8_t>& into) {
     for (std::size_t f = 0; f < front_faces; ++f) {
       if (!from[f]) continue;
       for (std::uint64_t k = front.face_offsets[f]; k < front.face_offsets[f + 1]; ++k) {
         const std::uint32_t v = front.face_nodes[k];
-        for (std::uint32_t i = at_offsets[v]; i < at_offsets[v + 1]; ++i) into[at[i]] = 1;
+        for (std::uint32_t i = face_offsets[v]; i < face_offsets[v + 1]; ++i) into[faces_at_nodes[i]] = 1;
       }
     }
   };

@@ -141,6 +141,10 @@ std::vector<int> node_layers(const LayerFront& front, const std::vector<int>& fa
 void front_neighbours(const LayerFront& front, std::vector<std::uint32_t>& offsets,
                       std::vector<std::uint32_t>& neighbours);
 
+// The front faces around each front node, in face order (CSR: offsets per front node).
+void front_faces_at_nodes(const LayerFront& front, std::vector<std::uint32_t>& offsets,
+                          std::vector<std::uint32_t>& faces);
+
 // cells_outside_gates() of LAYERED (build_layered_mesh() of MESH, REMOVED and
 // FRONT with layer counts LAYERS, its cells described by CELLS), from
 // BEFORE, the verdict on the mesh built from the same with LAYERS_BEFORE
@@ -149,8 +153,11 @@ void front_neighbours(const LayerFront& front, std::vector<std::uint32_t>& offse
 // one whose count changed, and the octree cells on the front faces of those
 // within one ring. Everything else is the same to the bit: octree cells keep
 // their faces and numbers, a column's cells are its own nodes' stacks and its
-// neighbours', and each list of faces keeps its order.
+// neighbours', and each list of faces keeps its order. FACE_OFFSETS and
+// FACES_AT_NODES are front_faces_at_nodes() of FRONT.
 std::vector<std::uint8_t> rejudge_layered_mesh(const Mesh& layered, const LayeredCells& cells, const LayerFront& front,
+                                               const std::vector<std::uint32_t>& face_offsets,
+                                               const std::vector<std::uint32_t>& faces_at_nodes,
                                                const std::vector<std::uint8_t>& removed,
                                                const std::vector<int>& layers, const std::vector<int>& layers_before,
                                                const std::vector<std::uint8_t>& before, const QualityGates& gates);

@@ -7,8 +7,8 @@
 #include <thread>
 
 #include "formats/lmsh.hpp"
-#include "libcommon/memory.hpp"
 #include "formats/vdb_version.hpp"
+#include "libcommon/memory.hpp"
 #include "tools/octmesh/octmesh.hpp"
 
 int main(int argc, char** argv) {

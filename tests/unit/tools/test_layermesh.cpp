@@ -293,6 +293,8 @@ TEST(LayeredMesh, JudgingAgainAroundChangedColumnsGivesTheWholeVerdict) {
   ASSERT_TRUE(refusal.reason.empty()) << refusal.reason;
   ASSERT_EQ(front.face_count(), 6u * 8 * 8);
   ColumnSpec spec = cube_columns(m, front, 7.0, 3.0, 3);
+  std::vector<std::uint32_t> at_offsets, at_nodes;
+  front_faces_at_nodes(front, at_offsets, at_nodes);
   // Full stacks first; each column that then loses layers makes steps
   // beside it, where its neighbours' layer cells fail non-orthogonality: the
   // verdict of cells around a change changes, not only the changed column's.
@@ -316,7 +318,7 @@ TEST(LayeredMesh, JudgingAgainAroundChangedColumnsGivesTheWholeVerdict) {
     build(now, cells);
     const std::vector<std::uint8_t> whole = cells_outside_gates(now, gates);
     const std::vector<std::uint8_t> again =
-        rejudge_layered_mesh(now, cells, front, removed, spec.layers, layers_before, verdict, gates);
+        rejudge_layered_mesh(now, cells, front, at_offsets, at_nodes, removed, spec.layers, layers_before, verdict, gates);
     ASSERT_EQ(again.size(), whole.size());
     std::size_t failing = 0, differ = 0, failing_in_changed = 0;
     for (std::size_t c = 0; c < whole.size(); ++c) {
@@ -338,7 +340,8 @@ TEST(LayeredMesh, JudgingAgainAroundChangedColumnsGivesTheWholeVerdict) {
   Mesh now;
   LayeredCells cells;
   build(now, cells);
-  EXPECT_THROW(rejudge_layered_mesh(now, cells, front, removed, spec.layers, wrong, verdict, gates), InternalError);
+  EXPECT_THROW(rejudge_layered_mesh(now, cells, front, at_offsets, at_nodes, removed, spec.layers, wrong, verdict, gates),
+               InternalError);
 }
 
 TEST(LayeredMesh, HeightsAreCumulative) {
