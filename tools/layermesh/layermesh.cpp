@@ -1237,56 +1237,130 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   gates.max_boundary_skewness = kSkewThreshold;
   Mesh layered;
   LayeredCells info;
-  int iterations = 0;
   std::uint64_t taken_off = 0, taken_at_steps = 0, failing_left = 0;
   std::vector<std::uint8_t> outside_now;  // the verdict on LAYERED as it is, for the optimiser and merging
   std::vector<int> judged_layers;         // the layer counts LAYERED had when OUTSIDE_NOW was found
-  for (;; ++iterations) {
-    taken_at_steps += strip_failing_steps();
-    build_layered_mesh(mesh, removed, front, spec, zones, layered, info);
-    // After the first round only the columns around those that changed are
-    // judged again (most rounds change a few hundred).
-    outside_now = judged_layers.empty()
-                      ? cells_outside_gates(layered, gates)
-                      : rejudge_layered_mesh(layered, info, front, node_face_offsets, node_faces, removed, spec.layers,
-                                             judged_layers, outside_now, gates);
-    judged_layers = spec.layers;
-    const std::vector<std::uint8_t>& bad = outside_now;
-    // A failing column loses a layer, or where one of its layer cells fails,
-    // that layer and every layer above it (taking layers off the top never
-    // mends a cell below them: on the flange, columns failing at layer 1 lost
-    // one layer a round for five rounds before); a kept octree cell that fails
-    // takes one off each column under its faces.
-    std::vector<std::uint8_t> reduce(front_faces, 0);
-    std::vector<int> lowest(front_faces, std::numeric_limits<int>::max());  // per column, its lowest failing layer
-    failing_left = 0;
-    for (std::size_t c = 0; c < layered.cell_count(); ++c) {
-      if (!bad[c]) continue;
-      ++failing_left;
-      if (info.column[c] >= 0) {
-        reduce[info.column[c]] = 1;
-        if (info.layer[c] > 0) lowest[info.column[c]] = std::min(lowest[info.column[c]], info.layer[c]);
-      }
+  // Which zones are the body's surface: those the front was projected onto,
+  // whatever their boundary type (a coolant inlet cut into the body is as much
+  // on the level set as a wall). The domain's sides, walls or not, are not:
+  // their nodes stay where octmesh put them.
+  std::vector<std::uint8_t> body_zone_ids;
+  for (const std::int32_t z : spec.wall_zone)
+    if (z >= 0) {
+      if (std::size_t(z) >= body_zone_ids.size()) body_zone_ids.resize(std::size_t(z) + 1, 0);
+      body_zone_ids[std::size_t(z)] = 1;
     }
-    if (failing_left > 0)
-      for (std::size_t f = 0; f < layered.face_count(); ++f) {
-        const std::int64_t a = layered.face_owner[f], b = layered.face_neighbour[f];
-        if (b < 0) continue;
-        if (bad[a] && info.column[a] < 0 && info.column[b] >= 0) reduce[info.column[b]] = 1;
-        if (bad[b] && info.column[b] < 0 && info.column[a] >= 0) reduce[info.column[a]] = 1;
+  const auto on_body = [&](std::int32_t zone) {
+    return zone >= 0 && std::size_t(zone) < body_zone_ids.size() && body_zone_ids[std::size_t(zone)];
+  };
+  // What the node optimiser may move in LAYERED: not the nodes of layer
+  // cells (their heights are what was asked for), nor those on the domain's
+  // sides; wall nodes on the surface. With KEPT_ONLY only the octree mesh's
+  // own nodes (the front and the kept cells'), which a rebuild keeps.
+  const auto node_freedom = [&](bool kept_only) {
+    std::vector<NodeFreedom> freedom(layered.nodes.size(), NodeFreedom::Free);
+    const auto set_face = [&](std::size_t f, NodeFreedom to) {
+      for (std::uint64_t k = layered.face_offsets[f]; k < layered.face_offsets[f + 1]; ++k) {
+        NodeFreedom& n = freedom[layered.face_nodes[k]];
+        if (n != NodeFreedom::Fixed) n = to;
       }
-    // One layer at a time at first; after as many rounds as there are
-    // layers, a column still failing loses all it has left, which bounds the
-    // rounds (each builds and judges the whole mesh).
-    bool changed = false;
-    for (std::size_t f = 0; f < front_faces; ++f)
-      if (reduce[f] && spec.layers[f] > 0) {
-        int take = iterations < o.layers ? 1 : spec.layers[f];
-        if (lowest[f] <= spec.layers[f]) take = std::max(take, spec.layers[f] - lowest[f] + 1);
-        spec.layers[f] -= take, taken_off += std::uint64_t(take), changed = true;
+    };
+    for (std::size_t f = 0; f < layered.face_count(); ++f)
+      if (layered.face_neighbour[f] < 0) set_face(f, on_body(layered.face_zone[f]) ? NodeFreedom::OnWall : NodeFreedom::Fixed);
+    for (std::size_t f = 0; f < layered.face_count(); ++f) {
+      const std::int64_t a = layered.face_owner[f], b = layered.face_neighbour[f];
+      if (info.layer[std::size_t(a)] > 0 || (b >= 0 && info.layer[std::size_t(b)] > 0)) set_face(f, NodeFreedom::Fixed);
+    }
+    if (kept_only) std::fill(freedom.begin() + std::ptrdiff_t(info.kept_node_source.size()), freedom.end(), NodeFreedom::Fixed);
+    return freedom;
+  };
+  const auto onto_wall = [&](Vec& p) {  // a probe per thread
+    Vec normal;
+    return probe().project(p, normal) == Field::Probe::Projected;
+  };
+  // Two passes. Many cells that fail here, the node optimiser, moving the
+  // front's nodes (the tops of the transition cells), brings inside, but the
+  // layers taken off for them were never given back. So the first pass lets
+  // faces up to kLoopEase degrees beyond the non-orthogonality gate pass; the
+  // optimiser then moves the octree mesh's own nodes (which every rebuild
+  // keeps) against the true gates; the second pass judges by the true gates
+  // and takes layers off where the optimiser did not save the cells. On the
+  // benchmark's flange at level 6: 673 cells outside after the first pass,
+  // 272 after the optimiser, full-stack coverage 92.2 -> 94.6% (the blade
+  // 94.8 -> 96.3%). Easing alone left the rest to be taken out as solid, and
+  // the wall up to 7.6 voxels off the STL; 5 degrees gave 94.3%, 12 94.6%.
+  constexpr double kLoopEase = 8;
+  constexpr int kInLoopSweeps = 3;  // as good as 10 on the benchmark's flange (94.6%), in a third of the time
+  QualityGates eased = gates;
+  eased.max_non_orthogonality = gates.max_non_orthogonality + kLoopEase;
+  // One pass of rounds, each judged by JUDGE_BY; the rounds it ran.
+  const auto layer_rounds = [&](const QualityGates& judge_by) {
+    for (int round = 0;; ++round) {
+      taken_at_steps += strip_failing_steps();
+      build_layered_mesh(mesh, removed, front, spec, zones, layered, info);
+      // After the first round only the columns around those that changed are
+      // judged again (most rounds change a few hundred).
+      outside_now = judged_layers.empty()
+                        ? cells_outside_gates(layered, judge_by)
+                        : rejudge_layered_mesh(layered, info, front, node_face_offsets, node_faces, removed, spec.layers,
+                                               judged_layers, outside_now, judge_by);
+      judged_layers = spec.layers;
+      const std::vector<std::uint8_t>& bad = outside_now;
+      // A failing column loses a layer, or where one of its layer cells fails,
+      // that layer and every layer above it (taking layers off the top never
+      // mends a cell below them: on the flange, columns failing at layer 1 lost
+      // one layer a round for five rounds before); a kept octree cell that fails
+      // takes one off each column under its faces.
+      std::vector<std::uint8_t> reduce(front_faces, 0);
+      std::vector<int> lowest(front_faces, std::numeric_limits<int>::max());  // per column, its lowest failing layer
+      failing_left = 0;
+      for (std::size_t c = 0; c < layered.cell_count(); ++c) {
+        if (!bad[c]) continue;
+        ++failing_left;
+        if (info.column[c] >= 0) {
+          reduce[info.column[c]] = 1;
+          if (info.layer[c] > 0) lowest[info.column[c]] = std::min(lowest[info.column[c]], info.layer[c]);
+        }
       }
-    if (!changed) break;
+      if (failing_left > 0)
+        for (std::size_t f = 0; f < layered.face_count(); ++f) {
+          const std::int64_t a = layered.face_owner[f], b = layered.face_neighbour[f];
+          if (b < 0) continue;
+          if (bad[a] && info.column[a] < 0 && info.column[b] >= 0) reduce[info.column[b]] = 1;
+          if (bad[b] && info.column[b] < 0 && info.column[a] >= 0) reduce[info.column[a]] = 1;
+        }
+      // One layer at a time at first; after as many rounds as there are
+      // layers, a column still failing loses all it has left, which bounds the
+      // rounds (each builds and judges the whole mesh).
+      bool changed = false;
+      for (std::size_t f = 0; f < front_faces; ++f)
+        if (reduce[f] && spec.layers[f] > 0) {
+          int take = round < o.layers ? 1 : spec.layers[f];
+          if (lowest[f] <= spec.layers[f]) take = std::max(take, spec.layers[f] - lowest[f] + 1);
+          spec.layers[f] -= take, taken_off += std::uint64_t(take), changed = true;
+        }
+      if (!changed) return round + 1;
+    }
+  };
+  const int first_rounds = layer_rounds(eased);
+  // Between the passes: the true verdict, and the optimiser on it.
+  outside_now = cells_outside_gates(layered, gates);
+  failing_left = std::uint64_t(std::count(outside_now.begin(), outside_now.end(), std::uint8_t(1)));
+  NodeOptimisation in_loop;  // the optimiser's run between the passes
+  int second_rounds = 0;
+  if (failing_left > 0) {
+    if (o.optimise > 0) {
+      in_loop = optimise_nodes(layered, node_freedom(true), onto_wall, gates, std::min(o.optimise, kInLoopSweeps),
+                               &outside_now);
+      outside_now = std::move(in_loop.outside);
+      // Kept in the octree mesh, so that every rebuild has them.
+      for (std::size_t i = 0; i < info.kept_node_source.size(); ++i) mesh.nodes[info.kept_node_source[i]] = layered.nodes[i];
+    }
+    second_rounds = layer_rounds(gates);
   }
+  log::debug("layers: " + std::to_string(first_rounds) + " rounds with the eased gate, then the optimiser (cells outside " +
+             std::to_string(in_loop.outside_before) + " -> " + std::to_string(in_loop.outside_after) + ", " +
+             std::to_string(in_loop.moves) + " node moves), then " + std::to_string(second_rounds) + " rounds");
   seconds["layers"] = clock.seconds();
   // The caps of every full stack, bottom up (the face above layer k, k = 1..N),
   // found while each column's cells still follow each other; the heights are
@@ -1338,45 +1412,15 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     info = std::move(kept);
     for (std::uint64_t& f : caps) f = moved(f);
   };
-  // Which zones are the body's surface: those the front was projected onto,
-  // whatever their boundary type (a coolant inlet cut into the body is as much
-  // on the level set as a wall). The domain's sides, walls or not, are not:
-  // their nodes stay where octmesh put them.
-  std::vector<std::uint8_t> body_zone_ids;
-  for (const std::int32_t z : spec.wall_zone)
-    if (z >= 0) {
-      if (std::size_t(z) >= body_zone_ids.size()) body_zone_ids.resize(std::size_t(z) + 1, 0);
-      body_zone_ids[std::size_t(z)] = 1;
-    }
-  const auto on_body = [&](std::int32_t zone) {
-    return zone >= 0 && std::size_t(zone) < body_zone_ids.size() && body_zone_ids[std::size_t(zone)];
-  };
   NodeOptimisation optimised;
   CellMerging merging;
   double optimise_seconds = 0, merge_seconds = 0;  // the step's two parts, for the report
   for (int cycle = 0; cycle < 2 && failing_left > 0; ++cycle) {
     log::Stopwatch part_clock;
     if (o.optimise > 0) {
-      std::vector<NodeFreedom> freedom(layered.nodes.size(), NodeFreedom::Free);
-      const auto set_face = [&](std::size_t f, NodeFreedom to) {
-        for (std::uint64_t k = layered.face_offsets[f]; k < layered.face_offsets[f + 1]; ++k) {
-          NodeFreedom& n = freedom[layered.face_nodes[k]];
-          if (n != NodeFreedom::Fixed) n = to;
-        }
-      };
-      for (std::size_t f = 0; f < layered.face_count(); ++f)
-        if (layered.face_neighbour[f] < 0) set_face(f, on_body(layered.face_zone[f]) ? NodeFreedom::OnWall : NodeFreedom::Fixed);
-      for (std::size_t f = 0; f < layered.face_count(); ++f) {
-        const std::int64_t a = layered.face_owner[f], b = layered.face_neighbour[f];
-        if (info.layer[std::size_t(a)] > 0 || (b >= 0 && info.layer[std::size_t(b)] > 0)) set_face(f, NodeFreedom::Fixed);
-      }
-      const auto onto_wall = [&](Vec& p) {  // a probe per thread
-        Vec normal;
-        return probe().project(p, normal) == Field::Probe::Projected;
-      };
       // The second time round only the cells beside merged ones have moved
       // on: a few sweeps.
-      NodeOptimisation n = optimise_nodes(layered, freedom, onto_wall, gates,
+      NodeOptimisation n = optimise_nodes(layered, node_freedom(false), onto_wall, gates,
                                           cycle == 0 ? o.optimise : std::min(o.optimise, 3),
                                           outside_now.empty() ? nullptr : &outside_now);
       outside_now = std::move(n.outside);
@@ -1687,7 +1731,12 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   r["columns"] = {{"limited_by_gap", limited_by_gap}, {"growth_reduced_in_gaps", growth_reduced},
                   {"layers_taken_off_for_quality", taken_off + taken_at_steps},
                   {"layers_taken_off_at_estimated_steps", taken_at_steps},
-                  {"quality_iterations", iterations}};
+                  {"quality_iterations", first_rounds + second_rounds},
+                  {"rounds_eased", first_rounds},
+                  {"rounds_after_optimising", second_rounds},
+                  {"optimised_between", {{"cells_outside_before", in_loop.outside_before},
+                                         {"cells_outside_after", in_loop.outside_after},
+                                         {"moves", in_loop.moves}}}};
   r["node_optimisation"] = {{"sweeps", optimised.sweeps},
                             {"moves", optimised.moves},
                             {"patches_smoothed", optimised.patches},

@@ -318,10 +318,12 @@ void build_layered_mesh(const Mesh& mesh, const std::vector<std::uint8_t>& remov
     if (removed[o] && (n < 0 || removed[n])) continue;
     for (std::uint64_t k = mesh.face_offsets[f]; k < mesh.face_offsets[f + 1]; ++k) node_id[mesh.face_nodes[k]] = 0;
   }
+  cells = LayeredCells();
   for (std::size_t v = 0; v < mesh.nodes.size(); ++v)
     if (node_id[v] == 0) {
       node_id[v] = std::int64_t(out.nodes.size());
       out.nodes.push_back(mesh.nodes[v]);
+      cells.kept_node_source.push_back(std::uint32_t(v));
     }
   const std::vector<int> n_node = node_layers(front, spec.layers);
   std::vector<std::uint32_t> stack_base(front_nodes);  // surface node; layer k at base + k
@@ -367,7 +369,6 @@ void build_layered_mesh(const Mesh& mesh, const std::vector<std::uint8_t>& remov
   std::int64_t next_cell = 0;
   for (std::size_t c = 0; c < mesh.cell_count(); ++c)
     if (!removed[c]) cell_id[c] = next_cell++;
-  cells = LayeredCells();
   cells.first_column_cell = next_cell;
   std::vector<std::int64_t> column_base(front_faces);
   for (std::size_t f = 0; f < front_faces; ++f) {

@@ -120,6 +120,7 @@ struct LayeredCells {
   std::vector<std::int32_t> layer;       // per cell: 1..n_f for layer cells, 0 transition and octree cells
   std::vector<std::uint64_t> wall_face;  // per front face: its surface face in the mesh, kNoWallFace where it collapsed
   std::int64_t first_column_cell = 0;    // cells before it are the octree's
+  std::vector<std::uint32_t> kept_node_source;  // per kept node (the first nodes of the mesh): its node in the octree mesh
 };
 
 // The layered mesh: MESH's kept cells (in order, faces unchanged) and the
