@@ -1290,7 +1290,9 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   // 94.8 -> 96.3%). Easing alone left the rest to be taken out as solid, and
   // the wall up to 7.6 voxels off the STL; 5 degrees gave 94.3%, 12 94.6%.
   constexpr double kLoopEase = 8;
-  constexpr int kInLoopSweeps = 3;  // as good as 10 on the benchmark's flange (94.6%), in a third of the time
+  // Two sweeps do as well as ten (94.6% on the flange, 98.3% on the demo's
+  // blade); most of the optimiser's time there is its setup on the whole mesh.
+  constexpr int kInLoopSweeps = 2;
   QualityGates eased = gates;
   eased.max_non_orthogonality = gates.max_non_orthogonality + kLoopEase;
   // One pass of rounds, each judged by JUDGE_BY; the rounds it ran.
