@@ -120,7 +120,10 @@ struct LayeredCells {
   std::vector<std::int32_t> layer;       // per cell: 1..n_f for layer cells, 0 transition and octree cells
   std::vector<std::uint64_t> wall_face;  // per front face: its surface face in the mesh, kNoWallFace where it collapsed
   std::int64_t first_column_cell = 0;    // cells before it are the octree's
-  std::vector<std::uint32_t> kept_node_source;  // per kept node (the first nodes of the mesh): its node in the octree mesh
+  // Per kept node (the layered mesh's first nodes): its node in the octree
+  // mesh, through which the layer loop keeps moves of those nodes for the
+  // next rebuild. build_layered_mesh() fills it; nothing after it keeps it.
+  std::vector<std::uint32_t> kept_node_source;
 };
 
 // The layered mesh: MESH's kept cells (in order, faces unchanged) and the

@@ -198,6 +198,35 @@ TEST(LayeredMesh, FullStacksOnACubeAreClosedAndFillTheGap) {
   EXPECT_EQ(walls, 24u);
 }
 
+// The layer loop keeps the optimiser's moves of the octree mesh's own nodes
+// by writing them back through kept_node_source: a rebuild must have them.
+TEST(LayeredMesh, KeptNodesMapToTheOctreeMeshAndMovesSurviveARebuild) {
+  const CubeCase c;
+  Mesh m = c.mesh;
+  const ColumnSpec spec = cube_columns(m, c.front, 3.0, 0.5, 3);
+  Mesh out;
+  LayeredCells cells;
+  build_layered_mesh(m, c.removed, c.front, spec, zones_with_wall(m), out, cells);
+  ASSERT_GT(cells.kept_node_source.size(), 0u);
+  ASSERT_LT(cells.kept_node_source.size(), out.nodes.size());  // the columns' nodes come after
+  for (std::size_t i = 0; i < cells.kept_node_source.size(); ++i)
+    ASSERT_EQ(out.nodes[i], m.nodes[cells.kept_node_source[i]]) << i;
+  // Move every front node a little, as the optimiser would, and keep the moves.
+  std::vector<std::uint8_t> is_front(m.nodes.size(), 0);
+  for (std::uint32_t v : c.front.nodes) is_front[v] = 1;
+  std::size_t moved = 0;
+  for (std::size_t i = 0; i < cells.kept_node_source.size(); ++i)
+    if (is_front[cells.kept_node_source[i]]) out.nodes[i][0] += 0.01, ++moved;
+  EXPECT_EQ(moved, c.front.nodes.size());
+  for (std::size_t i = 0; i < cells.kept_node_source.size(); ++i) m.nodes[cells.kept_node_source[i]] = out.nodes[i];
+  Mesh again;
+  LayeredCells again_cells;
+  build_layered_mesh(m, c.removed, c.front, spec, zones_with_wall(m), again, again_cells);
+  EXPECT_EQ(again_cells.kept_node_source, cells.kept_node_source);
+  for (std::size_t i = 0; i < cells.kept_node_source.size(); ++i) EXPECT_EQ(again.nodes[i], out.nodes[i]) << i;
+  expect_sound(again, 1.0, c.n);
+}
+
 TEST(LayeredMesh, LayersThatEndStayConformal) {
   const CubeCase c;
   const Mesh& m = c.mesh;
