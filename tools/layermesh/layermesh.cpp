@@ -1345,21 +1345,21 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     }
   };
   const int first_rounds = layer_rounds(eased);
-  // Between the passes: the true verdict, and the optimiser on it.
-  outside_now = cells_outside_gates(layered, gates);
-  failing_left = std::uint64_t(std::count(outside_now.begin(), outside_now.end(), std::uint8_t(1)));
+  // Between the passes: the true verdict, and the optimiser on it. The
+  // optimiser finds that verdict itself, on the geometry it measures anyway
+  // (it moves nothing where no cell is outside).
   NodeOptimisation in_loop;  // the optimiser's run between the passes
-  int second_rounds = 0;
-  if (failing_left > 0) {
-    if (o.optimise > 0) {
-      in_loop = optimise_nodes(layered, node_freedom(true), onto_wall, gates, std::min(o.optimise, kInLoopSweeps),
-                               &outside_now);
-      outside_now = std::move(in_loop.outside);
-      // Kept in the octree mesh, so that every rebuild has them.
-      for (std::size_t i = 0; i < info.kept_node_source.size(); ++i) mesh.nodes[info.kept_node_source[i]] = layered.nodes[i];
-    }
-    second_rounds = layer_rounds(gates);
+  if (o.optimise > 0) {
+    in_loop = optimise_nodes(layered, node_freedom(true), onto_wall, gates, std::min(o.optimise, kInLoopSweeps));
+    failing_left = in_loop.outside_before;
+    outside_now = std::move(in_loop.outside);
+    // Kept in the octree mesh, so that every rebuild has them.
+    for (std::size_t i = 0; i < info.kept_node_source.size(); ++i) mesh.nodes[info.kept_node_source[i]] = layered.nodes[i];
+  } else {
+    outside_now = cells_outside_gates(layered, gates);
+    failing_left = std::uint64_t(std::count(outside_now.begin(), outside_now.end(), std::uint8_t(1)));
   }
+  const int second_rounds = failing_left > 0 ? layer_rounds(gates) : 0;
   log::debug("layers: " + std::to_string(first_rounds) + " rounds with the eased gate, then the optimiser (cells outside " +
              std::to_string(in_loop.outside_before) + " -> " + std::to_string(in_loop.outside_after) + ", " +
              std::to_string(in_loop.moves) + " node moves), then " + std::to_string(second_rounds) + " rounds");
