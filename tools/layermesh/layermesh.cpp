@@ -115,20 +115,27 @@ class Field {
     voxel_ = grid_->voxelSize()[0];
   }
   struct Probe {
-    explicit Probe(const Field& field)
-        : access(field.grid_->getConstAccessor()), sample(access, field.grid_->transform()), field(field) {}
+    explicit Probe(const Field& field) : access(field.grid_->getConstAccessor()), field(field) {}
     openvdb::FloatGrid::ConstAccessor access;
-    Sampler sample;
     const Field& field;
 
     bool known(const Vec& p) {
-      const openvdb::Vec3d x = field.grid_->worldToIndex(openvdb::Vec3d(p[0], p[1], p[2]));
-      const openvdb::Coord c = openvdb::Coord::floor(x);
+      const openvdb::Coord c = openvdb::Coord::floor(field.grid_->worldToIndex(openvdb::Vec3d(p[0], p[1], p[2])));
       for (int k = 0; k < 8; ++k)
-        if (!access.isValueOn(c.offsetBy(k & 1, (k >> 1) & 1, (k >> 2) & 1))) return false;
+        if (!voxel(c.offsetBy(k & 1, (k >> 1) & 1, (k >> 2) & 1)).active) return false;
       return true;
     }
-    double value(const Vec& p) { return sample.wsSample(openvdb::Vec3d(p[0], p[1], p[2])); }
+    // Trilinear, as OpenVDB's BoxSampler computes it (the same float
+    // operations in the same order, so the same value to the bit).
+    double value(const Vec& p) {
+      const openvdb::Vec3d x = field.grid_->worldToIndex(openvdb::Vec3d(p[0], p[1], p[2]));
+      const openvdb::Coord c = openvdb::Coord::floor(x);
+      const double u = x[0] - c[0], v = x[1] - c[1], w = x[2] - c[2];
+      const auto at = [&](int i, int j, int k) { return voxel(c.offsetBy(i, j, k)).value; };
+      const auto lerp = [](float a, float b, double weight) { return float(a + float((b - a) * weight)); };
+      return lerp(lerp(lerp(at(0, 0, 0), at(0, 0, 1), w), lerp(at(0, 1, 0), at(0, 1, 1), w), v),
+                  lerp(lerp(at(1, 0, 0), at(1, 0, 1), w), lerp(at(1, 1, 0), at(1, 1, 1), w), v), u);
+    }
     Vec gradient(const Vec& p) {
       Vec g;
       const double h = field.voxel_;
@@ -140,6 +147,37 @@ class Field {
       }
       return g;
     }
+
+   private:
+    // A block of 8x8x8 voxels, each read from the tree once: a value, its
+    // gradient and whether it is known read 20 voxels around a point (64
+    // times through the accessor otherwise), and the next point of a Newton
+    // iteration or a march lies near. The grid does not change while a probe
+    // lives (widening the band makes a new field and new probes).
+    struct Voxel {
+      float value;
+      bool active;
+    };
+    Voxel voxel(const openvdb::Coord& c) {
+      unsigned dx = unsigned(c[0] - base_[0]), dy = unsigned(c[1] - base_[1]), dz = unsigned(c[2] - base_[2]);
+      if ((dx | dy | dz) >= 8) {
+        base_ = c.offsetBy(-3, -3, -3);
+        read_.fill(0);
+        dx = dy = dz = 3;
+      }
+      const unsigned i = dx * 64 + dy * 8 + dz;
+      const std::uint64_t bit = std::uint64_t(1) << (i & 63);
+      if (!(read_[i >> 6] & bit)) {
+        block_[i].active = access.probeValue(c, block_[i].value);
+        read_[i >> 6] |= bit;
+      }
+      return block_[i];
+    }
+    openvdb::Coord base_{std::numeric_limits<std::int32_t>::min() / 2};
+    std::array<std::uint64_t, 8> read_{};
+    Voxel block_[512];
+
+   public:
     enum Outcome { Projected = 0, Unknown, Stuck };
     // Moves P onto phi = 0 along the gradient (x - phi grad/|grad|^2,
     // repeated); NORMAL gets the unit normal there toward the kept side.
