@@ -1623,8 +1623,9 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     // The wall area without the full stack, by the first reason that holds:
     // the column stands at a node joined on a sharp edge (such nodes carry no
     // layers), the gap above it holds fewer layers or only at a slower
-    // growth, or the gates took layers off.
-    double at_sharp_edges = 0, in_narrow_gaps = 0, for_quality = 0;
+    // growth, or the gates took layers off; and the wall that cells taken
+    // out as solid left, where no column stands.
+    double at_sharp_edges = 0, in_narrow_gaps = 0, for_quality = 0, taken_out_as_solid = 0;
   };
   std::map<std::int32_t, Coverage> coverage;
   Coverage all;
@@ -1653,6 +1654,22 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
       if (std::sqrt(side_area) < 0.75 * edge[std::size_t(front.kept_cell[f])]) squeezed_under_coarser += a;
     }
   }
+  // The wall without a column: where cells were taken out as solid (a
+  // column's first cell among them, or an octree cell above), the faces of
+  // the cells beside them are the wall now. They carry no layers, and they
+  // count in the wall area, or the shares would leave them out.
+  {
+    std::vector<std::uint8_t> under_column(layered.face_count(), 0);
+    for (std::size_t f = 0; f < front_faces; ++f)
+      if (info.wall_face[f] != kNoWallFace) under_column[info.wall_face[f]] = 1;
+    for (std::size_t g = 0; g < layered.face_count(); ++g) {
+      if (layered.face_neighbour[g] >= 0 || under_column[g] || !on_body(layered.face_zone[g])) continue;
+      const double a = norm(judged.area[g]);
+      Coverage& c = coverage[layered.face_zone[g]];
+      c.area += a, all.area += a;
+      c.taken_out_as_solid += a, all.taken_out_as_solid += a;
+    }
+  }
   const auto percent = [](double part, double whole) { return whole > 0 ? 100 * part / whole : 0.0; };
   const auto zone_name = [&](std::int32_t id) {
     for (const MeshZone& z : layered.zones)
@@ -1662,7 +1679,8 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   const auto without_full_stack = [&](const Coverage& c) {
     return Report{{"at_sharp_edges", percent(c.at_sharp_edges, c.area)},
                   {"in_narrow_gaps", percent(c.in_narrow_gaps, c.area)},
-                  {"for_quality", percent(c.for_quality, c.area)}};
+                  {"for_quality", percent(c.for_quality, c.area)},
+                  {"taken_out_as_solid", percent(c.taken_out_as_solid, c.area)}};
   };
   Report coverage_report = Report::object();
   for (const auto& [id, c] : coverage)
@@ -1860,7 +1878,8 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     table << "  without the full stack: " << shown_number(percent(all.at_sharp_edges, all.area))
           << "% at sharp edges (nodes joined there carry no layers), "
           << shown_number(percent(all.in_narrow_gaps, all.area)) << "% in narrow gaps, "
-          << shown_number(percent(all.for_quality, all.area)) << "% taken off for the gates\n";
+          << shown_number(percent(all.for_quality, all.area)) << "% taken off for the gates, "
+          << shown_number(percent(all.taken_out_as_solid, all.area)) << "% where cells were taken out as solid\n";
     for (const auto& [id, c] : coverage)
       table << "    " << zone_name(id) << ": " << shown_number(percent(c.full, c.area)) << "% full, "
             << shown_number(percent(c.all_layers, c.area)) << "% all layers, " << shown_number(percent(c.some, c.area))
