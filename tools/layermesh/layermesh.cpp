@@ -1292,11 +1292,30 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     return zone >= 0 && std::size_t(zone) < body_zone_ids.size() && body_zone_ids[std::size_t(zone)];
   };
   // What the node optimiser may move in LAYERED: not the nodes of layer
-  // cells (their heights are what was asked for), nor those on the domain's
-  // sides; wall nodes on the surface. With KEPT_ONLY only the octree mesh's
-  // own nodes (the front and the kept cells'), which a rebuild keeps.
-  const auto node_freedom = [&](bool kept_only) {
-    std::vector<NodeFreedom> freedom(layered.nodes.size(), NodeFreedom::Free);
+  // cells by themselves (their heights are what was asked for), nor those
+  // on the domain's sides; wall nodes on the surface. With KEPT_ONLY only
+  // the octree mesh's own nodes (the front and the kept cells'), which a
+  // rebuild keeps. With COLUMNS, the columns too (below): only while LAYERED
+  // and INFO are build_layered_mesh()'s, whose node order says which they are.
+  // A column moves whole: its wall node along the wall, its layer nodes by
+  // the same displacement (their leader), so its heights stay as asked and a
+  // rebuild from the moved surface point makes the same nodes. Where layer
+  // cells fail against their neighbours, it is mostly the wall's quads that
+  // are sheared along the surface (the staircase projected), which only
+  // moving the columns undoes. Not the columns on a crease (the edge stays),
+  // joined, or touching the domain's sides. COLUMN_BASE[v]: front node v's
+  // surface node in LAYERED, or kNoColumn where its column may not move.
+  struct Freedom {
+    std::vector<NodeFreedom> freedom;
+    std::vector<std::uint32_t> leaders;
+    std::vector<std::uint32_t> column_base;
+  };
+  constexpr std::uint32_t kNoColumn = std::numeric_limits<std::uint32_t>::max();
+  const auto node_freedom = [&](bool kept_only, bool columns) {
+    Freedom out;
+    std::vector<NodeFreedom>& freedom = out.freedom;
+    freedom.assign(layered.nodes.size(), NodeFreedom::Free);
+    std::vector<std::uint8_t> on_side(layered.nodes.size(), 0);
     const auto set_face = [&](std::size_t f, NodeFreedom to) {
       for (std::uint64_t k = layered.face_offsets[f]; k < layered.face_offsets[f + 1]; ++k) {
         NodeFreedom& n = freedom[layered.face_nodes[k]];
@@ -1304,13 +1323,42 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
       }
     };
     for (std::size_t f = 0; f < layered.face_count(); ++f)
-      if (layered.face_neighbour[f] < 0) set_face(f, on_body(layered.face_zone[f]) ? NodeFreedom::OnWall : NodeFreedom::Fixed);
+      if (layered.face_neighbour[f] < 0) {
+        const bool wall = on_body(layered.face_zone[f]);
+        set_face(f, wall ? NodeFreedom::OnWall : NodeFreedom::Fixed);
+        if (!wall)
+          for (std::uint64_t k = layered.face_offsets[f]; k < layered.face_offsets[f + 1]; ++k) on_side[layered.face_nodes[k]] = 1;
+      }
+    const std::vector<NodeFreedom> before_layers = freedom;
     for (std::size_t f = 0; f < layered.face_count(); ++f) {
       const std::int64_t a = layered.face_owner[f], b = layered.face_neighbour[f];
       if (info.layer[std::size_t(a)] > 0 || (b >= 0 && info.layer[std::size_t(b)] > 0)) set_face(f, NodeFreedom::Fixed);
     }
     if (kept_only) std::fill(freedom.begin() + std::ptrdiff_t(info.kept_node_source.size()), freedom.end(), NodeFreedom::Fixed);
-    return freedom;
+    // The columns, in build_layered_mesh()'s node order: after the kept
+    // nodes, per front node not joined to a lower one its surface node and
+    // its layer nodes.
+    out.column_base.assign(front_nodes, kNoColumn);
+    out.leaders.resize(layered.nodes.size());
+    for (std::uint32_t u = 0; u < layered.nodes.size(); ++u) out.leaders[u] = u;
+    if (!columns) return out;
+    const std::vector<int> n_node = node_layers(front, spec.layers);
+    std::size_t next = info.kept_node_source.size();
+    for (std::uint32_t v = 0; v < front_nodes; ++v) {
+      if (same_as[v] != v) continue;
+      const std::size_t base = next, top = base + std::size_t(n_node[v]);
+      next = top + 1;
+      if (top >= layered.nodes.size()) throw InternalError("layermesh: the layered mesh has fewer nodes than its columns");
+      if (on_crease[v] || join_members[v] > 1 || before_layers[base] != NodeFreedom::OnWall) continue;
+      bool touches_side = false;
+      for (std::size_t u = base; u <= top; ++u) touches_side = touches_side || on_side[u];
+      if (touches_side) continue;
+      out.column_base[v] = std::uint32_t(base);
+      freedom[base] = NodeFreedom::OnWall;
+      for (std::size_t u = base + 1; u <= top; ++u) freedom[u] = NodeFreedom::Fixed, out.leaders[u] = std::uint32_t(base);
+    }
+    if (next != layered.nodes.size()) throw InternalError("layermesh: the layered mesh's nodes are not its columns'");
+    return out;
   };
   const auto onto_wall = [&](Vec& p) {  // a probe per thread
     Vec normal;
@@ -1388,11 +1436,16 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   // (it moves nothing where no cell is outside).
   NodeOptimisation in_loop;  // the optimiser's run between the passes
   if (o.optimise > 0) {
-    in_loop = optimise_nodes(layered, node_freedom(true), onto_wall, gates, std::min(o.optimise, kInLoopSweeps));
+    const Freedom free = node_freedom(true, true);
+    in_loop = optimise_nodes(layered, free.freedom, onto_wall, gates, std::min(o.optimise, kInLoopSweeps), nullptr,
+                             &free.leaders);
     failing_left = in_loop.outside_before;
     outside_now = std::move(in_loop.outside);
-    // Kept in the octree mesh, so that every rebuild has them.
+    // Kept in the octree mesh and the columns' surface points, so that every
+    // rebuild has them.
     for (std::size_t i = 0; i < info.kept_node_source.size(); ++i) mesh.nodes[info.kept_node_source[i]] = layered.nodes[i];
+    for (std::uint32_t v = 0; v < front_nodes; ++v)
+      if (free.column_base[v] != kNoColumn) spec.surface[v] = layered.nodes[free.column_base[v]];
   } else {
     outside_now = cells_outside_gates(layered, gates);
     failing_left = std::uint64_t(std::count(outside_now.begin(), outside_now.end(), std::uint8_t(1)));
@@ -1460,7 +1513,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     if (o.optimise > 0) {
       // The second time round only the cells beside merged ones have moved
       // on: a few sweeps.
-      NodeOptimisation n = optimise_nodes(layered, node_freedom(false), onto_wall, gates,
+      NodeOptimisation n = optimise_nodes(layered, node_freedom(false, false).freedom, onto_wall, gates,
                                           cycle == 0 ? o.optimise : std::min(o.optimise, 3),
                                           outside_now.empty() ? nullptr : &outside_now);
       outside_now = std::move(n.outside);

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <limits>
 
+#include "libcommon/errors.hpp"
 #include "tools/meshcheck/metrics.hpp"
 #include "tools/meshcheck/self_intersection.hpp"
 
@@ -50,15 +51,18 @@ void group(std::size_t nodes, const Emit& emit, std::vector<std::uint64_t>& offs
   }
 }
 
-NodeUse node_use(const Mesh& mesh, const std::vector<NodeFreedom>& freedom) {
-  // Only movable nodes need lists; the others get empty ones.
-  // VISIT(v, f, k, b, e) for each movable node v of each face f, at
-  // face_nodes[k] of the face's [b, e).
+// LEAD(u): the node whose moves node u follows (u itself when none).
+template <typename Lead>
+NodeUse node_use(const Mesh& mesh, const std::vector<NodeFreedom>& freedom, const Lead& lead) {
+  // Only movable nodes need lists; the others get empty ones. A leader's
+  // faces and cells are its followers' too: they move with it.
+  // VISIT(v, f, k, b, e) for each movable node v (or the leader of the node)
+  // of each face f, at face_nodes[k] of the face's [b, e).
   const auto each_use = [&](const auto& visit) {
     for (std::size_t f = 0; f < mesh.face_count(); ++f) {
       const std::uint64_t b = mesh.face_offsets[f], e = mesh.face_offsets[f + 1];
       for (std::uint64_t k = b; k < e; ++k) {
-        const std::uint32_t v = mesh.face_nodes[k];
+        const std::uint32_t v = lead(mesh.face_nodes[k]);
         if (freedom[v] != NodeFreedom::Fixed) visit(v, f, k, b, e);
       }
     }
@@ -90,9 +94,13 @@ NodeUse node_use(const Mesh& mesh, const std::vector<NodeFreedom>& freedom) {
         group<std::uint32_t>(
             mesh.nodes.size(),
             [&](const auto& add) {
+              // A node's own edge neighbours only, not its followers'
+              // nor its followers themselves (a column's next node is no
+              // neighbour on the wall).
               each_use([&](std::uint32_t v, std::size_t, std::uint64_t k, std::uint64_t b, std::uint64_t e) {
-                add(v, mesh.face_nodes[k + 1 < e ? k + 1 : b]);
-                add(v, mesh.face_nodes[k > b ? k - 1 : e - 1]);
+                if (mesh.face_nodes[k] != v) return;
+                for (const std::uint32_t u : {mesh.face_nodes[k + 1 < e ? k + 1 : b], mesh.face_nodes[k > b ? k - 1 : e - 1]})
+                  if (lead(u) != v) add(v, u);
               });
             },
             use.neighbour_offsets, use.neighbours);
@@ -104,12 +112,41 @@ NodeUse node_use(const Mesh& mesh, const std::vector<NodeFreedom>& freedom) {
 
 NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& freedom,
                                 const std::function<bool(Vec&)>& onto_wall, const QualityGates& gates,
-                                int max_sweeps, const std::vector<std::uint8_t>* outside_now) {
+                                int max_sweeps, const std::vector<std::uint8_t>* outside_now,
+                                const std::vector<std::uint32_t>* leaders) {
   NodeOptimisation result;
+  if (leaders != nullptr && leaders->size() != mesh.nodes.size())
+    throw InternalError("optimise_nodes: one leader per node expected");
+  const auto lead = [&](std::uint32_t u) { return leaders == nullptr ? u : (*leaders)[u]; };
+  // Each leader's followers (CSR), which move by its displacement.
+  std::vector<std::uint64_t> follower_offsets;
+  std::vector<std::uint32_t> followers;
+  group<std::uint32_t>(
+      mesh.nodes.size(),
+      [&](const auto& add) {
+        if (leaders == nullptr) return;
+        for (std::uint32_t u = 0; u < mesh.nodes.size(); ++u) {
+          const std::uint32_t v = lead(u);
+          if (v == u) continue;
+          if (freedom[u] != NodeFreedom::Fixed || v >= mesh.nodes.size() || lead(v) != v)
+            throw InternalError("optimise_nodes: a follower must be fixed and follow a leader");
+          add(v, u);
+        }
+      },
+      follower_offsets, followers);
+  // Puts node V (and its followers, by the same displacement) at P.
+  const auto place = [&](std::uint32_t v, const Vec& p) {
+    const Vec d{p[0] - mesh.nodes[v][0], p[1] - mesh.nodes[v][1], p[2] - mesh.nodes[v][2]};
+    for (std::uint64_t i = follower_offsets[v]; i < follower_offsets[v + 1]; ++i) {
+      Vec& x = mesh.nodes[followers[i]];
+      x = {x[0] + d[0], x[1] + d[1], x[2] + d[2]};
+    }
+    mesh.nodes[v] = p;
+  };
   const CellFaces cf = cell_faces(mesh);
   FaceGeometry fg = face_geometry(mesh);
   CellGeometry cg = cell_geometry(mesh, fg);
-  const NodeUse use = node_use(mesh, freedom);
+  const NodeUse use = node_use(mesh, freedom, lead);
   const std::size_t nc = mesh.cell_count();
 
   // Re-measures what node V's position changes.
@@ -161,7 +198,8 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
     outside += now, outside -= out[c];
     out[c] = now;
     for (std::size_t f : cf.of(c))
-      for (std::uint64_t k = mesh.face_offsets[f]; k < mesh.face_offsets[f + 1]; ++k) stuck[mesh.face_nodes[k]] = 0;
+      for (std::uint64_t k = mesh.face_offsets[f]; k < mesh.face_offsets[f + 1]; ++k)
+        stuck[mesh.face_nodes[k]] = stuck[lead(mesh.face_nodes[k])] = 0;
   };
   const auto rejudge_around = [&](std::size_t c) {
     rejudge(c);
@@ -229,7 +267,7 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
     // Tries P (moved onto the wall for a wall node); keeps it if better.
     const auto attempt = [&](Vec p) {
       if (freedom[v] == NodeFreedom::OnWall && !onto_wall(p)) return false;
-      mesh.nodes[v] = p;
+      place(v, p);
       remeasure(v);
       const GateStanding s = stand(cells.data(), cells.data() + cells.size(), &best);
       if (!s.better_than(best)) return false;
@@ -261,7 +299,7 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
       }
       if (!improved) step *= 0.5;
     }
-    mesh.nodes[v] = best_at;
+    place(v, best_at);
     judge(v);  // the geometry of the position kept
     return best_at != start;
   };
@@ -316,7 +354,7 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
       if (!out[c]) continue;
       for (std::size_t f : cf.of(c))
         for (std::uint64_t k = mesh.face_offsets[f]; k < mesh.face_offsets[f + 1]; ++k)
-          if (freedom[mesh.face_nodes[k]] != NodeFreedom::Fixed) active[mesh.face_nodes[k]] = 1;
+          if (freedom[lead(mesh.face_nodes[k])] != NodeFreedom::Fixed) active[lead(mesh.face_nodes[k])] = 1;
     }
     std::vector<std::uint32_t> todo, rest, batch;
     for (std::uint32_t v = 0; v < mesh.nodes.size(); ++v)
@@ -364,7 +402,7 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
         const std::uint32_t v = batch[i];
         if (!moved[i] || freedom[v] != NodeFreedom::OnWall) continue;
         if (!crosses_wider(v, from[i])) continue;
-        mesh.nodes[v] = from[i];
+        place(v, from[i]);
         judge(v);
         moved[i] = 0;
       }

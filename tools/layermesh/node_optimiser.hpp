@@ -54,9 +54,15 @@ struct NodeOptimisation {
 // outside. FREEDOM has one entry per node. Topology is untouched.
 // OUTSIDE_NOW, when given, is cells_outside_gates() of MESH as it is, which
 // spares judging every cell again.
+// LEADERS, when given, has per node the node whose moves it follows (itself
+// when none): a follower is Fixed and moves by its leader's displacement, as
+// the layer nodes of a column move with its wall node, so that the column is
+// shifted along the wall whole and its heights stay as asked. A leader's
+// search judges its followers' cells too; a leader follows no one.
 NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& freedom,
                                 const std::function<bool(std::array<double, 3>&)>& onto_wall,
                                 const QualityGates& gates, int max_sweeps,
-                                const std::vector<std::uint8_t>* outside_now = nullptr);
+                                const std::vector<std::uint8_t>* outside_now = nullptr,
+                                const std::vector<std::uint32_t>* leaders = nullptr);
 
 }  // namespace lm

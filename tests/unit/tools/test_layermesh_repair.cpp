@@ -138,6 +138,50 @@ TEST(LayermeshRepair, WallNodeMovesOnlyOnItsWall) {
   EXPECT_NE(m.nodes[wall_node], (Vec{2.97, 2.96, 0}));
 }
 
+TEST(LayermeshRepair, AColumnMovesWholeWithItsWallNode) {
+  // A wall node of the z = 0 side and the node above it (a column's layer
+  // node, its follower) shifted together along the wall: the follower may not
+  // move by itself, the pair comes back as one, the follower by the leader's
+  // displacement (so the column's height stays).
+  Mesh m = test::block(4, 4, 4);
+  const std::uint32_t wall_node = node_at(m, {2, 2, 0}), layer_node = node_at(m, {2, 2, 1});
+  m.nodes[wall_node] = {2.9, 2.85, 0};
+  m.nodes[layer_node] = {2.9, 2.85, 1};
+  QualityGates gates;
+  gates.min_orthogonal_quality = 0.6;
+  gates.max_boundary_skewness = 1;
+  ASSERT_GT(outside(m, gates), 0u);
+  std::vector<NodeFreedom> freedom(m.nodes.size(), NodeFreedom::Fixed);
+  freedom[wall_node] = NodeFreedom::OnWall;
+  std::vector<std::uint32_t> leaders(m.nodes.size());
+  for (std::uint32_t v = 0; v < m.nodes.size(); ++v) leaders[v] = v;
+  leaders[layer_node] = wall_node;
+  const auto onto_plane = [](Vec& p) {
+    p[2] = 0;
+    return true;
+  };
+  const Mesh before = m;
+  const NodeOptimisation r = optimise_nodes(m, freedom, onto_plane, gates, 10, nullptr, &leaders);
+  EXPECT_EQ(r.outside_after, 0u);
+  EXPECT_EQ(outside(m, gates), 0u);
+  EXPECT_EQ(m.nodes[wall_node][2], 0.0);
+  EXPECT_NE(m.nodes[layer_node], before.nodes[layer_node]);
+  for (int a = 0; a < 3; ++a)
+    EXPECT_NEAR(m.nodes[layer_node][a] - m.nodes[wall_node][a], a == 2 ? 1.0 : 0.0, 1e-12) << "the column bent";
+  for (std::uint32_t v = 0; v < m.nodes.size(); ++v)
+    if (v != wall_node && v != layer_node) EXPECT_EQ(m.nodes[v], before.nodes[v]) << "a fixed node moved";
+  // Without the leader only the wall node moves, and the column leans.
+  Mesh alone = before;
+  optimise_nodes(alone, freedom, onto_plane, gates, 10);
+  EXPECT_EQ(alone.nodes[layer_node], before.nodes[layer_node]);
+  EXPECT_NE(alone.nodes[wall_node], before.nodes[wall_node]);
+  // A follower must be fixed, and follow a leader that follows no one.
+  std::vector<std::uint32_t> chain = leaders;
+  chain[wall_node] = layer_node;
+  Mesh bad = before;
+  EXPECT_THROW(optimise_nodes(bad, freedom, onto_plane, gates, 10, nullptr, &chain), InternalError);
+}
+
 TEST(LayermeshRepair, CellBelowTheGateMergesIntoANeighbour) {
   // Three cells in a row; the middle one thinned to 0.1 by moving the plane
   // x = 1 to x = 1.9, under a volume gate of 0.5: it merges, the result is two
