@@ -1375,17 +1375,40 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   // 272 after the optimiser, full-stack coverage 92.2 -> 94.6% (the blade
   // 94.8 -> 96.3%). Easing alone left the rest to be taken out as solid, and
   // the wall up to 7.6 voxels off the STL; 5 degrees gave 94.3%, 12 94.6%.
+  // Then the optimiser moves whole columns too (optimise_in_loop), and runs
+  // on the first build as well, before any layer comes off: on the flange
+  // 2097 cells outside there, 230 after; full stack 94.4 -> 97.6%, the
+  // blade 96.3 -> 99.5%. (Between the passes alone: 95.1%.)
   constexpr double kLoopEase = 8;
   // Two sweeps do as well as ten (94.6% on the flange, 98.3% on the demo's
   // blade); most of the optimiser's time there is its setup on the whole mesh.
   constexpr int kInLoopSweeps = 2;
+  // On the first build one sweep a phase: two gave 97.55% on the flange
+  // against 97.34 (before the tangential steps), for 0.6 s more.
+  constexpr int kFirstSweeps = 1;
   QualityGates eased = gates;
   eased.max_non_orthogonality = gates.max_non_orthogonality + kLoopEase;
-  // One pass of rounds, each judged by JUDGE_BY; the rounds it ran.
-  const auto layer_rounds = [&](const QualityGates& judge_by) {
+  // The optimiser on LAYERED as built, against the true gates: the octree
+  // mesh's own nodes and the columns move (node_freedom(true, true)), and
+  // the moves are kept in the octree mesh and the columns' surface points,
+  // so that every rebuild has them.
+  const auto optimise_in_loop = [&](int sweeps) {
+    const Freedom free = node_freedom(true, true);
+    NodeOptimisation run = optimise_nodes(layered, free.freedom, onto_wall, gates, sweeps, nullptr, &free.leaders);
+    for (std::size_t i = 0; i < info.kept_node_source.size(); ++i) mesh.nodes[info.kept_node_source[i]] = layered.nodes[i];
+    for (std::uint32_t v = 0; v < front_nodes; ++v)
+      if (free.column_base[v] != kNoColumn) spec.surface[v] = layered.nodes[free.column_base[v]];
+    return run;
+  };
+  NodeOptimisation at_start;  // the optimiser's run on the first build
+  // One pass of rounds, each judged by JUDGE_BY; the rounds it ran. With
+  // OPTIMISE_FIRST, the optimiser runs on the first round's mesh before it
+  // is judged.
+  const auto layer_rounds = [&](const QualityGates& judge_by, bool optimise_first) {
     for (int round = 0;; ++round) {
       taken_at_steps += strip_failing_steps();
       build_layered_mesh(mesh, removed, front, spec, zones, layered, info);
+      if (round == 0 && optimise_first) at_start = optimise_in_loop(kFirstSweeps);
       // After the first round only the columns around those that changed are
       // judged again (most rounds change a few hundred).
       outside_now = judged_layers.empty()
@@ -1430,28 +1453,23 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
       if (!changed) return round + 1;
     }
   };
-  const int first_rounds = layer_rounds(eased);
+  const int first_rounds = layer_rounds(eased, o.optimise > 0);
   // Between the passes: the true verdict, and the optimiser on it. The
   // optimiser finds that verdict itself, on the geometry it measures anyway
   // (it moves nothing where no cell is outside).
   NodeOptimisation in_loop;  // the optimiser's run between the passes
   if (o.optimise > 0) {
-    const Freedom free = node_freedom(true, true);
-    in_loop = optimise_nodes(layered, free.freedom, onto_wall, gates, std::min(o.optimise, kInLoopSweeps), nullptr,
-                             &free.leaders);
+    in_loop = optimise_in_loop(std::min(o.optimise, kInLoopSweeps));
     failing_left = in_loop.outside_before;
     outside_now = std::move(in_loop.outside);
-    // Kept in the octree mesh and the columns' surface points, so that every
-    // rebuild has them.
-    for (std::size_t i = 0; i < info.kept_node_source.size(); ++i) mesh.nodes[info.kept_node_source[i]] = layered.nodes[i];
-    for (std::uint32_t v = 0; v < front_nodes; ++v)
-      if (free.column_base[v] != kNoColumn) spec.surface[v] = layered.nodes[free.column_base[v]];
   } else {
     outside_now = cells_outside_gates(layered, gates);
     failing_left = std::uint64_t(std::count(outside_now.begin(), outside_now.end(), std::uint8_t(1)));
   }
-  const int second_rounds = failing_left > 0 ? layer_rounds(gates) : 0;
-  log::debug("layers: " + std::to_string(first_rounds) + " rounds with the eased gate, then the optimiser (cells outside " +
+  const int second_rounds = failing_left > 0 ? layer_rounds(gates, false) : 0;
+  log::debug("layers: the optimiser on the first build (cells outside " + std::to_string(at_start.outside_before) + " -> " +
+             std::to_string(at_start.outside_after) + ", " + std::to_string(at_start.moves) + " node moves), " +
+             std::to_string(first_rounds) + " rounds with the eased gate, then the optimiser (cells outside " +
              std::to_string(in_loop.outside_before) + " -> " + std::to_string(in_loop.outside_after) + ", " +
              std::to_string(in_loop.moves) + " node moves), then " + std::to_string(second_rounds) + " rounds");
   seconds["layers"] = clock.seconds();
@@ -1845,6 +1863,9 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
                   {"quality_iterations", first_rounds + second_rounds},
                   {"rounds_eased", first_rounds},
                   {"rounds_after_optimising", second_rounds},
+                  {"optimised_first", {{"cells_outside_before", at_start.outside_before},
+                                       {"cells_outside_after", at_start.outside_after},
+                                       {"moves", at_start.moves}}},
                   {"optimised_between", {{"cells_outside_before", in_loop.outside_before},
                                          {"cells_outside_after", in_loop.outside_after},
                                          {"moves", in_loop.moves}}}};
