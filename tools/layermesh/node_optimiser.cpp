@@ -280,9 +280,9 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
       return true;
     };
     // The neighbours' mean first (Laplace's smoothing, what most meshes
-    // want), then steps along the axes and the diagonals from the best point
-    // so far, halved when none helps: a compass search down to 1/64 of the
-    // mean edge.
+    // want), then steps along the axes and the diagonals (a wall node: in its
+    // tangent plane, below) from the best point so far, halved when none
+    // helps: a compass search down to 1/64 of the mean edge.
     attempt(neighbour_mean(v));
     double step = 0.25 * average;
     // A wall node's steps lie in the wall's tangent plane (the normal from
