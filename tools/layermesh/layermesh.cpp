@@ -4,7 +4,6 @@
 
 #include <openvdb/openvdb.h>
 #include <openvdb/tools/FastSweeping.h>
-#include <openvdb/tools/Interpolation.h>
 #include <openvdb/tools/LevelSetMeasure.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/global_control.h>
@@ -86,7 +85,6 @@ double first_height_for_yplus(double yplus, double reynolds, double ref_length) 
 namespace {
 
 using Vec = std::array<double, 3>;
-using Sampler = openvdb::tools::GridSampler<openvdb::FloatGrid::ConstAccessor, openvdb::tools::BoxSampler>;
 
 Vec add(const Vec& a, const Vec& b, double s = 1) { return {a[0] + s * b[0], a[1] + s * b[1], a[2] + s * b[2]}; }
 double dot(const Vec& a, const Vec& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
@@ -1295,8 +1293,8 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   // cells by themselves (their heights are what was asked for), nor those
   // on the domain's sides; wall nodes on the surface. With KEPT_ONLY only
   // the octree mesh's own nodes (the front and the kept cells'), which a
-  // rebuild keeps. With COLUMNS, the columns too (below): only while LAYERED
-  // and INFO are build_layered_mesh()'s, whose node order says which they are.
+  // rebuild keeps, and the columns too (below): only while LAYERED and INFO
+  // are build_layered_mesh()'s, which says where each column's nodes are.
   // A column moves whole: its wall node along the wall, its layer nodes by
   // the same displacement (their leader), so its heights stay as asked and a
   // rebuild from the moved surface point makes the same nodes. Where layer
@@ -1311,11 +1309,11 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     std::vector<std::uint32_t> column_base;
   };
   constexpr std::uint32_t kNoColumn = std::numeric_limits<std::uint32_t>::max();
-  const auto node_freedom = [&](bool kept_only, bool columns) {
+  const auto node_freedom = [&](bool kept_only) {
     Freedom out;
     std::vector<NodeFreedom>& freedom = out.freedom;
     freedom.assign(layered.nodes.size(), NodeFreedom::Free);
-    std::vector<std::uint8_t> on_side(layered.nodes.size(), 0);
+    std::vector<std::uint8_t> on_wall(layered.nodes.size(), 0), on_side(layered.nodes.size(), 0);
     const auto set_face = [&](std::size_t f, NodeFreedom to) {
       for (std::uint64_t k = layered.face_offsets[f]; k < layered.face_offsets[f + 1]; ++k) {
         NodeFreedom& n = freedom[layered.face_nodes[k]];
@@ -1326,38 +1324,30 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
       if (layered.face_neighbour[f] < 0) {
         const bool wall = on_body(layered.face_zone[f]);
         set_face(f, wall ? NodeFreedom::OnWall : NodeFreedom::Fixed);
-        if (!wall)
-          for (std::uint64_t k = layered.face_offsets[f]; k < layered.face_offsets[f + 1]; ++k) on_side[layered.face_nodes[k]] = 1;
+        std::vector<std::uint8_t>& on = wall ? on_wall : on_side;
+        for (std::uint64_t k = layered.face_offsets[f]; k < layered.face_offsets[f + 1]; ++k) on[layered.face_nodes[k]] = 1;
       }
-    const std::vector<NodeFreedom> before_layers = freedom;
     for (std::size_t f = 0; f < layered.face_count(); ++f) {
       const std::int64_t a = layered.face_owner[f], b = layered.face_neighbour[f];
       if (info.layer[std::size_t(a)] > 0 || (b >= 0 && info.layer[std::size_t(b)] > 0)) set_face(f, NodeFreedom::Fixed);
     }
-    if (kept_only) std::fill(freedom.begin() + std::ptrdiff_t(info.kept_node_source.size()), freedom.end(), NodeFreedom::Fixed);
-    // The columns, in build_layered_mesh()'s node order: after the kept
-    // nodes, per front node not joined to a lower one its surface node and
-    // its layer nodes.
+    if (!kept_only) return out;
+    std::fill(freedom.begin() + std::ptrdiff_t(info.kept_node_source.size()), freedom.end(), NodeFreedom::Fixed);
+    if (info.surface_node.size() != front_nodes) throw InternalError("layermesh: the layered mesh's columns are not known");
     out.column_base.assign(front_nodes, kNoColumn);
     out.leaders.resize(layered.nodes.size());
     for (std::uint32_t u = 0; u < layered.nodes.size(); ++u) out.leaders[u] = u;
-    if (!columns) return out;
     const std::vector<int> n_node = node_layers(front, spec.layers);
-    std::size_t next = info.kept_node_source.size();
     for (std::uint32_t v = 0; v < front_nodes; ++v) {
-      if (same_as[v] != v) continue;
-      const std::size_t base = next, top = base + std::size_t(n_node[v]);
-      next = top + 1;
-      if (top >= layered.nodes.size()) throw InternalError("layermesh: the layered mesh has fewer nodes than its columns");
-      if (on_crease[v] || join_members[v] > 1 || before_layers[base] != NodeFreedom::OnWall) continue;
+      const std::uint32_t base = info.surface_node[v], top = base + std::uint32_t(n_node[v]);
+      if (same_as[v] != v || on_crease[v] || join_members[v] > 1 || !on_wall[base]) continue;
       bool touches_side = false;
-      for (std::size_t u = base; u <= top; ++u) touches_side = touches_side || on_side[u];
+      for (std::uint32_t u = base; u <= top; ++u) touches_side = touches_side || on_side[u];
       if (touches_side) continue;
-      out.column_base[v] = std::uint32_t(base);
+      out.column_base[v] = base;
       freedom[base] = NodeFreedom::OnWall;
-      for (std::size_t u = base + 1; u <= top; ++u) freedom[u] = NodeFreedom::Fixed, out.leaders[u] = std::uint32_t(base);
+      for (std::uint32_t u = base + 1; u <= top; ++u) freedom[u] = NodeFreedom::Fixed, out.leaders[u] = base;
     }
-    if (next != layered.nodes.size()) throw InternalError("layermesh: the layered mesh's nodes are not its columns'");
     return out;
   };
   const auto onto_wall = [&](Vec& p) {  // a probe per thread
@@ -1389,11 +1379,11 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   QualityGates eased = gates;
   eased.max_non_orthogonality = gates.max_non_orthogonality + kLoopEase;
   // The optimiser on LAYERED as built, against the true gates: the octree
-  // mesh's own nodes and the columns move (node_freedom(true, true)), and
+  // mesh's own nodes and the columns move (node_freedom(true)), and
   // the moves are kept in the octree mesh and the columns' surface points,
   // so that every rebuild has them.
   const auto optimise_in_loop = [&](int sweeps) {
-    const Freedom free = node_freedom(true, true);
+    const Freedom free = node_freedom(true);
     NodeOptimisation run = optimise_nodes(layered, free.freedom, onto_wall, gates, sweeps, nullptr, &free.leaders);
     for (std::size_t i = 0; i < info.kept_node_source.size(); ++i) mesh.nodes[info.kept_node_source[i]] = layered.nodes[i];
     for (std::uint32_t v = 0; v < front_nodes; ++v)
@@ -1531,7 +1521,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     if (o.optimise > 0) {
       // The second time round only the cells beside merged ones have moved
       // on: a few sweeps.
-      NodeOptimisation n = optimise_nodes(layered, node_freedom(false, false).freedom, onto_wall, gates,
+      NodeOptimisation n = optimise_nodes(layered, node_freedom(false).freedom, onto_wall, gates,
                                           cycle == 0 ? o.optimise : std::min(o.optimise, 3),
                                           outside_now.empty() ? nullptr : &outside_now);
       outside_now = std::move(n.outside);
@@ -1813,13 +1803,10 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
       for (std::uint64_t k = layered.face_offsets[info.wall_face[f]]; k < layered.face_offsets[info.wall_face[f] + 1]; ++k)
         wall_node[layered.face_nodes[k]] = 1;
     }
-    openvdb::FloatGrid::ConstAccessor access = file.surface->getConstAccessor();
-    Sampler sample(access, file.surface->transform());
+    const Field unwidened(file.surface, side);
+    Field::Probe sample(unwidened);
     for (std::size_t v = 0; v < layered.nodes.size(); ++v)
-      if (wall_node[v]) {
-        const Vec& p = layered.nodes[v];
-        wall_offset_voxels = std::max(wall_offset_voxels, std::fabs(sample.wsSample(openvdb::Vec3d(p[0], p[1], p[2]))) / voxel);
-      }
+      if (wall_node[v]) wall_offset_voxels = std::max(wall_offset_voxels, std::fabs(sample.value(layered.nodes[v])) / voxel);
   }
   std::uint64_t layer_cells = 0;
   for (int l : info.layer) layer_cells += l > 0;

@@ -326,7 +326,8 @@ void build_layered_mesh(const Mesh& mesh, const std::vector<std::uint8_t>& remov
       cells.kept_node_source.push_back(std::uint32_t(v));
     }
   const std::vector<int> n_node = node_layers(front, spec.layers);
-  std::vector<std::uint32_t> stack_base(front_nodes);  // surface node; layer k at base + k
+  std::vector<std::uint32_t>& stack_base = cells.surface_node;  // surface node; layer k at base + k
+  stack_base.resize(front_nodes);
   for (std::size_t v = 0; v < front_nodes; ++v) {
     if (same_as(std::uint32_t(v)) != v) {
       // Shares the surface node of a lower front node, and carries no layers.

@@ -124,6 +124,10 @@ struct LayeredCells {
   // mesh, through which the layer loop keeps moves of those nodes for the
   // next rebuild. build_layered_mesh() fills it; nothing after it keeps it.
   std::vector<std::uint32_t> kept_node_source;
+  // Per front node: its surface node in the layered mesh (a joined node: the
+  // one it shares), its layer k's node that plus k. Filled and kept as
+  // kept_node_source is.
+  std::vector<std::uint32_t> surface_node;
 };
 
 // The layered mesh: MESH's kept cells (in order, faces unchanged) and the

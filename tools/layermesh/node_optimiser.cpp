@@ -108,6 +108,46 @@ NodeUse node_use(const Mesh& mesh, const std::vector<NodeFreedom>& freedom, cons
   return use;
 }
 
+// The compass search's unit steps into OUT, and how many: for a wall node
+// (NORMAL, its wall faces' area vectors summed, not zero) eight directions
+// in the tangent plane, since a step off the wall projects back where it
+// started and every attempt projects (most of a search's cost on a column);
+// otherwise (NORMAL zero) the six axes and eight diagonals in space.
+int compass_directions(Vec normal, std::array<Vec, 14>& out) {
+  const double normal_length = std::sqrt(normal[0] * normal[0] + normal[1] * normal[1] + normal[2] * normal[2]);
+  if (normal_length > 0) {
+    for (double& x : normal) x /= normal_length;
+    // A tangent: the normal crossed with the axis it is least along.
+    const int least = std::fabs(normal[0]) <= std::fabs(normal[1]) && std::fabs(normal[0]) <= std::fabs(normal[2]) ? 0
+                      : std::fabs(normal[1]) <= std::fabs(normal[2])                                         ? 1
+                                                                                                              : 2;
+    Vec axis{0, 0, 0};
+    axis[least] = 1;
+    Vec t1{normal[1] * axis[2] - normal[2] * axis[1], normal[2] * axis[0] - normal[0] * axis[2],
+           normal[0] * axis[1] - normal[1] * axis[0]};
+    const double l1 = std::sqrt(t1[0] * t1[0] + t1[1] * t1[1] + t1[2] * t1[2]);
+    for (double& x : t1) x /= l1;
+    const Vec t2{normal[1] * t1[2] - normal[2] * t1[1], normal[2] * t1[0] - normal[0] * t1[2],
+                 normal[0] * t1[1] - normal[1] * t1[0]};
+    for (int d = 0; d < 8; ++d) {
+      const double angle = d * (M_PI / 4), c = std::cos(angle), si = std::sin(angle);
+      for (int a = 0; a < 3; ++a) out[std::size_t(d)][a] = c * t1[a] + si * t2[a];
+    }
+    return 8;
+  }
+  const double s = 1 / std::sqrt(3.0);
+  for (int d = 0; d < 14; ++d) {
+    Vec& u = out[std::size_t(d)];
+    u = {0, 0, 0};
+    if (d < 6) {
+      u[d / 2] = d % 2 ? -1 : 1;
+    } else {
+      for (int a = 0; a < 3; ++a) u[a] = ((d - 6) >> a) & 1 ? -s : s;
+    }
+  }
+  return 14;
+}
+
 }  // namespace
 
 NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& freedom,
@@ -285,49 +325,14 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
     // helps: a compass search down to 1/64 of the mean edge.
     attempt(neighbour_mean(v));
     double step = 0.25 * average;
-    // A wall node's steps lie in the wall's tangent plane (the normal from
-    // its wall faces): a step off the wall comes back onto it where it
-    // started, and every attempt projects, which is most of the search's
-    // cost on a column. Eight directions there; fourteen in space otherwise.
-    std::array<Vec, 14> directions;
-    int direction_count = 14;
+    // A wall node's steps lie in the wall's tangent plane (compass_directions).
     Vec normal{0, 0, 0};
     if (freedom[v] == NodeFreedom::OnWall)
       for (std::uint64_t i = use.face_offsets[v]; i < use.face_offsets[v + 1]; ++i)
         if (mesh.face_neighbour[use.faces[i]] < 0)
           for (int a = 0; a < 3; ++a) normal[a] += fg.area[use.faces[i]][a];
-    const double normal_length = std::sqrt(normal[0] * normal[0] + normal[1] * normal[1] + normal[2] * normal[2]);
-    if (normal_length > 0) {
-      for (double& x : normal) x /= normal_length;
-      // A tangent: the normal crossed with the axis it is least along.
-      const int least = std::fabs(normal[0]) <= std::fabs(normal[1]) && std::fabs(normal[0]) <= std::fabs(normal[2]) ? 0
-                        : std::fabs(normal[1]) <= std::fabs(normal[2])                                         ? 1
-                                                                                                                : 2;
-      Vec axis{0, 0, 0};
-      axis[least] = 1;
-      Vec t1{normal[1] * axis[2] - normal[2] * axis[1], normal[2] * axis[0] - normal[0] * axis[2],
-             normal[0] * axis[1] - normal[1] * axis[0]};
-      const double l1 = std::sqrt(t1[0] * t1[0] + t1[1] * t1[1] + t1[2] * t1[2]);
-      for (double& x : t1) x /= l1;
-      const Vec t2{normal[1] * t1[2] - normal[2] * t1[1], normal[2] * t1[0] - normal[0] * t1[2],
-                   normal[0] * t1[1] - normal[1] * t1[0]};
-      direction_count = 8;
-      for (int d = 0; d < 8; ++d) {
-        const double angle = d * (M_PI / 4), c = std::cos(angle), si = std::sin(angle);
-        for (int a = 0; a < 3; ++a) directions[std::size_t(d)][a] = c * t1[a] + si * t2[a];
-      }
-    } else {
-      const double s = 1 / std::sqrt(3.0);
-      for (int d = 0; d < 14; ++d) {
-        Vec& u = directions[std::size_t(d)];
-        u = {0, 0, 0};
-        if (d < 6) {
-          u[d / 2] = d % 2 ? -1 : 1;
-        } else {
-          for (int a = 0; a < 3; ++a) u[a] = ((d - 6) >> a) & 1 ? -s : s;
-        }
-      }
-    }
+    std::array<Vec, 14> directions;
+    const int direction_count = compass_directions(normal, directions);
     for (int round = 0; round < 16 && step > average / 64 && best.outside > 0; ++round) {
       bool improved = false;
       for (int d = 0; d < direction_count; ++d) {
