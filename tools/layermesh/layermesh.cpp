@@ -27,6 +27,7 @@
 #include "libcommon/log.hpp"
 #include "libcommon/numbers.hpp"
 #include "libcommon/provenance.hpp"
+#include "tools/layermesh/cavity_fill.hpp"
 #include "tools/layermesh/cell_merging.hpp"
 #include "tools/layermesh/layers.hpp"
 #include "tools/layermesh/node_optimiser.hpp"
@@ -64,6 +65,10 @@ void declare_layermesh_options(Tool& tool, LayermeshOptions& o) {
               "at most 1% of the cells: the slot ends blunter, but inside the gates (0: none, such cells stay and "
               "the gates fail); and so do those whose wall crosses another wall (across a gap or a wall thinner "
               "than the cells), until none does");
+  tool.flag("--no-tetrahedra", o.no_tetrahedra,
+            "Leave the room of the cells taken out (--fill) empty, the wall on the faces of the cells beside; by "
+            "default TetGen fills it with tetrahedra, joined to those cells and to the wall the cells stood on, "
+            "wherever every cell then passes the gates");
   tool.option("--relax", o.relax, "Tangential relaxation sweeps of the wall nodes on the surface (0: none)");
   tool.option("--edge-relax", o.edge_relax,
               "Relaxation sweeps after the nodes are put on the sharp edges: those stay, the others keep to their "
@@ -1496,15 +1501,17 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   // What each cell and wall face is, after cells went (SURVIVOR: new cell ->
   // old, FACE_TO: old face -> new or -1).
   const auto follow = [&](const std::vector<std::int64_t>& survivor, const std::vector<std::int64_t>& face_to) {
+    // A cell of no source (-1: a tetrahedron where cells were taken out) is
+    // neither an octree cell nor a column's.
     std::vector<std::int64_t> source;
-    for (std::int64_t c : survivor) source.push_back(octree_source[std::size_t(c)]);
+    for (std::int64_t c : survivor) source.push_back(c < 0 ? -1 : octree_source[std::size_t(c)]);
     octree_source = std::move(source);
     LayeredCells kept;
     kept.first_column_cell = 0;
     for (std::int64_t c : survivor) {
-      kept.column.push_back(info.column[std::size_t(c)]);
-      kept.layer.push_back(info.layer[std::size_t(c)]);
-      kept.first_column_cell += info.column[std::size_t(c)] < 0;
+      kept.column.push_back(c < 0 ? -1 : info.column[std::size_t(c)]);
+      kept.layer.push_back(c < 0 ? 0 : info.layer[std::size_t(c)]);
+      kept.first_column_cell += c >= 0 && info.column[std::size_t(c)] < 0;
     }
     const auto moved = [&](std::uint64_t f) {
       return f == kNoWallFace || face_to[f] < 0 ? kNoWallFace : std::uint64_t(face_to[f]);
@@ -1562,6 +1569,10 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   // is taken out as if solid; parts cut off that fail go whole, and specks cut
   // off go even when every cell passes (the step runs on every mesh).
   FilledCells filled;
+  CavityFill tetrahedra;  // the room of cells taken out, filled again
+  // A cavity of more cells than this is not a slot tapering out, and TetGen
+  // takes the time of a mesher for it.
+  constexpr std::size_t kMaxCavityCells = 2000;
   std::uint64_t spanning_solid = 0;  // cells with their centre in the fluid that span the body (judge_cells_in_body)
   std::vector<std::uint64_t> filled_per_zone;
   {
@@ -1644,8 +1655,26 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     }
     // At most 1% of the cells: a slot tapering out holds far fewer.
     const std::uint64_t budget = std::max<std::uint64_t>(100, layered.cell_count() / 100);
+    const Mesh before_filling = o.no_tetrahedra ? Mesh{} : layered;
     filled = fill_outside_cells(layered, thin, fillable, zone_of_cell, gates, o.fill, budget, survivor, face_to,
                                 filled_per_zone, in_solid, true);
+    // The room the cells taken out left, tetrahedralised where the result
+    // passes (cavity_fill.hpp): the wall is back on the surface there. Not
+    // where a cell lay in the body or spanned it: that room is not fluid.
+    if (!o.no_tetrahedra && filled.cells + filled.part_cells > 0) {
+      const log::Stopwatch tet_clock;
+      std::vector<std::uint8_t> may_refill(in_solid.size());
+      for (std::size_t c = 0; c < in_solid.size(); ++c) may_refill[c] = !in_solid[c];
+      std::size_t tets_begin = 0;
+      tetrahedra = fill_cavities_with_tetrahedra(before_filling, layered, survivor, face_to, may_refill, gates,
+                                                 kMaxCavityCells, tets_begin);
+      // The tetrahedra have no octree level (the "layer" field's 0 is
+      // right: not a layer cell).
+      for (MeshField& field : layered.fields)
+        if (field.name == "level" && field.location == FieldLocation::Cell)
+          std::fill(field.values.begin() + std::ptrdiff_t(tets_begin), field.values.end(), -1.0);
+      seconds["tetrahedra"] = tet_clock.seconds();
+    }
     // The zones given to the new boundary faces join the mesh's table, which
     // stays in the order of the full one.
     {
@@ -1686,7 +1715,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     // layers), the gap above it holds fewer layers or only at a slower
     // growth, or the gates took layers off; and the wall that cells taken
     // out as solid left, where no column stands.
-    double at_sharp_edges = 0, in_narrow_gaps = 0, for_quality = 0, taken_out_as_solid = 0;
+    double at_sharp_edges = 0, in_narrow_gaps = 0, for_quality = 0, taken_out_as_solid = 0, in_tetrahedra = 0;
   };
   std::map<std::int32_t, Coverage> coverage;
   Coverage all;
@@ -1728,7 +1757,12 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
       const double a = norm(judged.area[g]);
       Coverage& c = coverage[layered.face_zone[g]];
       c.area += a, all.area += a;
-      c.taken_out_as_solid += a, all.taken_out_as_solid += a;
+      // A tetrahedron's (no octree cell, no column's): the room of cells
+      // taken out, filled again.
+      const std::size_t owner = std::size_t(layered.face_owner[g]);
+      double Coverage::*reason = octree_source[owner] < 0 && info.column[owner] < 0 ? &Coverage::in_tetrahedra
+                                                                                    : &Coverage::taken_out_as_solid;
+      c.*reason += a, all.*reason += a;
     }
   }
   const auto percent = [](double part, double whole) { return whole > 0 ? 100 * part / whole : 0.0; };
@@ -1741,7 +1775,8 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     return Report{{"at_sharp_edges", percent(c.at_sharp_edges, c.area)},
                   {"in_narrow_gaps", percent(c.in_narrow_gaps, c.area)},
                   {"for_quality", percent(c.for_quality, c.area)},
-                  {"taken_out_as_solid", percent(c.taken_out_as_solid, c.area)}};
+                  {"taken_out_as_solid", percent(c.taken_out_as_solid, c.area)},
+                  {"in_tetrahedra", percent(c.in_tetrahedra, c.area)}};
   };
   Report coverage_report = Report::object();
   for (const auto& [id, c] : coverage)
@@ -1868,7 +1903,19 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     r["thin_cells_filled"] = {{"rounds", filled.rounds}, {"cells", filled.cells}, {"by_zone", by_zone},
                               {"in_solid", filled.in_solid}, {"spanning_the_body", spanning_solid},
                               {"walls_crossing", filled.crossing},
-                              {"gave_up_after", filled.gave_up_after}};
+                              {"gave_up_after", filled.gave_up_after},
+                              {"room_filled_with_tetrahedra",
+                               {{"cavities", tetrahedra.cavities},
+                                {"filled", tetrahedra.filled},
+                                {"cells_replaced", tetrahedra.cells},
+                                {"tetrahedra", tetrahedra.tets},
+                                {"not_filled",
+                                 {{"in_the_body", tetrahedra.not_refillable},
+                                  {"too_large", tetrahedra.too_large},
+                                  {"not_joined", tetrahedra.not_joined},
+                                  {"tetgen_failed", tetrahedra.tetgen_failed},
+                                  {"outside_gates", tetrahedra.outside_gates},
+                                  {"walls_crossing", tetrahedra.walls_crossing}}}}}};
   }
   r["detached_parts_dropped"] = {{"parts", filled.parts}, {"cells", filled.part_cells}};
   {
@@ -1940,7 +1987,8 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
           << "% at sharp edges (nodes joined there carry no layers), "
           << shown_number(percent(all.in_narrow_gaps, all.area)) << "% in narrow gaps, "
           << shown_number(percent(all.for_quality, all.area)) << "% taken off for the gates, "
-          << shown_number(percent(all.taken_out_as_solid, all.area)) << "% where cells were taken out as solid\n";
+          << shown_number(percent(all.taken_out_as_solid, all.area)) << "% where cells were taken out as solid, "
+          << shown_number(percent(all.in_tetrahedra, all.area)) << "% on tetrahedra where they were\n";
     for (const auto& [id, c] : coverage)
       table << "    " << zone_name(id) << ": " << shown_number(percent(c.full, c.area)) << "% full, "
             << shown_number(percent(c.all_layers, c.area)) << "% all layers, " << shown_number(percent(c.some, c.area))
@@ -1960,6 +2008,10 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
       if (filled.in_solid > 0) table << ", of them " << filled.in_solid << " lying in the body (centre over a voxel inside) or spanning it (a way from the centre to a node through it)";
       if (filled.crossing > 0) table << ", " << filled.crossing << " inside the gates but with a wall through another wall";
       table << "\n";
+      if (tetrahedra.cavities > 0)
+        table << "  their room filled again with tetrahedra (TetGen): " << tetrahedra.filled << " of "
+              << tetrahedra.cavities << " cavities, " << tetrahedra.cells << " cells replaced by " << tetrahedra.tets
+              << " tetrahedra\n";
     }
     if (!where.empty()) {
       table << "  cells outside the gates, by the wall zone of their column:";

@@ -39,6 +39,7 @@ struct LayermeshOptions {
   int optimise = 10;          // sweeps of node optimisation against the gates at the end
   int merge = 4;              // rounds of merging the cells still outside the gates
   int fill = 24;              // rounds of taking out thin cells still outside the gates, or whose walls cross
+  bool no_tetrahedra = false;  // leave the room of the cells taken out empty (else TetGen fills it where it passes)
   double min_quality = 0.15;  // orthogonal quality every cell keeps
   double min_coverage = 0;    // percent of wall area with every layer; below it exit 1
   int threads = 0;
