@@ -116,6 +116,30 @@ class Field {
  public:
   Field(openvdb::FloatGrid::Ptr grid, double side) : grid_(std::move(grid)), side_(side) {
     voxel_ = grid_->voxelSize()[0];
+    // A scale (and translation) map, as stl2sdf writes, is applied here with
+    // OpenVDB's own operations (ScaleMap's and ScaleTranslateMap's
+    // applyInverseMap: subtract, then multiply), which spares a virtual call
+    // per point and gives the same index to the bit; any other map through
+    // the transform.
+    const openvdb::math::MapBase::ConstPtr map = grid_->transform().baseMap();
+    if (map->isType<openvdb::math::ScaleMap>() || map->isType<openvdb::math::UniformScaleMap>()) {
+      const auto& scale = static_cast<const openvdb::math::ScaleMap&>(*map);
+      inverse_scale_ = scale.getInvScale(), index_map_ = IndexMap::Scale;
+    } else if (map->isType<openvdb::math::ScaleTranslateMap>() || map->isType<openvdb::math::UniformScaleTranslateMap>()) {
+      const auto& scale = static_cast<const openvdb::math::ScaleTranslateMap&>(*map);
+      inverse_scale_ = scale.getInvScale(), translation_ = scale.getTranslation(), index_map_ = IndexMap::ScaleTranslate;
+    }
+  }
+  openvdb::Vec3d to_index(const Vec& p) const {
+    switch (index_map_) {
+      case IndexMap::Scale:
+        return openvdb::Vec3d(p[0] * inverse_scale_.x(), p[1] * inverse_scale_.y(), p[2] * inverse_scale_.z());
+      case IndexMap::ScaleTranslate:
+        return openvdb::Vec3d((p[0] - translation_.x()) * inverse_scale_.x(), (p[1] - translation_.y()) * inverse_scale_.y(),
+                              (p[2] - translation_.z()) * inverse_scale_.z());
+      case IndexMap::Other: break;
+    }
+    return grid_->worldToIndex(openvdb::Vec3d(p[0], p[1], p[2]));
   }
   struct Probe {
     explicit Probe(const Field& field) : access(field.grid_->getConstAccessor()), field(field) {}
@@ -123,18 +147,19 @@ class Field {
     const Field& field;
 
     bool known(const Vec& p) {
-      const openvdb::Coord c = openvdb::Coord::floor(field.grid_->worldToIndex(openvdb::Vec3d(p[0], p[1], p[2])));
-      for (int k = 0; k < 8; ++k)
-        if (!voxel(c.offsetBy(k & 1, (k >> 1) & 1, (k >> 2) & 1)).active) return false;
+      const unsigned i = cube(openvdb::Coord::floor(field.to_index(p)));
+      for (const unsigned d : kCubeCorners)
+        if (!voxel(i + d).active) return false;
       return true;
     }
     // Trilinear, as OpenVDB's BoxSampler computes it (the same float
     // operations in the same order, so the same value to the bit).
     double value(const Vec& p) {
-      const openvdb::Vec3d x = field.grid_->worldToIndex(openvdb::Vec3d(p[0], p[1], p[2]));
+      const openvdb::Vec3d x = field.to_index(p);
       const openvdb::Coord c = openvdb::Coord::floor(x);
       const double u = x[0] - c[0], v = x[1] - c[1], w = x[2] - c[2];
-      const auto at = [&](int i, int j, int k) { return voxel(c.offsetBy(i, j, k)).value; };
+      const unsigned i = cube(c);
+      const auto at = [&](int a, int b, int d) { return voxel(i + unsigned(a * 64 + b * 8 + d)).value; };
       const auto lerp = [](float a, float b, double weight) { return float(a + float((b - a) * weight)); };
       return lerp(lerp(lerp(at(0, 0, 0), at(0, 0, 1), w), lerp(at(0, 1, 0), at(0, 1, 1), w), v),
                   lerp(lerp(at(1, 0, 0), at(1, 0, 1), w), lerp(at(1, 1, 0), at(1, 1, 1), w), v), u);
@@ -161,16 +186,24 @@ class Field {
       float value;
       bool active;
     };
-    Voxel voxel(const openvdb::Coord& c) {
+    // The offsets in the block of a voxel's cube of eight (x * 64 + y * 8 + z).
+    static constexpr std::array<unsigned, 8> kCubeCorners{0, 1, 8, 9, 64, 65, 72, 73};
+    // The block index of C, the block moved first so that C's cube of eight
+    // (C to C + (1, 1, 1)) lies in it.
+    unsigned cube(const openvdb::Coord& c) {
       unsigned dx = unsigned(c[0] - base_[0]), dy = unsigned(c[1] - base_[1]), dz = unsigned(c[2] - base_[2]);
-      if ((dx | dy | dz) >= 8) {
+      if (dx > 6 || dy > 6 || dz > 6) {
         base_ = c.offsetBy(-3, -3, -3);
         read_.fill(0);
         dx = dy = dz = 3;
       }
-      const unsigned i = dx * 64 + dy * 8 + dz;
+      return dx * 64 + dy * 8 + dz;
+    }
+    // The voxel at block index I, read from the tree the first time.
+    const Voxel& voxel(unsigned i) {
       const std::uint64_t bit = std::uint64_t(1) << (i & 63);
       if (!(read_[i >> 6] & bit)) {
+        const openvdb::Coord c = base_.offsetBy(int(i >> 6), int((i >> 3) & 7), int(i & 7));
         block_[i].active = access.probeValue(c, block_[i].value);
         read_[i >> 6] |= bit;
       }
@@ -215,6 +248,9 @@ class Field {
   openvdb::FloatGrid::Ptr grid_;
   double voxel_ = 1;
   double side_ = 1;  // +1: the kept side is phi > 0
+  enum class IndexMap { Other, Scale, ScaleTranslate };
+  IndexMap index_map_ = IndexMap::Other;
+  openvdb::Vec3d inverse_scale_{1, 1, 1}, translation_{0, 0, 0};
 };
 
 }  // namespace
