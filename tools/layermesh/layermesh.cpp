@@ -219,17 +219,35 @@ class Field {
     // repeated); NORMAL gets the unit normal there toward the kept side.
     // Unknown when the way leaves the band; Stuck when the gradient vanishes
     // (a ridge of the field, such as the axis of a hole) or no step converges.
-    Outcome project(Vec& p, Vec& normal) {
+    Outcome project(Vec& p, Vec& normal) { return project(p, &normal); }
+    // The same without the normal (NORMAL null): the optimiser's wall nodes,
+    // projected at every attempt. At the point found the gradient then only
+    // tells a ridge (Stuck) from the wall, and its components are summed
+    // only until their squares clear the ridge's bound: the same verdict,
+    // without most of the last gradient's six samples.
+    Outcome project(Vec& p, Vec* normal) {
       const double tolerance = 1e-5 * field.voxel_;
       for (int iteration = 0; iteration < 100; ++iteration) {
         if (!known(p)) return Unknown;
         const double v = value(p);
+        if (normal == nullptr && std::fabs(v) <= tolerance) {
+          const double h = field.voxel_;
+          double g2 = 0;
+          for (int a = 0; a < 3 && !(g2 > 1e-12); ++a) {
+            Vec lo = p, hi = p;
+            lo[a] -= 0.5 * h;
+            hi[a] += 0.5 * h;
+            const double g = (value(hi) - value(lo)) / h;
+            g2 += g * g;
+          }
+          return g2 > 1e-12 ? Projected : Stuck;
+        }
         const Vec g = gradient(p);
         const double g2 = dot(g, g);
         if (!(g2 > 1e-12)) return Stuck;
         if (std::fabs(v) <= tolerance) {
           const double s = field.side_ / std::sqrt(g2);
-          normal = {g[0] * s, g[1] * s, g[2] * s};
+          *normal = {g[0] * s, g[1] * s, g[2] * s};
           return Projected;
         }
         // A Newton step on a distance field is the distance itself, but
@@ -1392,8 +1410,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     return out;
   };
   const auto onto_wall = [&](Vec& p) {  // a probe per thread
-    Vec normal;
-    return probe().project(p, normal) == Field::Probe::Projected;
+    return probe().project(p, nullptr) == Field::Probe::Projected;
   };
   // Two passes. Many cells that fail here, the node optimiser, moving the
   // front's nodes (the tops of the transition cells), brings inside, but the
