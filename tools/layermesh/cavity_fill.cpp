@@ -195,6 +195,32 @@ Assembly assemble(const Mesh& before, const Mesh& mesh, const std::vector<std::i
   return a;
 }
 
+// Per cell of CELLS (of MESH), whether it is outside GATES: cell_standing()
+// on the geometry of those cells, the cells beside them and all their faces,
+// which is all it reads; the same verdict as cells_outside_gates() on the
+// whole mesh, without measuring the whole mesh.
+std::vector<std::uint8_t> outside_among(const Mesh& mesh, const CellFaces& cf, const std::vector<std::size_t>& cells,
+                                        const QualityGates& gates) {
+  std::vector<std::size_t> around = cells;
+  for (const std::size_t c : cells)
+    for (const std::uint32_t f : cf.of(c))
+      if (mesh.face_neighbour[f] >= 0) around.push_back(across(mesh, f, c));
+  std::sort(around.begin(), around.end());
+  around.erase(std::unique(around.begin(), around.end()), around.end());
+  FaceGeometry fg;
+  fg.centre.resize(mesh.face_count());
+  fg.area.resize(mesh.face_count());
+  CellGeometry cg;
+  cg.centre.resize(mesh.cell_count());
+  cg.volume.resize(mesh.cell_count());
+  for (const std::size_t c : around)
+    for (const std::uint32_t f : cf.of(c)) update_face_geometry(mesh, f, fg);
+  for (const std::size_t c : around) update_cell_geometry(mesh, fg, c, cf.of(c), cg);
+  std::vector<std::uint8_t> outside;
+  for (const std::size_t c : cells) outside.push_back(cell_standing(mesh, fg, cg, c, cf.of(c), gates).outside > 0);
+  return outside;
+}
+
 }  // namespace
 
 double tetrahedron_volume(const Vec& a, const Vec& b, const Vec& c, const Vec& d) {
@@ -238,6 +264,7 @@ CavityFill fill_cavities_with_tetrahedra(const Mesh& before, Mesh& mesh, std::ve
   const CellFaces cf = cell_faces(before);
   std::vector<std::uint8_t> seen(nb, 0);
   std::vector<Plan> plans;
+  std::vector<ClosedSurface> surfaces;  // per plan, its surface for TetGen
   for (std::size_t start = 0; start < nb; ++start) {
     if (now[start] >= 0 || seen[start]) continue;
     Plan plan;
@@ -310,13 +337,39 @@ CavityFill fill_cavities_with_tetrahedra(const Mesh& before, Mesh& mesh, std::ve
       ++result.not_joined;
       continue;
     }
-    std::optional<Tetrahedra> tets = tetrahedralise_closed_surface(points, plan.triangles);
-    if (!tets) {
-      ++result.tetgen_failed;
-      continue;
+    // A surface that crosses itself (triangles that share no node meet:
+    // mostly the walls of cells taken out for crossing walls) TetGen cannot
+    // fill, and on some it aborts, which costs a new child process each time.
+    {
+      std::vector<std::uint64_t> offsets{0}, all;
+      std::vector<std::uint32_t> corners;
+      for (const auto& t : plan.triangles) {
+        corners.insert(corners.end(), t.begin(), t.end());
+        offsets.push_back(corners.size());
+        all.push_back(all.size());
+      }
+      if (!crossing_polygons(PolygonSet{offsets.data(), corners.data(), points.data()}, all).empty()) {
+        ++result.surface_crossing;
+        continue;
+      }
     }
-    plan.tets = std::move(*tets);
+    surfaces.push_back(ClosedSurface{std::move(points), plan.triangles});
     plans.push_back(std::move(plan));
+  }
+  // TetGen on all of them at once; those it fails keep their room empty.
+  {
+    std::vector<std::optional<Tetrahedra>> tets = tetrahedralise_closed_surfaces(surfaces);
+    std::size_t kept = 0;
+    for (std::size_t i = 0; i < plans.size(); ++i) {
+      if (!tets[i]) {
+        ++result.tetgen_failed;
+        continue;
+      }
+      plans[i].tets = std::move(*tets[i]);
+      if (kept != i) plans[kept] = std::move(plans[i]);
+      ++kept;
+    }
+    plans.resize(kept);
   }
   std::vector<Plan*> accepted;
   for (Plan& p : plans) accepted.push_back(&p);
@@ -325,12 +378,44 @@ CavityFill fill_cavities_with_tetrahedra(const Mesh& before, Mesh& mesh, std::ve
   // cavities sees both).
   while (!accepted.empty()) {
     Assembly a = assemble(before, mesh, survivor, face_to, accepted, interior_zone);
-    const std::vector<std::uint8_t> outside = cells_outside_gates(a.mesh, gates);
+    // The cells that changed: the tetrahedra and the cells beside them.
+    std::vector<std::size_t> changed;
+    for (const Plan* p : accepted) {
+      for (std::size_t t = 0; t < p->tets.tets.size(); ++t) changed.push_back(p->first_tet + t);
+      changed.insert(changed.end(), p->kept_cells.begin(), p->kept_cells.end());
+    }
+    std::sort(changed.begin(), changed.end());
+    changed.erase(std::unique(changed.begin(), changed.end()), changed.end());
+    const std::vector<std::uint8_t> verdict = outside_among(a.mesh, cell_faces(a.mesh), changed, gates);
+    std::vector<std::uint8_t> outside(a.mesh.cell_count(), 0);
+    for (std::size_t i = 0; i < changed.size(); ++i) outside[changed[i]] = verdict[i];
     std::vector<std::uint64_t> boundary, new_walls;
-    for (std::size_t g = 0; g < a.mesh.face_count(); ++g)
-      if (a.mesh.face_neighbour[g] < 0) boundary.push_back(g);
     for (const Plan* p : accepted) new_walls.insert(new_walls.end(), p->wall_faces.begin(), p->wall_faces.end());
     std::sort(new_walls.begin(), new_walls.end());
+    // The boundary faces that may cross them: those whose box meets a new
+    // wall's (a box per cavity would do as well; the new walls are few).
+    {
+      Vec lo{std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity(),
+             std::numeric_limits<double>::infinity()};
+      Vec hi{-lo[0], -lo[1], -lo[2]};
+      for (const std::uint64_t g : new_walls)
+        for (std::uint64_t k = a.mesh.face_offsets[g]; k < a.mesh.face_offsets[g + 1]; ++k)
+          for (int d = 0; d < 3; ++d)
+            lo[std::size_t(d)] = std::min(lo[std::size_t(d)], a.mesh.nodes[a.mesh.face_nodes[k]][std::size_t(d)]),
+            hi[std::size_t(d)] = std::max(hi[std::size_t(d)], a.mesh.nodes[a.mesh.face_nodes[k]][std::size_t(d)]);
+      for (std::size_t g = 0; g < a.mesh.face_count(); ++g) {
+        if (a.mesh.face_neighbour[g] >= 0) continue;
+        bool meets = true;
+        for (int d = 0; d < 3 && meets; ++d) {
+          double flo = std::numeric_limits<double>::infinity(), fhi = -flo;
+          for (std::uint64_t k = a.mesh.face_offsets[g]; k < a.mesh.face_offsets[g + 1]; ++k)
+            flo = std::min(flo, a.mesh.nodes[a.mesh.face_nodes[k]][std::size_t(d)]),
+            fhi = std::max(fhi, a.mesh.nodes[a.mesh.face_nodes[k]][std::size_t(d)]);
+          meets = fhi >= lo[std::size_t(d)] && flo <= hi[std::size_t(d)];
+        }
+        if (meets) boundary.push_back(g);
+      }
+    }
     std::vector<std::uint8_t> crossing(a.mesh.face_count(), 0);
     if (!new_walls.empty()) {
       const PolygonSet set{a.mesh.face_offsets.data(), a.mesh.face_nodes.data(), a.mesh.nodes.data()};

@@ -48,6 +48,17 @@ std::optional<Tetrahedra> tetrahedralise_closed_surface(const std::vector<std::a
                                                         const std::vector<std::array<std::uint32_t, 3>>& triangles,
                                                         double radius_edge = 2.0, unsigned time_limit = 30);
 
+// A closed triangulated surface, as tetrahedralise_closed_surface() takes it.
+struct ClosedSurface {
+  std::vector<std::array<double, 3>> points;
+  std::vector<std::array<std::uint32_t, 3>> triangles;
+};
+// The same for each of SURFACES, in one child process for all (forking a
+// large process costs tens of milliseconds); when TetGen crashes on one,
+// that one fails and a new child goes on with the next.
+std::vector<std::optional<Tetrahedra>> tetrahedralise_closed_surfaces(const std::vector<ClosedSurface>& surfaces,
+                                                                      double radius_edge = 2.0, unsigned time_limit = 30);
+
 struct CavityFill {
   std::uint64_t cavities = 0;       // groups of cells taken out, joined through faces
   std::uint64_t filled = 0;         // of them, filled with tetrahedra
@@ -56,7 +67,8 @@ struct CavityFill {
   std::uint64_t not_refillable = 0;  // cavities with a cell the caller ruled out
   std::uint64_t too_large = 0;       // with more than MAX_CELLS cells
   std::uint64_t not_joined = 0;      // beside no cell of MESH (a part dropped whole), or not as MESH has it
-  std::uint64_t tetgen_failed = 0;   // TetGen gave no closed answer (a surface that crosses itself, for one)
+  std::uint64_t surface_crossing = 0;  // its surface crosses itself (two triangles with no node in common meet)
+  std::uint64_t tetgen_failed = 0;   // TetGen gave no closed answer (a surface folded over itself, for one)
   std::uint64_t outside_gates = 0;   // a tetrahedron or a cell beside one was outside the gates
   std::uint64_t walls_crossing = 0;  // a new wall triangle crossed another wall face
 };

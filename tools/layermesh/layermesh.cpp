@@ -1966,6 +1966,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
                                  {{"in_the_body", tetrahedra.not_refillable},
                                   {"too_large", tetrahedra.too_large},
                                   {"not_joined", tetrahedra.not_joined},
+                                  {"surface_crossing_itself", tetrahedra.surface_crossing},
                                   {"tetgen_failed", tetrahedra.tetgen_failed},
                                   {"outside_gates", tetrahedra.outside_gates},
                                   {"walls_crossing", tetrahedra.walls_crossing}}}}}};

@@ -68,6 +68,25 @@ TEST(LayermeshCavity, ASurfaceThatDoesNotCloseGetsNoTetrahedraAndTheProcessLives
   EXPECT_TRUE(tetrahedralise_closed_surface(cube_points(), cube_triangles()).has_value());
 }
 
+TEST(LayermeshCavity, SurfacesGoToTetGenTogetherAndOneRefusedCostsOnlyItself) {
+  std::vector<Vec> folded = cube_points();
+  folded[7] = {0.5, 0.5, -0.5};
+  std::vector<Vec> larger = cube_points();
+  for (Vec& p : larger)
+    for (double& x : p) x *= 2;
+  const std::vector<std::optional<Tetrahedra>> t = tetrahedralise_closed_surfaces(
+      {{cube_points(), cube_triangles()}, {folded, cube_triangles()}, {{}, {}}, {larger, cube_triangles()}});
+  ASSERT_EQ(t.size(), 4u);
+  EXPECT_TRUE(t[0].has_value());
+  EXPECT_FALSE(t[1].has_value());
+  EXPECT_FALSE(t[2].has_value());  // no surface at all
+  ASSERT_TRUE(t[3].has_value());
+  double volume = 0;
+  for (std::size_t i = 0; i < t[3]->tets.size(); ++i) volume += tet_volume(*t[3], i);
+  EXPECT_NEAR(volume, 8.0, 1e-12);
+  EXPECT_TRUE(tetrahedralise_closed_surfaces({}).empty());
+}
+
 // A 3 x 3 x 1 block (walls on every side) with its middle cell taken out by
 // fill_outside_cells (as lying in the body: taken out whatever the gates).
 struct TakenOut {
