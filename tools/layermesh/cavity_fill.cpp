@@ -378,15 +378,22 @@ CavityFill fill_cavities_with_tetrahedra(const Mesh& before, Mesh& mesh, std::ve
   // cavities sees both).
   while (!accepted.empty()) {
     Assembly a = assemble(before, mesh, survivor, face_to, accepted, interior_zone);
-    // The cells that changed: the tetrahedra and the cells beside them.
+    // The cells whose verdict may have changed: the tetrahedra, the cells
+    // beside them (their split faces move their centres), and the cells
+    // beside those (judged through those centres).
+    const CellFaces now_faces = cell_faces(a.mesh);
     std::vector<std::size_t> changed;
     for (const Plan* p : accepted) {
       for (std::size_t t = 0; t < p->tets.tets.size(); ++t) changed.push_back(p->first_tet + t);
-      changed.insert(changed.end(), p->kept_cells.begin(), p->kept_cells.end());
+      for (const std::uint32_t c : p->kept_cells) {
+        changed.push_back(c);
+        for (const std::uint32_t f : now_faces.of(c))
+          if (a.mesh.face_neighbour[f] >= 0) changed.push_back(across(a.mesh, f, c));
+      }
     }
     std::sort(changed.begin(), changed.end());
     changed.erase(std::unique(changed.begin(), changed.end()), changed.end());
-    const std::vector<std::uint8_t> verdict = outside_among(a.mesh, cell_faces(a.mesh), changed, gates);
+    const std::vector<std::uint8_t> verdict = outside_among(a.mesh, now_faces, changed, gates);
     std::vector<std::uint8_t> outside(a.mesh.cell_count(), 0);
     for (std::size_t i = 0; i < changed.size(); ++i) outside[changed[i]] = verdict[i];
     std::vector<std::uint64_t> boundary, new_walls;
@@ -425,7 +432,13 @@ CavityFill fill_cavities_with_tetrahedra(const Mesh& before, Mesh& mesh, std::ve
     for (Plan* p : accepted) {
       bool bad = false;
       for (std::size_t t = 0; t < p->tets.tets.size(); ++t) bad = bad || outside[p->first_tet + t];
-      for (const std::uint32_t c : p->kept_cells) bad = bad || outside[c];
+      // The cells beside too, and theirs: a cell that was outside already
+      // counts against it as well (the cavity stays empty, as it was).
+      for (const std::uint32_t c : p->kept_cells) {
+        bad = bad || outside[c];
+        for (const std::uint32_t f : now_faces.of(c))
+          if (a.mesh.face_neighbour[f] >= 0) bad = bad || outside[across(a.mesh, f, c)];
+      }
       const bool crosses = std::any_of(p->wall_faces.begin(), p->wall_faces.end(), [&](std::uint64_t g) { return crossing[g] != 0; });
       if (bad) ++result.outside_gates;
       else if (crosses) ++result.walls_crossing;

@@ -88,9 +88,11 @@ struct CavityFill {
 // first node; a cell beside that gains triangles becomes a polyhedron. The
 // tetrahedra get no octree key, the cell zone of the cavity's first cell,
 // and 0 in every cell field (the caller knows what its fields mean; nodes
-// added: the value BEFORE had at the node, 0 inside). A cavity whose tetrahedra or cells beside them are
-// outside GATES, or whose new wall crosses another boundary face of the
-// mesh, stays as it was, so every cell of MESH that passed still does.
+// added: the value BEFORE had at the node, 0 inside). A cavity whose
+// tetrahedra, cells beside them or cells beside those (judged through the
+// moved centres) are outside GATES, or whose new wall crosses another
+// boundary face of the mesh, stays as it was, so every cell of MESH that
+// passed still does.
 // SURVIVOR and FACE_TO are updated to the result (-1 for a tetrahedron; -1
 // for a face of BEFORE now split into triangles); TETS_BEGIN is the first
 // tetrahedron's cell index (they come last). Serial, in cavity order:
