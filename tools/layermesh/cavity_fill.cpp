@@ -17,11 +17,6 @@ namespace {
 
 using Vec = std::array<double, 3>;
 
-std::array<std::uint32_t, 3> sorted(std::array<std::uint32_t, 3> t) {
-  std::sort(t.begin(), t.end());
-  return t;
-}
-
 // A polygon (its nodes in order) as triangles in the same orientation: a
 // fan from the node that makes the smallest triangle largest. Octree faces
 // carry nodes along their edges (where a finer face meets them), and a fan
@@ -126,7 +121,7 @@ Assembly assemble(const Mesh& before, const Mesh& mesh, const std::vector<std::i
     plan.wall_faces.clear();
     for (const std::uint32_t c : plan.kept_cells) out.cell_type[c] = CellType::Polyhedron;
     std::map<std::array<std::uint32_t, 3>, std::size_t> triangle_of;
-    for (std::size_t i = 0; i < plan.triangles.size(); ++i) triangle_of[sorted(plan.triangles[i])] = i;
+    for (std::size_t i = 0; i < plan.triangles.size(); ++i) triangle_of[triangle_key(plan.triangles[i])] = i;
     std::map<std::array<std::uint32_t, 3>, std::size_t> first_tet_of;  // inner faces: the tet that met it first
     std::vector<std::pair<std::array<std::uint32_t, 3>, std::size_t>> inner;
     const auto emit = [&](std::array<std::uint32_t, 3> local, std::int64_t owner, std::int64_t neighbour, std::int32_t zone) {
@@ -140,12 +135,10 @@ Assembly assemble(const Mesh& before, const Mesh& mesh, const std::vector<std::i
       const std::array<std::uint32_t, 4>& q = plan.tets.tets[t];
       const std::int64_t cell = std::int64_t(plan.first_tet + t);
       for (int skip = 0; skip < 4; ++skip) {
-        std::array<std::uint32_t, 3> face{};
-        for (int k = 0, j = 0; k < 4; ++k)
-          if (k != skip) face[std::size_t(j++)] = q[std::size_t(k)];
+        std::array<std::uint32_t, 3> face = tetrahedron_face(q, skip);
         // Facing out of the tetrahedron: the fourth corner below the face.
         if (tetrahedron_volume(at[face[0]], at[face[1]], at[face[2]], at[q[std::size_t(skip)]]) > 0) std::swap(face[1], face[2]);
-        const std::array<std::uint32_t, 3> key = sorted(face);
+        const std::array<std::uint32_t, 3> key = triangle_key(face);
         const auto tri = triangle_of.find(key);
         if (tri != triangle_of.end()) {
           const std::int64_t source = plan.triangle_face[tri->second];
@@ -167,7 +160,7 @@ Assembly assemble(const Mesh& before, const Mesh& mesh, const std::vector<std::i
       out.cell_key.push_back(OctKey{0, 0, kNoLevel});
       out.cell_zone.push_back(plan.cell_zone);
     }
-    for (const auto& [face, owner] : inner) emit(face, std::int64_t(owner), std::int64_t(first_tet_of[sorted(face)]), interior_zone);
+    for (const auto& [face, owner] : inner) emit(face, std::int64_t(owner), std::int64_t(first_tet_of[triangle_key(face)]), interior_zone);
   }
   const std::size_t new_cells = out.cell_type.size() - mesh.cell_count();
   for (const MeshField& field : mesh.fields) {
@@ -227,6 +220,18 @@ double tetrahedron_volume(const Vec& a, const Vec& b, const Vec& c, const Vec& d
   const Vec u{b[0] - a[0], b[1] - a[1], b[2] - a[2]}, v{c[0] - a[0], c[1] - a[1], c[2] - a[2]},
       w{d[0] - a[0], d[1] - a[1], d[2] - a[2]};
   return (u[0] * (v[1] * w[2] - v[2] * w[1]) - u[1] * (v[0] * w[2] - v[2] * w[0]) + u[2] * (v[0] * w[1] - v[1] * w[0])) / 6;
+}
+
+std::array<std::uint32_t, 3> tetrahedron_face(const std::array<std::uint32_t, 4>& q, int skip) {
+  std::array<std::uint32_t, 3> face{};
+  for (int k = 0, j = 0; k < 4; ++k)
+    if (k != skip) face[std::size_t(j++)] = q[std::size_t(k)];
+  return face;
+}
+
+std::array<std::uint32_t, 3> triangle_key(std::array<std::uint32_t, 3> t) {
+  std::sort(t.begin(), t.end());
+  return t;
 }
 
 CavityFill fill_cavities_with_tetrahedra(const Mesh& before, Mesh& mesh, std::vector<std::int64_t>& survivor,

@@ -34,6 +34,11 @@ struct Tetrahedra {
 double tetrahedron_volume(const std::array<double, 3>& a, const std::array<double, 3>& b,
                           const std::array<double, 3>& c, const std::array<double, 3>& d);
 
+// The corners of tetrahedron Q other than its corner SKIP (0-3), in Q's order.
+std::array<std::uint32_t, 3> tetrahedron_face(const std::array<std::uint32_t, 4>& q, int skip);
+// A triangle's corners in ascending order: the same key whichever way round it runs.
+std::array<std::uint32_t, 3> triangle_key(std::array<std::uint32_t, 3> t);
+
 // The inside of the closed triangulated surface POINTS / TRIANGLES (each
 // triangle three indices into POINTS, all facing out or all in) as tetrahedra that
 // keep every triangle as a face (TetGen "pY": no point added on the

@@ -164,17 +164,15 @@ class Field {
       return lerp(lerp(lerp(at(0, 0, 0), at(0, 0, 1), w), lerp(at(0, 1, 0), at(0, 1, 1), w), v),
                   lerp(lerp(at(1, 0, 0), at(1, 0, 1), w), lerp(at(1, 1, 0), at(1, 1, 1), w), v), u);
     }
-    Vec gradient(const Vec& p) {
-      Vec g;
+    // The central difference along axis A, half a voxel either side.
+    double gradient_component(const Vec& p, int a) {
       const double h = field.voxel_;
-      for (int a = 0; a < 3; ++a) {
-        Vec lo = p, hi = p;
-        lo[a] -= 0.5 * h;
-        hi[a] += 0.5 * h;
-        g[a] = (value(hi) - value(lo)) / h;
-      }
-      return g;
+      Vec lo = p, hi = p;
+      lo[a] -= 0.5 * h;
+      hi[a] += 0.5 * h;
+      return (value(hi) - value(lo)) / h;
     }
+    Vec gradient(const Vec& p) { return {gradient_component(p, 0), gradient_component(p, 1), gradient_component(p, 2)}; }
 
    private:
     // A block of 8x8x8 voxels, each read from the tree once: a value, its
@@ -231,13 +229,9 @@ class Field {
         if (!known(p)) return Unknown;
         const double v = value(p);
         if (normal == nullptr && std::fabs(v) <= tolerance) {
-          const double h = field.voxel_;
           double g2 = 0;
           for (int a = 0; a < 3 && !(g2 > 1e-12); ++a) {
-            Vec lo = p, hi = p;
-            lo[a] -= 0.5 * h;
-            hi[a] += 0.5 * h;
-            const double g = (value(hi) - value(lo)) / h;
+            const double g = gradient_component(p, a);
             g2 += g * g;
           }
           return g2 > 1e-12 ? Projected : Stuck;

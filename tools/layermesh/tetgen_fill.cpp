@@ -102,11 +102,6 @@ std::string read_all(int fd) {
   return bytes;
 }
 
-std::array<std::uint32_t, 3> sorted(std::array<std::uint32_t, 3> t) {
-  std::sort(t.begin(), t.end());
-  return t;
-}
-
 // TetGen's answer for SURFACE, checked: the surface's points unchanged and
 // first, indices in range, every tetrahedron turned positive, and the
 // tetrahedra closing on the triangles with the surface's volume.
@@ -135,14 +130,9 @@ std::optional<Tetrahedra> checked(const ClosedSurface& surface, std::vector<Vec>
   // twice inside; every triangle given, once.
   std::map<std::array<std::uint32_t, 3>, int> uses;
   for (const auto& q : result.tets)
-    for (int skip = 0; skip < 4; ++skip) {
-      std::array<std::uint32_t, 3> face{};
-      for (int k = 0, j = 0; k < 4; ++k)
-        if (k != skip) face[std::size_t(j++)] = q[std::size_t(k)];
-      ++uses[sorted(face)];
-    }
+    for (int skip = 0; skip < 4; ++skip) ++uses[triangle_key(tetrahedron_face(q, skip))];
   for (const auto& t : surface.triangles) {
-    const auto it = uses.find(sorted(t));
+    const auto it = uses.find(triangle_key(t));
     if (it == uses.end() || it->second != 1) return std::nullopt;
     it->second = -1;  // seen as a triangle
   }
