@@ -46,6 +46,13 @@ void restart_with_huge_page_malloc() {
 
 void use_one_malloc_arena() { (void)mallopt(M_ARENA_MAX, 1); }  // advice: a refusal changes nothing
 
+void reuse_freed_heap() {
+  // Advice, each: a refusal changes nothing but the speed.
+  (void)mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's ceiling for it on 64-bit
+  (void)mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  (void)mallopt(M_TOP_PAD, 64 << 20);
+}
+
 void release_free_heap() { malloc_trim(0); }
 
 }  // namespace lm

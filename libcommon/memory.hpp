@@ -43,6 +43,20 @@ void restart_with_huge_page_malloc();
 // Call it first thing in main(), before any thread starts.
 void use_one_malloc_arena();
 
+// Keeps what the heap frees for the allocations that follow, instead of
+// handing it back to the kernel at once (glibc's M_TRIM_THRESHOLD 1 GiB,
+// M_TOP_PAD 64 MiB, and M_MMAP_THRESHOLD at its ceiling, 32 MiB, so that
+// arrays below it come from the heap and not from mappings of their own).
+// Why: on this class of virtual machine every page the kernel hands out
+// anew costs a fault and its zeroing, and the tools build and drop the same
+// arrays again and again (layermesh rebuilds its mesh a dozen times): on
+// the benchmark's flange layermesh took 224k page faults, 78k with this,
+// and half the system time; octmesh at 1.2M cells 0.7-0.9 -> 0.3 s of
+// system time. The peak is the same within a few MB. release_free_heap()
+// still gives the free pages back where a caller wants them gone. Call it
+// first thing in main(), before any thread starts.
+void reuse_freed_heap();
+
 // Hands the heap's free pages back to the kernel (glibc's malloc_trim). Why:
 // a structure of many small blocks (an OpenVDB grid's leaves, 2 KiB each)
 // freed in the middle of a run leaves its pages in the heap, where the big

@@ -6,6 +6,7 @@
 // 3 bad input, 4 resource limit, 5 internal error.
 #include "formats/lmsh.hpp"
 #include "formats/vdb_version.hpp"
+#include "libcommon/memory.hpp"
 #include "tools/layermesh/layermesh.hpp"
 
 int main(int argc, char** argv) {
@@ -14,6 +15,8 @@ int main(int argc, char** argv) {
   // the tunable rounds up to 2 MiB pages each, and the exec loads OpenVDB's
   // libraries twice. Without it, by hand on the benchmark's flange: level 6
   // 2.49-2.67 -> 2.17-2.48 s, level 7 10.2-11.0 -> 8.9-9.3 s, half the system time.
+  // What it frees it reuses instead (a dozen rebuilds of the layered mesh).
+  lm::reuse_freed_heap();
   lm::LayermeshOptions options;
   lm::Tool tool("layermesh", "Viscous layers on octmesh's mesh, guided by the distance field",
                 "layermesh [IN.lmsh|-] --sdf IN.vdb [--layers N] [--first-height H | --yplus Y --reynolds RE "

@@ -13,6 +13,7 @@
 
 int main(int argc, char** argv) {
   lm::use_one_malloc_arena();  // before MPI's and TBB's threads: libcommon/memory.hpp
+  lm::reuse_freed_heap();
   lm::MpiSession mpi(argc, argv);  // under mpirun: one rank of the job
   lm::OctmeshOptions options;
   lm::Tool tool("octmesh", "Octree mesh (LMSH) from a distance field (.vdb)",
