@@ -10,6 +10,7 @@
 #include <limits>
 
 #include "libcommon/errors.hpp"
+#include "libcommon/log.hpp"
 #include "tools/meshcheck/metrics.hpp"
 #include "tools/meshcheck/self_intersection.hpp"
 
@@ -52,8 +53,11 @@ void group(std::size_t nodes, const Emit& emit, std::vector<std::uint64_t>& offs
 }
 
 // LEAD(u): the node whose moves node u follows (u itself when none).
+// LISTED, when given, says which nodes need lists (the others get empty
+// ones); a listed node's lists are the same as without LISTED.
 template <typename Lead>
-NodeUse node_use(const Mesh& mesh, const std::vector<NodeFreedom>& freedom, const Lead& lead) {
+NodeUse node_use(const Mesh& mesh, const std::vector<NodeFreedom>& freedom, const Lead& lead,
+                 const std::vector<std::uint8_t>* listed) {
   // Only movable nodes need lists; the others get empty ones. A leader's
   // faces and cells are its followers' too: they move with it.
   // VISIT(v, f, k, b, e) for each movable node v (or the leader of the node)
@@ -63,7 +67,7 @@ NodeUse node_use(const Mesh& mesh, const std::vector<NodeFreedom>& freedom, cons
       const std::uint64_t b = mesh.face_offsets[f], e = mesh.face_offsets[f + 1];
       for (std::uint64_t k = b; k < e; ++k) {
         const std::uint32_t v = lead(mesh.face_nodes[k]);
-        if (freedom[v] != NodeFreedom::Fixed) visit(v, f, k, b, e);
+        if (freedom[v] != NodeFreedom::Fixed && (listed == nullptr || (*listed)[v])) visit(v, f, k, b, e);
       }
     }
   };
@@ -186,8 +190,30 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
   const CellFaces cf = cell_faces(mesh);
   FaceGeometry fg = face_geometry(mesh);
   CellGeometry cg = cell_geometry(mesh, fg);
-  const NodeUse use = node_use(mesh, freedom, lead);
   const std::size_t nc = mesh.cell_count();
+  // The node lists, at first only for the nodes near the cells outside the
+  // gates (below): most calls have a few hundred such cells in a mesh of
+  // 10^5, and lists for every node were a fifth of the optimiser's time
+  // there. Every search and patch asks for_listed() first, which makes
+  // the lists for every node when one it needs is missing, so the result is
+  // the same as with every node listed from the start.
+  NodeUse use;
+  std::vector<std::uint8_t> listed;
+  bool all_listed = false;
+  const auto list_every_node = [&] {
+    use = node_use(mesh, freedom, lead, nullptr);
+    all_listed = true;
+  };
+  // Makes sure the movable nodes NODES (leaders) have their lists.
+  const auto for_listed = [&](const std::vector<std::uint32_t>& nodes) {
+    if (all_listed) return;
+    for (const std::uint32_t v : nodes)
+      if (freedom[v] != NodeFreedom::Fixed && !listed[v]) {
+        log::debug("node optimisation: a node beyond the first lists; listing every node");
+        list_every_node();
+        return;
+      }
+  };
 
   // Re-measures what node V's position changes.
   const auto remeasure = [&](std::uint32_t v) {
@@ -257,6 +283,31 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
   else
     out = cells_outside_gates(mesh, fg, cg, cf, gates);
   for (std::size_t c = 0; c < nc; ++c) outside += out[c];
+  {
+    // The first lists: the nodes of the cells within kListedRings rings of
+    // face neighbours of the cells outside, which holds what the sweeps
+    // and the patches (grown by up to four rings) reach unless the cells
+    // outside wander further.
+    constexpr int kListedRings = 6;
+    listed.assign(mesh.nodes.size(), 0);
+    std::vector<std::uint8_t> in_region(nc, 0);
+    std::vector<std::size_t> ring, next;
+    for (std::size_t c = 0; c < nc; ++c)
+      if (out[c]) in_region[c] = 1, ring.push_back(c);
+    for (int r = 0; r <= kListedRings && !ring.empty(); ++r) {
+      next.clear();
+      for (const std::size_t c : ring)
+        for (const std::size_t f : cf.of(c)) {
+          for (std::uint64_t k = mesh.face_offsets[f]; k < mesh.face_offsets[f + 1]; ++k)
+            listed[lead(mesh.face_nodes[k])] = 1;
+          if (r == kListedRings || mesh.face_neighbour[f] < 0) continue;
+          const std::size_t n = across(mesh, f, c);
+          if (!in_region[n]) in_region[n] = 1, next.push_back(n);
+        }
+      ring.swap(next);
+    }
+    use = node_use(mesh, freedom, lead, &listed);
+  }
 
   // The compass search of node V: true when it moved. Touches only V's
   // position, the geometry of V's faces and cells, and reads no further than
@@ -402,6 +453,7 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
     std::vector<std::uint32_t> todo, rest, batch;
     for (std::uint32_t v = 0; v < mesh.nodes.size(); ++v)
       if (active[v] && !stuck[v]) todo.push_back(v);
+    for_listed(todo);
     // Calls EACH(c) for every cell V's search may touch or read.
     const auto reach = [&](std::uint32_t v, const auto& each) {
       for (std::uint64_t i = use.cell_offsets[v]; i < use.cell_offsets[v + 1]; ++i) {
@@ -481,6 +533,16 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
         if (b >= 0 && (grown[std::size_t(a)] || grown[std::size_t(b)])) next[std::size_t(a)] = next[std::size_t(b)] = 1;
       }
       grown = std::move(next);
+    }
+    {
+      // The patches move free nodes of these cells, by their neighbour lists.
+      std::vector<std::uint32_t> touched;
+      for (std::size_t c = 0; c < nc; ++c)
+        if (grown[c])
+          for (const std::size_t f : cf.of(c))
+            for (std::uint64_t k = mesh.face_offsets[f]; k < mesh.face_offsets[f + 1]; ++k)
+              if (freedom[mesh.face_nodes[k]] == NodeFreedom::Free) touched.push_back(mesh.face_nodes[k]);
+      for_listed(touched);
     }
     std::fill(in_patch.begin(), in_patch.end(), -1);
     std::uint64_t improved = 0;
