@@ -491,11 +491,28 @@ void build_layered_mesh(const Mesh& mesh, const std::vector<std::uint8_t>& remov
     level.values[c] = out.cell_key[c].level == kNoLevel ? -1.0 : double(out.cell_key[c].level);
   out.fields = {std::move(layer), std::move(level)};
 
-  // The zones in use, in the table's order.
-  std::vector<std::int32_t> used(out.face_zone.begin(), out.face_zone.end());
-  used.insert(used.end(), out.cell_zone.begin(), out.cell_zone.end());
-  std::sort(used.begin(), used.end());
-  used.erase(std::unique(used.begin(), used.end()), used.end());
+  // The zones in use, in the table's order: ids ascending, each once, found
+  // by marking each id seen (a sort of every face's and cell's id was a
+  // third of this function's time, and it runs once per round).
+  std::vector<std::int32_t> used;
+  {
+    std::int32_t lowest = 0, highest = -1;
+    for (const auto* ids : {&out.face_zone, &out.cell_zone})
+      for (const std::int32_t id : *ids) lowest = std::min(lowest, id), highest = std::max(highest, id);
+    const std::int64_t span = std::int64_t(highest) - lowest + 1;
+    if (span <= (std::int64_t{1} << 20)) {
+      std::vector<std::uint8_t> seen(std::size_t(span), 0);
+      for (const auto* ids : {&out.face_zone, &out.cell_zone})
+        for (const std::int32_t id : *ids) seen[std::size_t(std::int64_t(id) - lowest)] = 1;
+      for (std::size_t i = 0; i < seen.size(); ++i)
+        if (seen[i]) used.push_back(std::int32_t(std::int64_t(i) + lowest));
+    } else {  // ids too far apart for a table (zone tables number from 0): sorted
+      used.assign(out.face_zone.begin(), out.face_zone.end());
+      used.insert(used.end(), out.cell_zone.begin(), out.cell_zone.end());
+      std::sort(used.begin(), used.end());
+      used.erase(std::unique(used.begin(), used.end()), used.end());
+    }
+  }
   for (const MeshZone& z : zones)
     if (std::binary_search(used.begin(), used.end(), z.id)) out.zones.push_back(z);
   for (std::int32_t id : used)
