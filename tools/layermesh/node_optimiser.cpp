@@ -267,11 +267,26 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
       for (std::uint64_t k = mesh.face_offsets[f]; k < mesh.face_offsets[f + 1]; ++k)
         stuck[mesh.face_nodes[k]] = stuck[lead(mesh.face_nodes[k])] = 0;
   };
-  const auto rejudge_around = [&](std::size_t c) {
-    rejudge(c);
-    for (std::size_t f : cf.of(c))
-      if (mesh.face_neighbour[f] >= 0)
-        rejudge(across(mesh, f, c));
+  // Rejudges the cells CELLS[0, COUNT) and the cells beside them, each once
+  // (rejudge() of a cell is the same the second time, and a node's cells
+  // share most of their neighbours: judging each cell of a column's node once
+  // instead of once per cell of the node beside it was a third of a sweep's
+  // time, serial between its parallel batches).
+  std::vector<std::uint32_t> rejudged(nc, 0);
+  std::uint32_t rejudge_stamp = 0;
+  const auto rejudge_around = [&](const auto* cells, std::size_t count) {
+    ++rejudge_stamp;
+    const auto once = [&](std::size_t c) {
+      if (rejudged[c] == rejudge_stamp) return;
+      rejudged[c] = rejudge_stamp;
+      rejudge(c);
+    };
+    for (std::size_t i = 0; i < count; ++i) {
+      const std::size_t c = cells[i];
+      once(c);
+      for (std::size_t f : cf.of(c))
+        if (mesh.face_neighbour[f] >= 0) once(across(mesh, f, c));
+    }
   };
   // Every cell judged at the start (cells_outside_gates(): cell_standing()'s
   // verdict, each face's tests once), unless the caller has just done so.
@@ -509,7 +524,7 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
         if (!moved[i]) continue;
         ++moves;
         const std::uint32_t v = batch[i];
-        for (std::uint64_t k = use.cell_offsets[v]; k < use.cell_offsets[v + 1]; ++k) rejudge_around(use.cells[k]);
+        rejudge_around(use.cells.data() + use.cell_offsets[v], use.cell_offsets[v + 1] - use.cell_offsets[v]);
       }
       todo.swap(rest);
     }
@@ -602,7 +617,7 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
       }
       if (judge_patch().better_than(before)) {
         ++improved;
-        for (std::size_t c : cells) rejudge_around(c);
+        rejudge_around(cells.data(), cells.size());
       } else {
         for (std::size_t i = 0; i < moving.size(); ++i) mesh.nodes[moving[i]] = saved[i];
         judge_patch();
