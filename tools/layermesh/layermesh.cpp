@@ -157,12 +157,18 @@ class Field {
     double value(const Vec& p) {
       const openvdb::Vec3d x = field.to_index(p);
       const openvdb::Coord c = openvdb::Coord::floor(x);
-      const double u = x[0] - c[0], v = x[1] - c[1], w = x[2] - c[2];
+      return interpolate(x, c, cube(c));
+    }
+    // known(P), and when so value(P) into V: the same answers, with P's
+    // index and cube found once (most callers ask both at the same point).
+    bool known_value(const Vec& p, double& v) {
+      const openvdb::Vec3d x = field.to_index(p);
+      const openvdb::Coord c = openvdb::Coord::floor(x);
       const unsigned i = cube(c);
-      const auto at = [&](int a, int b, int d) { return voxel(i + unsigned(a * 64 + b * 8 + d)).value; };
-      const auto lerp = [](float a, float b, double weight) { return float(a + float((b - a) * weight)); };
-      return lerp(lerp(lerp(at(0, 0, 0), at(0, 0, 1), w), lerp(at(0, 1, 0), at(0, 1, 1), w), v),
-                  lerp(lerp(at(1, 0, 0), at(1, 0, 1), w), lerp(at(1, 1, 0), at(1, 1, 1), w), v), u);
+      for (const unsigned d : kCubeCorners)
+        if (!voxel(i + d).active) return false;
+      v = interpolate(x, c, i);
+      return true;
     }
     // The central difference along axis A, half a voxel either side.
     double gradient_component(const Vec& p, int a) {
@@ -197,6 +203,14 @@ class Field {
       }
       return dx * 64 + dy * 8 + dz;
     }
+    // value()'s interpolation at index point X in the cube of eight at C (block index I).
+    double interpolate(const openvdb::Vec3d& x, const openvdb::Coord& c, unsigned i) {
+      const double u = x[0] - c[0], v = x[1] - c[1], w = x[2] - c[2];
+      const auto at = [&](int a, int b, int d) { return voxel(i + unsigned(a * 64 + b * 8 + d)).value; };
+      const auto lerp = [](float a, float b, double weight) { return float(a + float((b - a) * weight)); };
+      return lerp(lerp(lerp(at(0, 0, 0), at(0, 0, 1), w), lerp(at(0, 1, 0), at(0, 1, 1), w), v),
+                  lerp(lerp(at(1, 0, 0), at(1, 0, 1), w), lerp(at(1, 1, 0), at(1, 1, 1), w), v), u);
+    }
     // The voxel at block index I, read from the tree the first time.
     const Voxel& voxel(unsigned i) {
       const std::uint64_t bit = std::uint64_t(1) << (i & 63);
@@ -226,8 +240,8 @@ class Field {
     Outcome project(Vec& p, Vec* normal) {
       const double tolerance = 1e-5 * field.voxel_;
       for (int iteration = 0; iteration < 100; ++iteration) {
-        if (!known(p)) return Unknown;
-        const double v = value(p);
+        double v;
+        if (!known_value(p, v)) return Unknown;
         if (normal == nullptr && std::fabs(v) <= tolerance) {
           double g2 = 0;
           for (int a = 0; a < 3 && !(g2 > 1e-12); ++a) {
@@ -413,8 +427,10 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   };
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mesh.nodes.size(), 4096), [&](const auto& range) {
     Field::Probe& p = probe();
-    for (std::size_t v = range.begin(); v != range.end(); ++v)
-      node_distance[v] = p.known(mesh.nodes[v]) ? side * p.value(mesh.nodes[v]) : std::numeric_limits<double>::infinity();
+    for (std::size_t v = range.begin(); v != range.end(); ++v) {
+      double phi;
+      node_distance[v] = p.known_value(mesh.nodes[v], phi) ? side * phi : std::numeric_limits<double>::infinity();
+    }
   });
   std::vector<double> nearest(cells, std::numeric_limits<double>::infinity());
   for (std::size_t f = 0; f < faces; ++f)
@@ -430,16 +446,18 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     for (std::size_t c = range.begin(); c != range.end(); ++c) {
       if (cut->values[c] != 0 || !(nearest[c] < thickness + 3 * edge[c])) continue;
       Vec x{0.5 * (box_lo[c][0] + box_hi[c][0]), 0.5 * (box_lo[c][1] + box_hi[c][1]), 0.5 * (box_lo[c][2] + box_hi[c][2])};
-      if (!p.known(x)) continue;
-      double best = side * p.value(x);
+      double best;
+      if (!p.known_value(x, best)) continue;
+      best *= side;
       const double enough = thickness + 3 * edge[c];
       for (int step = 0; step < 200 && best < enough; ++step) {
         const Vec g = p.gradient(x);
         const double length = norm(g);
         if (!(length > 1e-6)) break;
         const Vec next = add(x, g, side * 0.5 * voxel / length);
-        if (!p.known(next)) break;
-        const double value = side * p.value(next);
+        double value;
+        if (!p.known_value(next, value)) break;
+        value *= side;
         if (value <= best) break;
         best = value, x = next;
       }
@@ -645,7 +663,8 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
       if (outcome[v] == Field::Probe::Projected) continue;
       if (first_left == front_nodes) first_left = v;
       const Vec& x = mesh.nodes[front.nodes[v]];
-      if (p.known(x)) closing = std::max(closing, std::fabs(p.value(x)) + voxel);
+      double phi;
+      if (p.known_value(x, phi)) closing = std::max(closing, std::fabs(phi) + voxel);
     }
     if (first_left < front_nodes) {
       const std::size_t v = first_left;
@@ -870,8 +889,9 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
       const double c = dot(na, nb);
       if (!(c < std::cos(kCreaseAngle))) continue;
       const Vec middle = scaled(add(sa, sb), 0.5);
-      if (!p.known(middle)) continue;
-      const double off = std::fabs(p.value(middle));
+      double off;
+      if (!p.known_value(middle, off)) continue;
+      off = std::fabs(off);
       if (off < voxel / 3) continue;
       // The point of both planes nearest the middle: middle + alpha na + beta nb.
       const double ra = dot(na, sa) - dot(na, middle), rb = dot(nb, sb) - dot(nb, middle), det = 1 - c * c;
@@ -1101,7 +1121,8 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
     for (std::uint32_t v = 0; v < front_nodes; ++v) {
       if (same_as[v] != v) continue;
       const Vec x = add(spec.surface[v], spec.normal[v], voxel);
-      if (!p.known(x) || std::fabs(side * p.value(x) - voxel) > 0.25 * voxel) continue;
+      double phi;
+      if (!p.known_value(x, phi) || std::fabs(side * phi - voxel) > 0.25 * voxel) continue;
       const Vec g = p.gradient(x);
       const double length = norm(g);
       if (length > 1e-6) spec.normal[v] = scaled(g, side / length);
@@ -1674,8 +1695,8 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
           [&](const auto& range, std::uint64_t spanning) {
             Field::Probe& p = probe();
             const auto distance = [&](const Vec& x, double& phi) {
-              if (!p.known(x)) return false;
-              phi = side * p.value(x);
+              if (!p.known_value(x, phi)) return false;
+              phi *= side;
               return true;
             };
             return spanning + judge_cells_in_body(layered, faces_of, centre, voxel, range.begin(), range.end(),
