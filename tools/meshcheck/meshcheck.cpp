@@ -839,11 +839,31 @@ void cell_own_tests(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry
   take(orthogonal_quality_margin(orthogonal_quality(mesh, fg, cg, c, faces), g));
 }
 
+// Whether the non-orthogonality margin of a face of cosine COSINE is surely
+// above FLOOR, told without the arc cosine: on [0, 1], acos(c) <= (pi/2)
+// sqrt(1 - c) (equal at 0; the ratio falls to sqrt(2) as c nears 1), so the
+// angle is at most 90 sqrt(1 - c) degrees, taken here with room for the
+// round-off of both sides. False when in doubt (a NaN, an obtuse angle).
+bool non_orthogonality_margin_above(double cosine, double floor, const QualityGates& g) {
+  if (!(cosine >= 0) || !(g.max_non_orthogonality > 0)) return false;
+  const double most_degrees = cosine >= 1 ? 0.0 : 90 * std::sqrt(1 - cosine) * (1 + 1e-12) + 1e-12;
+  return non_orthogonality_margin(most_degrees, g) > floor + 1e-12;
+}
+
+// TAKE gets every margin of face F's tests, except a non-orthogonality
+// margin that is surely above FLOOR (>= 0, so it passes), which it may not
+// get: for callers that keep only the smallest margin and the failures, as
+// long as FLOOR is at least the smallest they have taken. The arc cosine it
+// spares is most of a face's tests where faces are nearly orthogonal.
 template <typename Take>
 void face_tests(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t f,
-                const QualityGates& g, const Take& take) {
+                const QualityGates& g, const Take& take, double floor = std::numeric_limits<double>::infinity()) {
   const bool internal = mesh.face_neighbour[f] >= 0;
-  if (internal) take(non_orthogonality_margin(non_orthogonality_deg(face_orthogonality(mesh, fg, cg, f)), g));
+  if (internal) {
+    const double cosine = face_orthogonality(mesh, fg, cg, f);
+    if (!non_orthogonality_margin_above(cosine, std::max(0.0, floor), g))
+      take(non_orthogonality_margin(non_orthogonality_deg(cosine), g));
+  }
   take(skewness_margin(face_skewness(mesh, fg, cg, f), internal, g));
 }
 
@@ -914,7 +934,9 @@ GateStanding cell_standing(const Mesh& mesh, const FaceGeometry& fg, const CellG
     s.worst = std::isnan(margin) ? -std::numeric_limits<double>::infinity() : std::min(s.worst, margin);
   };
   cell_own_tests(mesh, fg, cg, c, faces, g, take);
-  for (const std::size_t f : faces) face_tests(mesh, fg, cg, f, g, take);
+  // A margin above the smallest so far changes neither the count nor the
+  // smallest: such angles need not be measured exactly.
+  for (const std::size_t f : faces) face_tests(mesh, fg, cg, f, g, take, s.worst);
   return s;
 }
 
