@@ -83,6 +83,24 @@ TEST(LayermeshRepair, StandingOfOneCellIsMeshchecksVerdict) {
     const GateStanding s = cell_standing(m, fg, cg, c, cf.of(c), gates);
     ASSERT_EQ(s.outside > 0, bad[c] != 0) << "cell " << c;
     ASSERT_EQ(s.outside > 0, s.worst < 0) << "cell " << c;
+    // Every margin of the cell's tests, each measured in full (cell_standing
+    // leaves out angles that cannot be the smallest): the same failing count
+    // and the same smallest margin, to the bit.
+    std::uint64_t failing_tests = 0;
+    double smallest = 1;
+    const auto take = [&](double margin) {
+      failing_tests += !(margin >= 0);
+      smallest = std::min(smallest, margin);
+    };
+    if (!(q.volume[c] > gates.min_volume)) take(-1);
+    take(orthogonal_quality_margin(q.fluent_orthogonal_quality[c], gates));
+    for (const std::size_t f : cf.of(c)) {
+      const bool internal = m.face_neighbour[f] >= 0;
+      if (internal) take(non_orthogonality_margin(q.non_orthogonality_deg[f], gates));
+      take(skewness_margin(q.skewness[f], internal, gates));
+    }
+    ASSERT_EQ(s.outside, failing_tests) << "cell " << c;
+    ASSERT_EQ(s.worst, smallest) << "cell " << c;
     failing += bad[c];
   }
   EXPECT_EQ(cells_outside_gates(m, gates), bad);  // the geometry-only verdict is the same
@@ -169,7 +187,9 @@ TEST(LayermeshRepair, AColumnMovesWholeWithItsWallNode) {
   for (int a = 0; a < 3; ++a)
     EXPECT_NEAR(m.nodes[layer_node][a] - m.nodes[wall_node][a], a == 2 ? 1.0 : 0.0, 1e-12) << "the column bent";
   for (std::uint32_t v = 0; v < m.nodes.size(); ++v)
-    if (v != wall_node && v != layer_node) EXPECT_EQ(m.nodes[v], before.nodes[v]) << "a fixed node moved";
+    if (v != wall_node && v != layer_node) {
+      EXPECT_EQ(m.nodes[v], before.nodes[v]) << "a fixed node moved";
+    }
   // Without the leader only the wall node moves, and the column leans.
   Mesh alone = before;
   optimise_nodes(alone, freedom, onto_plane, gates, 10);
