@@ -832,11 +832,14 @@ namespace {
 // The gate tests of a cell itself (volume, orthogonal quality) and of one of
 // its faces (non-orthogonality where internal, skewness), each margin handed
 // to TAKE: the one list that cell_standing() and cells_outside_gates() share.
+// COSINES, when given, holds face_orthogonality() of each of FACES, in order.
 template <typename Take>
 void cell_own_tests(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t c, FaceList faces,
-                    const QualityGates& g, const Take& take) {
+                    const QualityGates& g, const Take& take, const double* cosines = nullptr) {
   if (!(cg.volume[c] > g.min_volume)) take(-1);
-  take(orthogonal_quality_margin(orthogonal_quality(mesh, fg, cg, c, faces), g));
+  take(orthogonal_quality_margin(cosines ? orthogonal_quality_from_cosines(mesh, fg, cg, c, faces, cosines)
+                                         : orthogonal_quality(mesh, fg, cg, c, faces),
+                                 g));
 }
 
 // Whether the non-orthogonality margin of a face of cosine COSINE is surely
@@ -855,12 +858,14 @@ bool non_orthogonality_margin_above(double cosine, double floor, const QualityGa
 // get: for callers that keep only the smallest margin and the failures, as
 // long as FLOOR is at least the smallest they have taken. The arc cosine it
 // spares is most of a face's tests where faces are nearly orthogonal.
+// COSINE, when given, is face_orthogonality() of F.
 template <typename Take>
 void face_tests(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t f,
-                const QualityGates& g, const Take& take, double floor = std::numeric_limits<double>::infinity()) {
+                const QualityGates& g, const Take& take, double floor = std::numeric_limits<double>::infinity(),
+                const double* cosine_given = nullptr) {
   const bool internal = mesh.face_neighbour[f] >= 0;
   if (internal) {
-    const double cosine = face_orthogonality(mesh, fg, cg, f);
+    const double cosine = cosine_given ? *cosine_given : face_orthogonality(mesh, fg, cg, f);
     if (!non_orthogonality_margin_above(cosine, std::max(0.0, floor), g))
       take(non_orthogonality_margin(non_orthogonality_deg(cosine), g));
   }
@@ -933,10 +938,20 @@ GateStanding cell_standing(const Mesh& mesh, const FaceGeometry& fg, const CellG
     // NaN is the worst there is: it must never look like an improvement.
     s.worst = std::isnan(margin) ? -std::numeric_limits<double>::infinity() : std::min(s.worst, margin);
   };
-  cell_own_tests(mesh, fg, cg, c, faces, g, take);
+  // Each internal face's cosine once, for the orthogonal quality and the
+  // face's own test (a cell of more faces than the buffer holds, rare, has
+  // them found twice).
+  constexpr std::size_t kCosines = 64;
+  double cosines[kCosines];
+  const bool buffered = faces.count <= kCosines;
+  if (buffered)
+    for (std::size_t i = 0; i < faces.count; ++i)
+      cosines[i] = mesh.face_neighbour[faces.first[i]] >= 0 ? face_orthogonality(mesh, fg, cg, faces.first[i]) : 1.0;
+  cell_own_tests(mesh, fg, cg, c, faces, g, take, buffered ? cosines : nullptr);
   // A margin above the smallest so far changes neither the count nor the
   // smallest: such angles need not be measured exactly.
-  for (const std::size_t f : faces) face_tests(mesh, fg, cg, f, g, take, s.worst);
+  for (std::size_t i = 0; i < faces.count; ++i)
+    face_tests(mesh, fg, cg, faces.first[i], g, take, s.worst, buffered ? cosines + i : nullptr);
   return s;
 }
 

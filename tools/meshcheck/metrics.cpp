@@ -278,18 +278,22 @@ double face_skewness(const Mesh& mesh, const FaceGeometry& fg, const CellGeometr
 namespace {
 
 // §4.1, with AREA_MAGNITUDE[i] = |A| of the cell's i-th face when at hand.
+// FACE_COSINE is indexed by face, or with COSINE_BY_POSITION by the face's
+// place in FACES.
 double orthogonal_quality_of(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t c,
-                             FaceList faces, const double* face_cosine, const double* area_magnitude) {
+                             FaceList faces, const double* face_cosine, const double* area_magnitude,
+                             bool cosine_by_position = false) {
   const V3& cc = cg.centre[c];
   double oq = 1;
-  std::size_t i = 0;
-  for (const std::size_t f : faces) {
+  for (std::size_t i = 0; i < faces.count; ++i) {
+    const std::size_t f = faces.first[i];
     const bool owned = std::size_t(mesh.face_owner[f]) == c;
     const V3 a_out = owned ? fg.area[f] : mul(-1.0, fg.area[f]);
     const V3 to_face = sub(fg.centre[f], cc);
-    const double m = area_magnitude ? area_magnitude[i++] : mag(fg.area[f]);
+    const double m = area_magnitude ? area_magnitude[i] : mag(fg.area[f]);
     oq = std::min(oq, dot(a_out, to_face) / (m * mag(to_face) + kFoamRootVSmall));
-    if (mesh.face_neighbour[f] >= 0) oq = std::min(oq, face_cosine ? face_cosine[f] : face_orthogonality(mesh, fg, cg, f));
+    if (mesh.face_neighbour[f] >= 0)
+      oq = std::min(oq, face_cosine ? face_cosine[cosine_by_position ? i : f] : face_orthogonality(mesh, fg, cg, f));
   }
   return oq;
 }
@@ -299,6 +303,11 @@ double orthogonal_quality_of(const Mesh& mesh, const FaceGeometry& fg, const Cel
 double orthogonal_quality(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t c,
                           FaceList faces, const double* face_cosine) {
   return orthogonal_quality_of(mesh, fg, cg, c, faces, face_cosine, nullptr);
+}
+
+double orthogonal_quality_from_cosines(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t c,
+                                       FaceList faces, const double* cosines) {
+  return orthogonal_quality_of(mesh, fg, cg, c, faces, cosines, nullptr, true);
 }
 
 FaceQuality face_quality(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t f,

@@ -114,6 +114,11 @@ double face_skewness(const Mesh& mesh, const FaceGeometry& fg, const CellGeometr
 // once for the two cells of a face (the same number).
 double orthogonal_quality(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t c,
                           FaceList faces, const double* face_cosine = nullptr);
+// The same with COSINES[i] = face_orthogonality() of FACES' i-th face (any
+// value where that face is a boundary face), for a caller that needs the
+// cosines itself.
+double orthogonal_quality_from_cosines(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t c,
+                                       FaceList faces, const double* cosines);
 
 // checkMesh's non-orthogonality statistics (METRICS.md §2.1), over internal
 // faces only (a single-process lm::Mesh has no coupled faces).
