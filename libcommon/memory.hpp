@@ -51,8 +51,8 @@ void use_one_malloc_arena();
 // anew costs a fault and its zeroing, and the tools build and drop the same
 // arrays again and again (layermesh rebuilds its mesh a dozen times): on
 // the benchmark's flange layermesh took 224k page faults, 78k with this,
-// and half the system time; octmesh at 1.2M cells 0.7-0.9 -> 0.3 s of
-// system time. The peak is the same within a few MB. release_free_heap()
+// and half the system time; octmesh at 1.2M cells on one thread a tenth
+// less (0.80 -> 0.72 s). The peak is the same within a few MB. release_free_heap()
 // still gives the free pages back where a caller wants them gone. Call it
 // first thing in main(), before any thread starts.
 void reuse_freed_heap();

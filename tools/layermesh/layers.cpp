@@ -493,7 +493,7 @@ void build_layered_mesh(const Mesh& mesh, const std::vector<std::uint8_t>& remov
 
   // The zones in use, in the table's order: ids ascending, each once, found
   // by marking each id seen (a sort of every face's and cell's id was a
-  // third of this function's time, and it runs once per round).
+  // quarter of this function's time, and it runs once per round).
   std::vector<std::int32_t> used;
   {
     std::int32_t lowest = 0, highest = -1;

@@ -269,9 +269,9 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
   };
   // Rejudges the cells CELLS[0, COUNT) and the cells beside them, each once
   // (rejudge() of a cell is the same the second time, and a node's cells
-  // share most of their neighbours: judging each cell of a column's node once
-  // instead of once per cell of the node beside it was a third of a sweep's
-  // time, serial between its parallel batches).
+  // share most of their neighbours: once per cell of the node beside it,
+  // this was a quarter of the flange's first sweep, serial between its
+  // parallel batches, and 40% less with each cell once).
   std::vector<std::uint32_t> rejudged(nc, 0);
   std::uint32_t rejudge_stamp = 0;
   const auto rejudge_around = [&](const auto* cells, std::size_t count) {
