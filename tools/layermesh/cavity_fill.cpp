@@ -188,32 +188,6 @@ Assembly assemble(const Mesh& before, const Mesh& mesh, const std::vector<std::i
   return a;
 }
 
-// Per cell of CELLS (of MESH), whether it is outside GATES: cell_standing()
-// on the geometry of those cells, the cells beside them and all their faces,
-// which is all it reads; the same verdict as cells_outside_gates() on the
-// whole mesh, without measuring the whole mesh.
-std::vector<std::uint8_t> outside_among(const Mesh& mesh, const CellFaces& cf, const std::vector<std::size_t>& cells,
-                                        const QualityGates& gates) {
-  std::vector<std::size_t> around = cells;
-  for (const std::size_t c : cells)
-    for (const std::uint32_t f : cf.of(c))
-      if (mesh.face_neighbour[f] >= 0) around.push_back(across(mesh, f, c));
-  std::sort(around.begin(), around.end());
-  around.erase(std::unique(around.begin(), around.end()), around.end());
-  FaceGeometry fg;
-  fg.centre.resize(mesh.face_count());
-  fg.area.resize(mesh.face_count());
-  CellGeometry cg;
-  cg.centre.resize(mesh.cell_count());
-  cg.volume.resize(mesh.cell_count());
-  for (const std::size_t c : around)
-    for (const std::uint32_t f : cf.of(c)) update_face_geometry(mesh, f, fg);
-  for (const std::size_t c : around) update_cell_geometry(mesh, fg, c, cf.of(c), cg);
-  std::vector<std::uint8_t> outside;
-  for (const std::size_t c : cells) outside.push_back(cell_standing(mesh, fg, cg, c, cf.of(c), gates).outside > 0);
-  return outside;
-}
-
 }  // namespace
 
 double tetrahedron_volume(const Vec& a, const Vec& b, const Vec& c, const Vec& d) {
@@ -398,7 +372,7 @@ CavityFill fill_cavities_with_tetrahedra(const Mesh& before, Mesh& mesh, std::ve
     }
     std::sort(changed.begin(), changed.end());
     changed.erase(std::unique(changed.begin(), changed.end()), changed.end());
-    const std::vector<std::uint8_t> verdict = outside_among(a.mesh, now_faces, changed, gates);
+    const std::vector<std::uint8_t> verdict = cells_outside_gates_among(a.mesh, now_faces, changed, gates);
     std::vector<std::uint8_t> outside(a.mesh.cell_count(), 0);
     for (std::size_t i = 0; i < changed.size(); ++i) outside[changed[i]] = verdict[i];
     std::vector<std::uint64_t> boundary, new_walls;

@@ -240,22 +240,6 @@ DroppedParts drop_detached_parts(Mesh& mesh, const std::vector<std::uint8_t>& ma
   if (part_size.size() <= 1) return dropped;
   // The largest part stays whatever it holds (the first of equals).
   const std::int64_t main_part = std::int64_t(std::max_element(part_size.begin(), part_size.end()) - part_size.begin());
-  // Only the cells outside the main part are judged, and a part's cells
-  // and their neighbours are the part's: its faces and cells are all the
-  // geometry that is measured, not the whole mesh's for parts of a few
-  // cells (in the demo, 3.4M faces: the filling's last step, which calls
-  // this, 0.92-0.97 -> 0.68-0.77 s).
-  FaceGeometry fg;
-  fg.centre.resize(nf);
-  fg.area.resize(nf);
-  CellGeometry cg;
-  cg.centre.resize(nc);
-  cg.volume.resize(nc);
-  for (std::size_t c = 0; c < nc; ++c)
-    if (part[c] != main_part)
-      for (const std::size_t f : cf.of(c)) update_face_geometry(mesh, f, fg);
-  for (std::size_t c = 0; c < nc; ++c)
-    if (part[c] != main_part) update_cell_geometry(mesh, fg, c, cf.of(c), cg);
   std::vector<std::uint8_t> failing_part(part_size.size(), 0), kept_part(part_size.size(), 0);
   // A part with no boundary face at all is a closed bubble (its wall faces
   // collapsed): it goes whatever MAY_DROP says.
@@ -265,10 +249,16 @@ DroppedParts drop_detached_parts(Mesh& mesh, const std::vector<std::uint8_t>& ma
   for (std::size_t c = 0; c < nc; ++c)
     if (!may_drop[c] && bounded[std::size_t(part[c])] && part_size[std::size_t(part[c])] > kSpeckCells)
       kept_part[std::size_t(part[c])] = 1;
+  // Only the cells of the parts that may go are judged, on their own
+  // geometry, not the whole mesh's for parts of a few cells (in the demo,
+  // 3.4M faces: the filling's last step, which calls this, 0.92-0.97 ->
+  // 0.68-0.77 s).
+  std::vector<std::size_t> judged;
   for (std::size_t c = 0; c < nc; ++c)
-    if (part[c] != main_part && !failing_part[std::size_t(part[c])] && !kept_part[std::size_t(part[c])] &&
-        cell_standing(mesh, fg, cg, c, cf.of(c), gates).outside > 0)
-      failing_part[std::size_t(part[c])] = 1;
+    if (part[c] != main_part && !kept_part[std::size_t(part[c])]) judged.push_back(c);
+  const std::vector<std::uint8_t> outside = cells_outside_gates_among(mesh, cf, judged, gates);
+  for (std::size_t i = 0; i < judged.size(); ++i)
+    if (outside[i]) failing_part[std::size_t(part[judged[i]])] = 1;
   // A speck goes even when it passes: a few cells sealed off from the rest
   // carry no flow, and make a solver's system singular there.
   for (std::size_t p = 0; p < part_size.size(); ++p)

@@ -146,12 +146,7 @@ class Field {
     openvdb::FloatGrid::ConstAccessor access;
     const Field& field;
 
-    bool known(const Vec& p) {
-      const unsigned i = cube(openvdb::Coord::floor(field.to_index(p)));
-      for (const unsigned d : kCubeCorners)
-        if (!voxel(i + d).active) return false;
-      return true;
-    }
+    bool known(const Vec& p) { return cube_known(cube(openvdb::Coord::floor(field.to_index(p)))); }
     // Trilinear, as OpenVDB's BoxSampler computes it (the same float
     // operations in the same order, so the same value to the bit).
     double value(const Vec& p) {
@@ -165,8 +160,7 @@ class Field {
       const openvdb::Vec3d x = field.to_index(p);
       const openvdb::Coord c = openvdb::Coord::floor(x);
       const unsigned i = cube(c);
-      for (const unsigned d : kCubeCorners)
-        if (!voxel(i + d).active) return false;
+      if (!cube_known(i)) return false;
       v = interpolate(x, c, i);
       return true;
     }
@@ -202,6 +196,12 @@ class Field {
         dx = dy = dz = 3;
       }
       return dx * 64 + dy * 8 + dz;
+    }
+    // Whether the cube of eight at block index I is all in the band.
+    bool cube_known(unsigned i) {
+      for (const unsigned d : kCubeCorners)
+        if (!voxel(i + d).active) return false;
+      return true;
     }
     // value()'s interpolation at index point X in the cube of eight at C (block index I).
     double interpolate(const openvdb::Vec3d& x, const openvdb::Coord& c, unsigned i) {

@@ -862,8 +862,7 @@ bool non_orthogonality_margin_above(double cosine, double floor, const QualityGa
 // COSINE, when given, is face_orthogonality() of F.
 template <typename Take>
 void face_tests(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t f,
-                const QualityGates& g, const Take& take, double floor = std::numeric_limits<double>::infinity(),
-                const double* cosine_given = nullptr) {
+                const QualityGates& g, const Take& take, double floor, const double* cosine_given) {
   const bool internal = mesh.face_neighbour[f] >= 0;
   if (internal) {
     const double cosine = cosine_given ? *cosine_given : face_orthogonality(mesh, fg, cg, f);
@@ -954,6 +953,30 @@ GateStanding cell_standing(const Mesh& mesh, const FaceGeometry& fg, const CellG
   for (std::size_t i = 0; i < faces.count; ++i)
     face_tests(mesh, fg, cg, faces.first[i], g, take, s.worst, buffered ? cosines + i : nullptr);
   return s;
+}
+
+std::vector<std::uint8_t> cells_outside_gates_among(const Mesh& mesh, const CellFaces& cf,
+                                                    const std::vector<std::size_t>& cells, const QualityGates& gates) {
+  std::vector<std::size_t> around = cells;
+  for (const std::size_t c : cells)
+    for (const std::uint32_t f : cf.of(c))
+      if (mesh.face_neighbour[f] >= 0) around.push_back(across(mesh, f, c));
+  std::sort(around.begin(), around.end());
+  around.erase(std::unique(around.begin(), around.end()), around.end());
+  // Full-size arrays left unwritten but where measured (FillLaterVector).
+  FaceGeometry fg;
+  fg.centre.resize(mesh.face_count());
+  fg.area.resize(mesh.face_count());
+  CellGeometry cg;
+  cg.centre.resize(mesh.cell_count());
+  cg.volume.resize(mesh.cell_count());
+  for (const std::size_t c : around)
+    for (const std::uint32_t f : cf.of(c)) update_face_geometry(mesh, f, fg);
+  for (const std::size_t c : around) update_cell_geometry(mesh, fg, c, cf.of(c), cg);
+  std::vector<std::uint8_t> outside;
+  outside.reserve(cells.size());
+  for (const std::size_t c : cells) outside.push_back(cell_standing(mesh, fg, cg, c, cf.of(c), gates).outside > 0);
+  return outside;
 }
 
 Report assessment_report(const Mesh& mesh, const Assessment& a) {

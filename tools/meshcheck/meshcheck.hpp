@@ -158,6 +158,13 @@ std::vector<std::uint8_t> cells_outside_gates(const Mesh& mesh, const QualityGat
 std::vector<std::uint8_t> cells_outside_gates(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg,
                                               const CellFaces& cf, const QualityGates& gates);
 
+// Per cell of CELLS, whether it is outside GATES (cells_outside_gates()'s
+// verdict, by cell_standing()), measuring only those cells, the cells beside
+// them and their faces, which is all that verdict reads: for callers that
+// judge a few cells of a large mesh. CF must be cell_faces(MESH).
+std::vector<std::uint8_t> cells_outside_gates_among(const Mesh& mesh, const CellFaces& cf,
+                                                    const std::vector<std::size_t>& cells, const QualityGates& gates);
+
 // How far a value is inside its gate, scaled so that 0 is the gate and 1 the
 // ideal (a right angle, no skewness, orthogonal quality 1); negative outside,
 // NaN when the value is. A value passes its gate exactly when its margin is >= 0.
