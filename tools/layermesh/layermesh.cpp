@@ -481,7 +481,12 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   }
   // Kept cells half wrapped by removed ones (three sides of a hexahedron, or
   // as much area) stick into the layer region, and the front around them
-  // folds when it is projected: they go too, repeatedly.
+  // folds when it is projected: they go too, repeatedly, but only within an
+  // edge of the cells taken out for nearness (which reach half an edge above
+  // the layers). Without that bound a tube with a closed end lost a cell a
+  // pass from each corner of its end, down its whole length: on the tests'
+  // flange (64 voxels, level 6) its 9 mm bore went, and the wall capped it
+  // at the mouth, 5.5 voxels from the STL.
   std::uint64_t wrapped = 0;
   {
     std::vector<double> area(faces);
@@ -505,7 +510,8 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
         if (b >= 0 && removed[a] != removed[b]) toward[removed[a] ? b : a] += area[f];
       }
       for (std::size_t c = 0; c < cells; ++c)
-        if (!removed[c] && toward[c] >= 0.499 * total[c] && std::isinf(room[c]))
+        if (!removed[c] && toward[c] >= 0.499 * total[c] && std::isinf(room[c]) &&
+            nearest[c] < thickness + 1.5 * edge[c])
           removed[c] = 1, ++wrapped, changed = true;
       if (!changed) break;
     }
