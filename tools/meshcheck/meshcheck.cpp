@@ -853,23 +853,37 @@ bool non_orthogonality_margin_above(double cosine, double floor, const QualityGa
   return non_orthogonality_margin(most_degrees, g) > floor + 1e-12;
 }
 
-// TAKE gets every margin of face F's tests, except a non-orthogonality
-// margin that is surely above FLOOR (>= 0, so it passes), which it may not
-// get: for callers that keep only the smallest margin and the failures, as
-// long as FLOOR is at least the smallest they have taken. Where faces are
-// nearly orthogonal it spares the arc cosine (on the benchmark's flange acos
-// went from 3.6 to 1.0% of layermesh's samples).
+// Whether face F's skewness margin is surely above FLOOR, told from
+// face_skewness_at_most() without F's nodes (the margin falls as the skewness
+// rises), with room for round-off. False when in doubt (a NaN, no gate).
+bool skewness_margin_above(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t f,
+                           bool internal, double floor, const QualityGates& g) {
+  const double gate = internal ? g.max_skewness : g.max_boundary_skewness;
+  if (!(gate > 0)) return false;
+  const double most = face_skewness_at_most(mesh, fg, cg, f);
+  return most >= 0 && skewness_margin(most * (1 + 1e-12) + 1e-300, internal, g) > floor + 1e-12;
+}
+
+// TAKE gets every margin of face F's tests, except a non-orthogonality or
+// skewness margin that is surely above FLOOR (>= 0, so it passes), which it
+// may not get: for callers that keep only the smallest margin and the
+// failures, as long as FLOOR is at least the smallest they have taken. Where
+// faces are nearly orthogonal it spares the arc cosine (on the benchmark's
+// flange acos went from 3.6 to 1.0% of layermesh's samples), and where they
+// are little skewed the walk over their nodes.
 // COSINE, when given, is face_orthogonality() of F.
 template <typename Take>
 void face_tests(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t f,
                 const QualityGates& g, const Take& take, double floor, const double* cosine_given) {
   const bool internal = mesh.face_neighbour[f] >= 0;
+  floor = std::max(0.0, floor);
   if (internal) {
     const double cosine = cosine_given ? *cosine_given : face_orthogonality(mesh, fg, cg, f);
-    if (!non_orthogonality_margin_above(cosine, std::max(0.0, floor), g))
+    if (!non_orthogonality_margin_above(cosine, floor, g))
       take(non_orthogonality_margin(non_orthogonality_deg(cosine), g));
   }
-  take(skewness_margin(face_skewness(mesh, fg, cg, f), internal, g));
+  if (!skewness_margin_above(mesh, fg, cg, f, internal, floor, g))
+    take(skewness_margin(face_skewness(mesh, fg, cg, f), internal, g));
 }
 
 // face_tests()' verdict alone, the non-orthogonality gate judged on the
@@ -898,7 +912,8 @@ class FaceVerdict {
       const double cosine = face_orthogonality(mesh, fg, cg, f);
       if (none_passes_ || !(cosine >= least_passing_ || cosine > 1)) return true;
     }
-    return !inside(skewness_margin(face_skewness(mesh, fg, cg, f), internal, g_));
+    return !skewness_margin_above(mesh, fg, cg, f, internal, 0.0, g_) &&
+           !inside(skewness_margin(face_skewness(mesh, fg, cg, f), internal, g_));
   }
 
  private:

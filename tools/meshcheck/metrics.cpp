@@ -109,15 +109,40 @@ void foam_face_centre_and_normal(const Mesh& mesh, std::size_t f, V3& centre, V3
 }
 
 // primitiveMeshTools::faceSkewness (internal) and boundaryFaceSkewness: they
-// differ only in d and in the floor of fd.
-double skewness_of(const Mesh& mesh, std::size_t f, const V3& fc, const V3& area, const V3& cpf,
-                   const V3& d, double fd_factor) {
-  const V3 sv = sub(cpf, mul(dot(area, cpf) / (dot(area, d) + kFoamRootVSmall), d));
-  const V3 sv_hat = div(sv, mag(sv) + kFoamRootVSmall);
-  double fd = fd_factor * mag(d) + kFoamRootVSmall;
+// differ only in d and in the floor of fd. The skew vector SV and that floor
+// come first; the face's nodes can only raise fd.
+struct SkewnessStart {
+  V3 sv;
+  double fd_floor;
+};
+
+SkewnessStart skewness_start(const V3& area, const V3& cpf, const V3& d, double fd_factor) {
+  return {sub(cpf, mul(dot(area, cpf) / (dot(area, d) + kFoamRootVSmall), d)), fd_factor * mag(d) + kFoamRootVSmall};
+}
+
+double skewness_of(const Mesh& mesh, std::size_t f, const V3& fc, const SkewnessStart& start) {
+  const V3 sv_hat = div(start.sv, mag(start.sv) + kFoamRootVSmall);
+  double fd = start.fd_floor;
   for (std::size_t k = mesh.face_offsets[f]; k < mesh.face_offsets[f + 1]; ++k)
     fd = std::max(fd, std::abs(dot(sv_hat, sub(node(mesh, k), fc))));
-  return mag(sv) / fd;
+  return mag(start.sv) / fd;
+}
+
+// The start of face F's skewness (§2.2): internal faces measure from the
+// owner's centre toward the neighbour's, boundary faces along the normal.
+SkewnessStart face_skewness_start(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t f) {
+  const V3& fc = fg.centre[f];
+  const V3& area = fg.area[f];
+  const V3& co = cg.centre[std::size_t(mesh.face_owner[f])];
+  const V3 cpf = sub(fc, co);
+  if (mesh.face_neighbour[f] >= 0)
+    return skewness_start(area, cpf, sub(cg.centre[std::size_t(mesh.face_neighbour[f])], co), 0.2);
+  // normalised(): zero for a vector shorter than ROOTVSMALL.
+  const double mag_area = mag(area);
+  const V3 nhat = mag_area < kFoamRootVSmall ? V3{0, 0, 0} : div(area, mag_area);
+  const double along = dot(nhat, cpf);
+  const V3 d{nhat[0] * along, nhat[1] * along, nhat[2] * along};  // n̂*(n̂&Cpf)
+  return skewness_start(area, cpf, d, 0.4);
 }
 
 // The smallest and largest interior corner angle of face F, degrees. The
@@ -260,19 +285,12 @@ double non_orthogonality_deg(double cosine) {
 }
 
 double face_skewness(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t f) {
-  // §2.2.
-  const V3& fc = fg.centre[f];
-  const V3& area = fg.area[f];
-  const V3& co = cg.centre[std::size_t(mesh.face_owner[f])];
-  const V3 cpf = sub(fc, co);
-  if (mesh.face_neighbour[f] >= 0)
-    return skewness_of(mesh, f, fc, area, cpf, sub(cg.centre[std::size_t(mesh.face_neighbour[f])], co), 0.2);
-  // normalised(): zero for a vector shorter than ROOTVSMALL.
-  const double mag_area = mag(area);
-  const V3 nhat = mag_area < kFoamRootVSmall ? V3{0, 0, 0} : div(area, mag_area);
-  const double along = dot(nhat, cpf);
-  const V3 d{nhat[0] * along, nhat[1] * along, nhat[2] * along};  // n̂*(n̂&Cpf)
-  return skewness_of(mesh, f, fc, area, cpf, d, 0.4);
+  return skewness_of(mesh, f, fg.centre[f], face_skewness_start(mesh, fg, cg, f));
+}
+
+double face_skewness_at_most(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t f) {
+  const SkewnessStart start = face_skewness_start(mesh, fg, cg, f);
+  return mag(start.sv) / start.fd_floor;
 }
 
 namespace {

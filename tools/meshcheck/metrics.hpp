@@ -109,6 +109,10 @@ double face_orthogonality(const Mesh& mesh, const FaceGeometry& fg, const CellGe
 double non_orthogonality_deg(double cosine);
 // QualityMetrics::skewness[F]: internal or boundary by F's neighbour.
 double face_skewness(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t f);
+// At least face_skewness() of F (its NaN where that is NaN), without F's
+// nodes: the distance they give can only raise the denominator. For gates
+// that need only know the skewness is well inside.
+double face_skewness_at_most(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t f);
 // QualityMetrics::fluent_orthogonal_quality[C] from its faces FACES (at least one).
 // FACE_COSINE, when given, holds face_orthogonality() of every face, computed
 // once for the two cells of a face (the same number).

@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <initializer_list>
 #include <random>
 
 #include "tests/unit/tools/block_mesh.hpp"
@@ -70,42 +71,56 @@ TEST(LayermeshRepair, StandingOfOneCellIsMeshchecksVerdict) {
     ASSERT_EQ(fg.centre[f], q.face_centre[f]);
     ASSERT_EQ(fg.area[f], q.face_area_vector[f]);
     ASSERT_EQ(face_skewness(m, fg, cg, f), q.skewness[f]);
+    ASSERT_GE(face_skewness_at_most(m, fg, cg, f), q.skewness[f]);
     ASSERT_EQ(face_orthogonality(m, fg, cg, f), q.face_orthogonality[f]);
   }
-  QualityGates gates;
-  gates.min_orthogonal_quality = 0.5;
-  const std::vector<std::uint8_t> bad = cells_outside_gates(m, q, gates);
-  std::size_t failing = 0;
-  for (std::size_t c = 0; c < m.cell_count(); ++c) {
-    ASSERT_EQ(cg.centre[c], q.cell_centre[c]);
-    ASSERT_EQ(cg.volume[c], q.volume[c]);
-    ASSERT_EQ(orthogonal_quality(m, fg, cg, c, cf.of(c)), q.fluent_orthogonal_quality[c]);
-    const GateStanding s = cell_standing(m, fg, cg, c, cf.of(c), gates);
-    ASSERT_EQ(s.outside > 0, bad[c] != 0) << "cell " << c;
-    ASSERT_EQ(s.outside > 0, s.worst < 0) << "cell " << c;
-    // Every margin of the cell's tests, each measured in full (cell_standing
-    // leaves out angles that cannot be the smallest): the same failing count
-    // and the same smallest margin, to the bit.
-    std::uint64_t failing_tests = 0;
-    double smallest = 1;
-    const auto take = [&](double margin) {
-      failing_tests += !(margin >= 0);
-      smallest = std::min(smallest, margin);
-    };
-    if (!(q.volume[c] > gates.min_volume)) take(-1);
-    take(orthogonal_quality_margin(q.fluent_orthogonal_quality[c], gates));
-    for (const std::size_t f : cf.of(c)) {
-      const bool internal = m.face_neighbour[f] >= 0;
-      if (internal) take(non_orthogonality_margin(q.non_orthogonality_deg[f], gates));
-      take(skewness_margin(q.skewness[f], internal, gates));
+  // Two sets of gates: orthogonal quality deciding, then skewness (whose
+  // margins cell_standing() leaves out where a bound puts them above the
+  // smallest, as it does angles).
+  QualityGates by_quality;
+  by_quality.min_orthogonal_quality = 0.5;
+  QualityGates by_skewness;
+  by_skewness.max_skewness = 0.35;
+  by_skewness.max_boundary_skewness = 0.5;
+  for (const QualityGates* judged_by : {&by_quality, &by_skewness}) {
+    const QualityGates& gates = *judged_by;
+    const std::vector<std::uint8_t> bad = cells_outside_gates(m, q, gates);
+    std::size_t failing = 0, decided_by_skewness = 0;
+    for (std::size_t c = 0; c < m.cell_count(); ++c) {
+      ASSERT_EQ(cg.centre[c], q.cell_centre[c]);
+      ASSERT_EQ(cg.volume[c], q.volume[c]);
+      ASSERT_EQ(orthogonal_quality(m, fg, cg, c, cf.of(c)), q.fluent_orthogonal_quality[c]);
+      const GateStanding s = cell_standing(m, fg, cg, c, cf.of(c), gates);
+      ASSERT_EQ(s.outside > 0, bad[c] != 0) << "cell " << c;
+      ASSERT_EQ(s.outside > 0, s.worst < 0) << "cell " << c;
+      // Every margin of the cell's tests, each measured in full (cell_standing
+      // leaves out angles and skewnesses that cannot be the smallest): the same
+      // failing count and the same smallest margin, to the bit.
+      std::uint64_t failing_tests = 0;
+      double smallest = 1, smallest_skewness = 1;
+      const auto take = [&](double margin) {
+        failing_tests += !(margin >= 0);
+        smallest = std::min(smallest, margin);
+      };
+      if (!(q.volume[c] > gates.min_volume)) take(-1);
+      take(orthogonal_quality_margin(q.fluent_orthogonal_quality[c], gates));
+      for (const std::size_t f : cf.of(c)) {
+        const bool internal = m.face_neighbour[f] >= 0;
+        if (internal) take(non_orthogonality_margin(q.non_orthogonality_deg[f], gates));
+        take(skewness_margin(q.skewness[f], internal, gates));
+        smallest_skewness = std::min(smallest_skewness, skewness_margin(q.skewness[f], internal, gates));
+      }
+      ASSERT_EQ(s.outside, failing_tests) << "cell " << c;
+      ASSERT_EQ(s.worst, smallest) << "cell " << c;
+      failing += bad[c];
+      decided_by_skewness += smallest_skewness == smallest && smallest >= 0;
     }
-    ASSERT_EQ(s.outside, failing_tests) << "cell " << c;
-    ASSERT_EQ(s.worst, smallest) << "cell " << c;
-    failing += bad[c];
+    EXPECT_EQ(cells_outside_gates(m, gates), bad);  // the geometry-only verdict is the same
+    EXPECT_GT(failing, 5u);  // the test means something only if some fail
+    EXPECT_LT(failing, m.cell_count());
+    // passing cells whose smallest margin is a skewness
+    if (judged_by == &by_skewness) EXPECT_GT(decided_by_skewness, 5u);
   }
-  EXPECT_EQ(cells_outside_gates(m, gates), bad);  // the geometry-only verdict is the same
-  EXPECT_GT(failing, 5u);  // the test means something only if some fail
-  EXPECT_LT(failing, m.cell_count());
 }
 
 TEST(LayermeshRepair, DisplacedNodeComesBackInsideTheGates) {
