@@ -890,8 +890,9 @@ void face_tests(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg
 // cosine: the angle falls as the cosine rises (acos, the scaling to degrees
 // and the margin each keep the order), so the cosines that pass are those from
 // the least passing one on, found once by bisection over the doubles, and no
-// face needs its arc cosine. The same verdict as inside() of every margin
-// face_tests() gives, NaN included (a NaN cosine is clamped to 180 degrees).
+// face needs its arc cosine; nor a skewness surely inside its gate the walk
+// over its nodes. The same verdict as inside() of every margin face_tests()
+// gives, NaN included (a NaN cosine is clamped to 180 degrees).
 class FaceVerdict {
  public:
   explicit FaceVerdict(const QualityGates& g) : g_(g) {
