@@ -853,15 +853,16 @@ bool non_orthogonality_margin_above(double cosine, double floor, const QualityGa
   return non_orthogonality_margin(most_degrees, g) > floor + 1e-12;
 }
 
-// Whether face F's skewness margin is surely above FLOOR, told from
-// face_skewness_at_most() without F's nodes (the margin falls as the skewness
-// rises), with room for round-off. False when in doubt (a NaN, no gate).
-bool skewness_margin_above(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t f,
-                           bool internal, double floor, const QualityGates& g) {
+// Whether the skewness margin of face SKEWNESS is surely above FLOOR, told
+// from its at_most() without the face's nodes. No room for round-off is
+// needed: at_most() and exact() divide the same length, exact() by a
+// denominator at least at_most()'s, and the margin falls as the skewness
+// rises. False when in doubt (a NaN, no gate).
+bool skewness_margin_above(const FaceSkewness& skewness, bool internal, double floor, const QualityGates& g) {
   const double gate = internal ? g.max_skewness : g.max_boundary_skewness;
   if (!(gate > 0)) return false;
-  const double most = face_skewness_at_most(mesh, fg, cg, f);
-  return most >= 0 && skewness_margin(most * (1 + 1e-12) + 1e-300, internal, g) > floor + 1e-12;
+  const double most = skewness.at_most();
+  return most >= 0 && skewness_margin(most, internal, g) > floor;
 }
 
 // TAKE gets every margin of face F's tests, except a non-orthogonality or
@@ -882,8 +883,8 @@ void face_tests(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg
     if (!non_orthogonality_margin_above(cosine, floor, g))
       take(non_orthogonality_margin(non_orthogonality_deg(cosine), g));
   }
-  if (!skewness_margin_above(mesh, fg, cg, f, internal, floor, g))
-    take(skewness_margin(face_skewness(mesh, fg, cg, f), internal, g));
+  const FaceSkewness skewness(mesh, fg, cg, f);
+  if (!skewness_margin_above(skewness, internal, floor, g)) take(skewness_margin(skewness.exact(), internal, g));
 }
 
 // face_tests()' verdict alone, the non-orthogonality gate judged on the
@@ -913,8 +914,9 @@ class FaceVerdict {
       const double cosine = face_orthogonality(mesh, fg, cg, f);
       if (none_passes_ || !(cosine >= least_passing_ || cosine > 1)) return true;
     }
-    return !skewness_margin_above(mesh, fg, cg, f, internal, 0.0, g_) &&
-           !inside(skewness_margin(face_skewness(mesh, fg, cg, f), internal, g_));
+    const FaceSkewness skewness(mesh, fg, cg, f);
+    return !skewness_margin_above(skewness, internal, 0.0, g_) &&
+           !inside(skewness_margin(skewness.exact(), internal, g_));
   }
 
  private:

@@ -108,42 +108,6 @@ void foam_face_centre_and_normal(const Mesh& mesh, std::size_t f, V3& centre, V3
   normal = nrm;
 }
 
-// primitiveMeshTools::faceSkewness (internal) and boundaryFaceSkewness: they
-// differ only in d and in the floor of fd. The skew vector SV and that floor
-// come first; the face's nodes can only raise fd.
-struct SkewnessStart {
-  V3 sv;
-  double fd_floor;
-};
-
-SkewnessStart skewness_start(const V3& area, const V3& cpf, const V3& d, double fd_factor) {
-  return {sub(cpf, mul(dot(area, cpf) / (dot(area, d) + kFoamRootVSmall), d)), fd_factor * mag(d) + kFoamRootVSmall};
-}
-
-double skewness_of(const Mesh& mesh, std::size_t f, const V3& fc, const SkewnessStart& start) {
-  const V3 sv_hat = div(start.sv, mag(start.sv) + kFoamRootVSmall);
-  double fd = start.fd_floor;
-  for (std::size_t k = mesh.face_offsets[f]; k < mesh.face_offsets[f + 1]; ++k)
-    fd = std::max(fd, std::abs(dot(sv_hat, sub(node(mesh, k), fc))));
-  return mag(start.sv) / fd;
-}
-
-// The start of face F's skewness (§2.2): internal faces measure from the
-// owner's centre toward the neighbour's, boundary faces along the normal.
-SkewnessStart face_skewness_start(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t f) {
-  const V3& fc = fg.centre[f];
-  const V3& area = fg.area[f];
-  const V3& co = cg.centre[std::size_t(mesh.face_owner[f])];
-  const V3 cpf = sub(fc, co);
-  if (mesh.face_neighbour[f] >= 0)
-    return skewness_start(area, cpf, sub(cg.centre[std::size_t(mesh.face_neighbour[f])], co), 0.2);
-  // normalised(): zero for a vector shorter than ROOTVSMALL.
-  const double mag_area = mag(area);
-  const V3 nhat = mag_area < kFoamRootVSmall ? V3{0, 0, 0} : div(area, mag_area);
-  const double along = dot(nhat, cpf);
-  const V3 d{nhat[0] * along, nhat[1] * along, nhat[2] * along};  // n̂*(n̂&Cpf)
-  return skewness_start(area, cpf, d, 0.4);
-}
 
 // The smallest and largest interior corner angle of face F, degrees. The
 // corners' neighbours are found without a modulo: two integer divisions per
@@ -284,13 +248,42 @@ double non_orthogonality_deg(double cosine) {
   return rad_to_deg(std::acos(std::min(1.0, std::max(-1.0, cosine))));
 }
 
-double face_skewness(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t f) {
-  return skewness_of(mesh, f, fg.centre[f], face_skewness_start(mesh, fg, cg, f));
+// §2.2, primitiveMeshTools::faceSkewness (internal faces: d from the owner's
+// centre to the neighbour's, fd at least 0.2 |d|) and boundaryFaceSkewness
+// (d along the normal, fd at least 0.4 |d|); the face's nodes only raise fd.
+FaceSkewness::FaceSkewness(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t f)
+    : mesh_(mesh), f_(f), fc_(fg.centre[f]) {
+  const V3& area = fg.area[f];
+  const V3& co = cg.centre[std::size_t(mesh.face_owner[f])];
+  const V3 cpf = sub(fc_, co);
+  V3 d;
+  double fd_factor;
+  if (mesh.face_neighbour[f] >= 0) {
+    d = sub(cg.centre[std::size_t(mesh.face_neighbour[f])], co);
+    fd_factor = 0.2;
+  } else {
+    // normalised(): zero for a vector shorter than ROOTVSMALL.
+    const double mag_area = mag(area);
+    const V3 nhat = mag_area < kFoamRootVSmall ? V3{0, 0, 0} : div(area, mag_area);
+    const double along = dot(nhat, cpf);
+    d = V3{nhat[0] * along, nhat[1] * along, nhat[2] * along};  // n̂*(n̂&Cpf)
+    fd_factor = 0.4;
+  }
+  sv_ = sub(cpf, mul(dot(area, cpf) / (dot(area, d) + kFoamRootVSmall), d));
+  sv_length_ = mag(sv_);
+  fd_floor_ = fd_factor * mag(d) + kFoamRootVSmall;
 }
 
-double face_skewness_at_most(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t f) {
-  const SkewnessStart start = face_skewness_start(mesh, fg, cg, f);
-  return mag(start.sv) / start.fd_floor;
+double FaceSkewness::exact() const {
+  const V3 sv_hat = div(sv_, sv_length_ + kFoamRootVSmall);
+  double fd = fd_floor_;
+  for (std::size_t k = mesh_.face_offsets[f_]; k < mesh_.face_offsets[f_ + 1]; ++k)
+    fd = std::max(fd, std::abs(dot(sv_hat, sub(node(mesh_, k), fc_))));
+  return sv_length_ / fd;
+}
+
+double face_skewness(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t f) {
+  return FaceSkewness(mesh, fg, cg, f).exact();
 }
 
 namespace {

@@ -109,10 +109,24 @@ double face_orthogonality(const Mesh& mesh, const FaceGeometry& fg, const CellGe
 double non_orthogonality_deg(double cosine);
 // QualityMetrics::skewness[F]: internal or boundary by F's neighbour.
 double face_skewness(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t f);
-// At least face_skewness() of F (its NaN where that is NaN), without F's
-// nodes: the distance they give can only raise the denominator. For gates
-// that need only know the skewness is well inside.
-double face_skewness_at_most(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t f);
+// face_skewness() of F in two steps, its start (the skew vector and the
+// floor of its denominator) found once: at_most() without F's nodes, which
+// can only raise the denominator, so at least exact() (NaN where that is),
+// for gates that need only know the skewness is well inside; then exact(),
+// face_skewness() itself, where that is not enough. FG and CG must outlive it.
+class FaceSkewness {
+ public:
+  FaceSkewness(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t f);
+  double at_most() const { return sv_length_ / fd_floor_; }
+  double exact() const;
+
+ private:
+  const Mesh& mesh_;
+  std::size_t f_;
+  const std::array<double, 3>& fc_;
+  std::array<double, 3> sv_;
+  double sv_length_, fd_floor_;
+};
 // QualityMetrics::fluent_orthogonal_quality[C] from its faces FACES (at least one).
 // FACE_COSINE, when given, holds face_orthogonality() of every face, computed
 // once for the two cells of a face (the same number).

@@ -71,7 +71,7 @@ TEST(LayermeshRepair, StandingOfOneCellIsMeshchecksVerdict) {
     ASSERT_EQ(fg.centre[f], q.face_centre[f]);
     ASSERT_EQ(fg.area[f], q.face_area_vector[f]);
     ASSERT_EQ(face_skewness(m, fg, cg, f), q.skewness[f]);
-    ASSERT_GE(face_skewness_at_most(m, fg, cg, f), q.skewness[f]);
+    ASSERT_GE(FaceSkewness(m, fg, cg, f).at_most(), q.skewness[f]);
     ASSERT_EQ(face_orthogonality(m, fg, cg, f), q.face_orthogonality[f]);
   }
   // Two sets of gates: orthogonal quality deciding, then skewness (whose
@@ -118,8 +118,9 @@ TEST(LayermeshRepair, StandingOfOneCellIsMeshchecksVerdict) {
     EXPECT_EQ(cells_outside_gates(m, gates), bad);  // the geometry-only verdict is the same
     EXPECT_GT(failing, 5u);  // the test means something only if some fail
     EXPECT_LT(failing, m.cell_count());
-    // passing cells whose smallest margin is a skewness
-    if (judged_by == &by_skewness) EXPECT_GT(decided_by_skewness, 5u);
+    if (judged_by == &by_skewness) {
+      EXPECT_GT(decided_by_skewness, 5u);  // passing cells whose smallest margin is a skewness
+    }
   }
 }
 
