@@ -1474,6 +1474,9 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   // OPTIMISE_FIRST, the optimiser runs on the first round's mesh before it
   // is judged.
   const auto layer_rounds = [&](const QualityGates& judge_by, bool optimise_first) {
+    // Per column: it lost a layer in the last round with none of its layer
+    // cells failing (for its transition cell, or an octree cell beside it).
+    std::vector<std::uint8_t> took_for_cell_above(front_faces, 0);
     for (int round = 0;; ++round) {
       taken_at_steps += strip_failing_steps();
       build_layered_mesh(mesh, removed, front, spec, zones, layered, info);
@@ -1511,14 +1514,25 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
         }
       // One layer at a time at first; after as many rounds as there are
       // layers, a column still failing loses all it has left, which bounds the
-      // rounds (each builds and judges the whole mesh).
+      // rounds (each builds and judges the whole mesh). So does a column that
+      // lost a layer for a cell above its layers and still fails with its
+      // layer cells passing: most such cells fail whatever the column's height
+      // (a fold of the front, a cell the optimiser moved), and one layer a
+      // round took the rest off over as many rounds. On the benchmark's flange
+      // at level 6: 10 rounds instead of 15, the same full-stack coverage on
+      // the benchmark's and the tests' cases and the demo (the demo's mesh
+      // and the tests' flange's and fandisk's the same to the byte), 0.00-0.04
+      // points less wall with at least one layer.
       bool changed = false;
       for (std::size_t f = 0; f < front_faces; ++f)
         if (reduce[f] && spec.layers[f] > 0) {
-          int take = round < o.layers ? 1 : spec.layers[f];
+          const bool only_above = lowest[f] == std::numeric_limits<int>::max();
+          int take = round < o.layers && !(only_above && took_for_cell_above[f]) ? 1 : spec.layers[f];
           if (lowest[f] <= spec.layers[f]) take = std::max(take, spec.layers[f] - lowest[f] + 1);
           spec.layers[f] -= take, taken_off += std::uint64_t(take), changed = true;
         }
+      for (std::size_t f = 0; f < front_faces; ++f)
+        took_for_cell_above[f] = reduce[f] && lowest[f] == std::numeric_limits<int>::max();
       if (!changed) return round + 1;
     }
   };
