@@ -1515,24 +1515,23 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
       // One layer at a time at first; after as many rounds as there are
       // layers, a column still failing loses all it has left, which bounds the
       // rounds (each builds and judges the whole mesh). So does a column that
-      // lost a layer for a cell above its layers and still fails with its
-      // layer cells passing: most such cells fail whatever the column's height
-      // (a fold of the front, a cell the optimiser moved), and one layer a
-      // round took the rest off over as many rounds. On the benchmark's flange
-      // at level 6: 10 rounds instead of 15, the same full-stack coverage on
-      // the benchmark's and the tests' cases and the demo (the demo's mesh
-      // and the tests' flange's and fandisk's the same to the byte), 0.00-0.04
-      // points less wall with at least one layer.
+      // lost a layer for a cell above its layers and fails again with its
+      // layer cells passing: on the benchmark's flange at level 6 the same
+      // 35-40 transition cells failed round after round while their columns
+      // went down one layer a round to none. With this rule: 10 rounds instead
+      // of 15 there, the same full-stack coverage on the benchmark's and the
+      // tests' cases, the tests' flange's and fandisk's meshes and the demo's
+      // the same to the byte, at most 0.04 points less wall with a layer.
       bool changed = false;
-      for (std::size_t f = 0; f < front_faces; ++f)
+      for (std::size_t f = 0; f < front_faces; ++f) {
+        const bool only_above = lowest[f] == std::numeric_limits<int>::max();
         if (reduce[f] && spec.layers[f] > 0) {
-          const bool only_above = lowest[f] == std::numeric_limits<int>::max();
           int take = round < o.layers && !(only_above && took_for_cell_above[f]) ? 1 : spec.layers[f];
           if (lowest[f] <= spec.layers[f]) take = std::max(take, spec.layers[f] - lowest[f] + 1);
           spec.layers[f] -= take, taken_off += std::uint64_t(take), changed = true;
         }
-      for (std::size_t f = 0; f < front_faces; ++f)
-        took_for_cell_above[f] = reduce[f] && lowest[f] == std::numeric_limits<int>::max();
+        took_for_cell_above[f] = reduce[f] && only_above;
+      }
       if (!changed) return round + 1;
     }
   };
