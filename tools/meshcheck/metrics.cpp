@@ -108,7 +108,6 @@ void foam_face_centre_and_normal(const Mesh& mesh, std::size_t f, V3& centre, V3
   normal = nrm;
 }
 
-
 // The smallest and largest interior corner angle of face F, degrees. The
 // corners' neighbours are found without a modulo: two integer divisions per
 // corner were most of the equiangle skewness's time.

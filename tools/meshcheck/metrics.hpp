@@ -113,7 +113,8 @@ double face_skewness(const Mesh& mesh, const FaceGeometry& fg, const CellGeometr
 // floor of its denominator) found once: at_most() without F's nodes, which
 // can only raise the denominator, so at least exact() (NaN where that is),
 // for gates that need only know the skewness is well inside; then exact(),
-// face_skewness() itself, where that is not enough. FG and CG must outlive it.
+// face_skewness() itself, where that is not enough. MESH and FG must outlive
+// it (it keeps F's centre by reference; CG is read only here).
 class FaceSkewness {
  public:
   FaceSkewness(const Mesh& mesh, const FaceGeometry& fg, const CellGeometry& cg, std::size_t f);

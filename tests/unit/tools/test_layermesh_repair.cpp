@@ -107,8 +107,9 @@ TEST(LayermeshRepair, StandingOfOneCellIsMeshchecksVerdict) {
       for (const std::size_t f : cf.of(c)) {
         const bool internal = m.face_neighbour[f] >= 0;
         if (internal) take(non_orthogonality_margin(q.non_orthogonality_deg[f], gates));
-        take(skewness_margin(q.skewness[f], internal, gates));
-        smallest_skewness = std::min(smallest_skewness, skewness_margin(q.skewness[f], internal, gates));
+        const double skewness = skewness_margin(q.skewness[f], internal, gates);
+        take(skewness);
+        smallest_skewness = std::min(smallest_skewness, skewness);
       }
       ASSERT_EQ(s.outside, failing_tests) << "cell " << c;
       ASSERT_EQ(s.worst, smallest) << "cell " << c;
