@@ -1834,8 +1834,19 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   // The wall without a column: where cells were taken out as solid (a
   // column's first cell among them, or an octree cell above), the faces of
   // the cells beside them are the wall now. They carry no layers, and they
-  // count in the wall area, or the shares would leave them out.
+  // count in the wall area, or the shares would leave them out. How far off
+  // the surface that wall lies is measured, not assumed: a cell taken out
+  // can be a sliver reaching a millimetre into the fluid, or an 8-voxel
+  // octree cell (the benchmark's flange and blade at level 7: 8.7 voxels,
+  // and more than 15.8), and the user needs to know where to refine.
+  struct OffTheSurface {
+    double distance = 0;           // |phi| at the farthest node, in world units
+    Vec at{0, 0, 0};               // that node, or the first beyond the band
+    bool beyond_the_band = false;  // some node lies beyond the field's band: farther than DISTANCE
+  } off_surface;
+  Vec farthest_known{0, 0, 0};
   {
+    Field::Probe& p = probe();
     std::vector<std::uint8_t> under_column(layered.face_count(), 0);
     for (std::size_t f = 0; f < front_faces; ++f)
       if (info.wall_face[f] != kNoWallFace) under_column[info.wall_face[f]] = 1;
@@ -1850,8 +1861,31 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
       double Coverage::*reason = octree_source[owner] < 0 && info.column[owner] < 0 ? &Coverage::in_tetrahedra
                                                                                     : &Coverage::taken_out_as_solid;
       c.*reason += a, all.*reason += a;
+      for (std::uint64_t k = layered.face_offsets[g]; k < layered.face_offsets[g + 1]; ++k) {
+        const Vec& x = layered.nodes[layered.face_nodes[k]];
+        double phi;
+        if (!p.known_value(x, phi)) {
+          if (!off_surface.beyond_the_band) off_surface.beyond_the_band = true, off_surface.at = x;
+        } else if (std::fabs(phi) > off_surface.distance) {
+          off_surface.distance = std::fabs(phi), farthest_known = x;
+        }
+      }
     }
   }
+  // "up to 0.0013 (8.55 voxels) off the surface, at (x, y, z)"; where a node
+  // lies beyond the widened band, "more than" what the band surely reaches:
+  // it holds every voxel within about band + dilation - 1 voxels of the
+  // surface, and a point is known where its cube of eight voxels is, so such
+  // a node lies more than band + dilation - 3 voxels away.
+  if (off_surface.beyond_the_band)
+    off_surface.distance = std::max(off_surface.distance, (band + dilation - 3) * voxel);
+  else
+    off_surface.at = farthest_known;
+  const auto off_surface_text = [&] {
+    return std::string(off_surface.beyond_the_band ? "more than " : "up to ") + shown_number(off_surface.distance) + " (" +
+           shown_number(off_surface.distance / voxel) + " voxels) off the surface, " +
+           (off_surface.beyond_the_band ? "near " : "at ") + shown_point(off_surface.at);
+  };
   const auto percent = [](double part, double whole) { return whole > 0 ? 100 * part / whole : 0.0; };
   const auto zone_name = [&](std::int32_t id) {
     for (const MeshZone& z : layered.zones)
@@ -1991,6 +2025,14 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
                               {"in_solid", filled.in_solid}, {"spanning_the_body", spanning_solid},
                               {"walls_crossing", filled.crossing},
                               {"gave_up_after", filled.gave_up_after},
+                              // The wall the cells taken out (and dropped
+                              // parts) leave, where no column stands: its
+                              // node farthest from the surface.
+                              {"wall_left_off_the_surface",
+                               {{"distance", off_surface.distance},
+                                {"voxels", off_surface.distance / voxel},
+                                {"at", off_surface.at},
+                                {"beyond_the_band", off_surface.beyond_the_band}}},
                               {"room_filled_with_tetrahedra",
                                {{"cavities", tetrahedra.cavities},
                                 {"filled", tetrahedra.filled},
@@ -2095,7 +2137,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
       table << ")";
       if (filled.in_solid > 0) table << ", of them " << filled.in_solid << " lying in the body (centre over a voxel inside) or spanning it (a way from the centre to a node through it)";
       if (filled.crossing > 0) table << ", " << filled.crossing << " inside the gates but with a wall through another wall";
-      table << "\n";
+      table << "; the wall they leave is " << off_surface_text() << "\n";
       if (tetrahedra.cavities > 0)
         table << "  their room filled again with tetrahedra (TetGen): " << tetrahedra.filled << " of "
               << tetrahedra.cavities << " cavities, " << tetrahedra.cells << " cells replaced by " << tetrahedra.tets
@@ -2132,7 +2174,7 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   if (filled.crossing > 0)
     log::warning(std::to_string(filled.crossing) + " cells whose walls crossed other walls were taken out as solid "
                  "(the first near " + shown_point(filled.first_crossing_at) + "), so that the mesh does not overlap "
-                 "itself: the wall there is off the surface by up to a cell or a column of layers; refine there "
+                 "itself: the wall where cells were taken out is " + off_surface_text() + "; refine there "
                  "(octmesh --region, --level) to keep that fluid");
   if (crossings.face_pairs > 0)
     log::warning("the mesh's boundary passes through itself at " + std::to_string(crossings.face_pairs) +
