@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """report_summary.py REPORT.json... — the figures a mesher's user looks at first,
 from the tools' --report JSON files (layermesh, meshcheck, octmesh, mesh2fluent,
-and foam_solve.py's flow): cells, layer coverage, first-cell height, quality
+and foam_solve.py's flow): cells, layer coverage, first-cell height, cells taken
+out as solid and how far off the surface the wall they leave lies, quality
 minima and maxima, the gates' verdict, the flow's speeds, the time of each step.
 Prints them as a short table.
 
@@ -65,6 +66,12 @@ def figures(reports):
         for zone, c in sorted(lay["coverage"]["by_zone"].items()):
             out["wall_area_" + zone] = c["wall_area"]
         out["thin_cells_filled"] = lay.get("thin_cells_filled", {}).get("cells", 0)
+        # How far off the surface the wall those cells leave lies (in voxels of
+        # the field; "beyond the band": farther than the figure).
+        off = lay.get("thin_cells_filled", {}).get("wall_left_off_the_surface")
+        if off:
+            out["wall_left_off_surface_voxels"] = off["voxels"]
+            out["wall_left_beyond_band"] = bool(off["beyond_the_band"])
         # Pairs of boundary faces that cross (a mesh folded over itself, which no gate sees).
         if "self_intersection" in lay:
             out["boundary_crossing_pairs"] = lay["self_intersection"]["crossing_face_pairs"]
@@ -118,6 +125,10 @@ def summary(reports):
         if zones:
             lines.append("  by zone: " + ", ".join("%s %s%%" % (k[len("coverage_full_percent_"):], shown(f[k]))
                                                    for k in zones))
+        if f.get("thin_cells_filled") and "wall_left_off_surface_voxels" in f:
+            lines.append("cells taken out as solid %d, the wall they leave %s %s voxels off the surface" % (
+                f["thin_cells_filled"], "more than" if f["wall_left_beyond_band"] else "up to",
+                shown(f["wall_left_off_surface_voxels"])))
     if "min_orthogonal_quality" in f:
         lines.append("quality: min orthogonal quality %s, max non-orthogonality %s, max skewness %s "
                      "(boundary %s), min volume %s" % (shown(f["min_orthogonal_quality"]),
