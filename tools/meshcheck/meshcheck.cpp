@@ -1150,7 +1150,8 @@ void declare_meshcheck_options(Tool& tool, MeshcheckOptions& o) {
               "world units");
   tool.flag("--self-intersection", o.self_intersection,
             "Gate: the boundary must not pass through itself (boundary faces that share no node must not intersect, "
-            "exactly; a mesh folded over itself passes every per-cell gate and still fails this; exit 1 when it does)");
+            "exactly; a mesh folded over itself passes every per-cell gate and still fails this; exit 1 when it does); "
+            "also counts, without gating, the cells folded over themselves (two faces of a cell that share no node cross)");
   tool.option("--worst", o.worst, "How many worst cells (by orthogonal quality) to list and to write with --vtk");
   tool.option("--min-volume", o.gates.min_volume, "Gate: every cell's volume must be above this", "world units^3");
   tool.option("--min-orthogonal-quality", o.gates.min_orthogonal_quality, "Gate: FLUENT orthogonal quality, per cell");
@@ -1263,11 +1264,25 @@ int run_meshcheck(const MeshcheckOptions& o, RunContext& ctx) {
     if (!crossing_passed) std::cout << ", the first at face " << x.first.front().a << " " << shown_point(x.first.front().at);
     std::cout << "\n";
     std::cout.flush();
+    // Cells folded over themselves, the same kind of fault inside the mesh:
+    // counted and placed, not gated (layermesh's meshes have some: its node
+    // optimiser does not test for them yet).
+    const FoldedCells folded = folded_cells(mesh, 10);
+    std::cout << "note  cells folded over themselves (two faces that share no node cross; counted, not gated): "
+              << folded.cells;
+    if (folded.cells > 0)
+      std::cout << ", the first cell " << folded.first.front() << " at " << shown_point(a.cells.centre[folded.first.front()]);
+    std::cout << "\n";
+    std::cout.flush();
     Report first = Report::array();
     for (const auto& p : x.first) first.push_back({{"faces", {p.a, p.b}}, {"at", p.at}});
+    Report first_folded = Report::array();
+    for (const std::uint64_t c : folded.first) first_folded.push_back({{"cell", c}, {"centre", a.cells.centre[c]}});
     r["self_intersection"] = {{"boundary_faces", x.boundary_faces}, {"triangles", x.triangles},
                               {"crossing_face_pairs", x.face_pairs}, {"first", first},
-                              {"passed", crossing_passed}, {"seconds", clock.seconds()}};
+                              {"passed", crossing_passed},
+                              {"folded_cells", folded.cells}, {"first_folded", first_folded},
+                              {"seconds", clock.seconds()}};
   }
   r["input"] = {{"path", o.input}, {"sha256", provenance.inputs.front().sha256}};
   r["format"] = lmsh ? "lmsh" : "fluent";

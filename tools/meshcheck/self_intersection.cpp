@@ -5,9 +5,13 @@
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 #include <CGAL/box_intersection_d.h>
 #include <CGAL/intersections.h>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <utility>
+
+#include "tools/meshcheck/metrics.hpp"
 
 namespace lm {
 
@@ -141,6 +145,46 @@ std::vector<std::pair<std::uint64_t, std::uint64_t>> crossing_polygons(const Pol
     if (triangles_meet(tp, tq)) pairs.emplace_back(p, q);
   }
   return pairs;
+}
+
+FoldedCells folded_cells(const Mesh& mesh, std::size_t keep) {
+  const CellFaces cf = cell_faces(mesh);
+  const PolygonSet set{mesh.face_offsets.data(), mesh.face_nodes.data(), mesh.nodes.data()};
+  const auto corner_of = [&](std::uint64_t f) {
+    return [&mesh, b = mesh.face_offsets[f]](std::size_t k) -> const std::array<double, 3>& {
+      return mesh.nodes[mesh.face_nodes[b + k]];
+    };
+  };
+  std::vector<std::uint8_t> folded(mesh.cell_count(), 0);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mesh.cell_count(), 4096), [&](const auto& range) {
+    std::vector<CGAL::Bbox_3> boxes;
+    std::vector<Triangle> tp, tq;
+    for (std::size_t c = range.begin(); c != range.end(); ++c) {
+      const FaceList faces = cf.of(c);
+      boxes.clear();
+      for (const std::uint32_t f : faces) {
+        CGAL::Bbox_3 box;
+        for (std::uint64_t k = mesh.face_offsets[f]; k < mesh.face_offsets[f + 1]; ++k) {
+          const std::array<double, 3>& x = mesh.nodes[mesh.face_nodes[k]];
+          box += CGAL::Bbox_3(x[0], x[1], x[2], x[0], x[1], x[2]);
+        }
+        boxes.push_back(box);
+      }
+      for (std::size_t i = 0; i < faces.count && !folded[c]; ++i)
+        for (std::size_t j = i + 1; j < faces.count && !folded[c]; ++j) {
+          const std::uint32_t p = faces.first[i], q = faces.first[j];
+          if (!CGAL::do_overlap(boxes[i], boxes[j]) || share_a_node(set, p, q)) continue;
+          tp.clear(), tq.clear();
+          split_polygon(mesh.face_offsets[p + 1] - mesh.face_offsets[p], corner_of(p), tp);
+          split_polygon(mesh.face_offsets[q + 1] - mesh.face_offsets[q], corner_of(q), tq);
+          folded[c] = triangles_meet(tp, tq);
+        }
+    }
+  });
+  FoldedCells out;
+  for (std::size_t c = 0; c < folded.size(); ++c)
+    if (folded[c] && out.cells++ < keep) out.first.push_back(c);
+  return out;
 }
 
 BoundaryCrossings boundary_crossings(const Mesh& mesh, std::size_t keep) {

@@ -40,6 +40,19 @@ struct BoundaryCrossings {
 // triangles of each pair of faces whose boxes overlap and that share no node.
 BoundaryCrossings boundary_crossings(const Mesh& mesh, std::size_t keep = 10);
 
+// Cells folded over themselves: two faces of the same cell that share no
+// node cross (split and compared exactly as above). A node pushed through
+// the cell's opposite side does it while the cell's volume, every face's
+// pyramid and every metric can still pass (no gate sees it, nor checkMesh),
+// and the cell then overlaps the cells beyond that side: the boundary check
+// above cannot see it either, since the faces are internal. Deterministic;
+// in parallel over the cells.
+struct FoldedCells {
+  std::uint64_t cells = 0;
+  std::vector<std::uint64_t> first;  // the first such cells by index, at most as many as asked for
+};
+FoldedCells folded_cells(const Mesh& mesh, std::size_t keep = 10);
+
 // Whether the polygons A and B (corner lists of at least 3, split into
 // triangles as above) intersect, exactly. For callers that move nodes and
 // must not make faces cross (layermesh); the polygons should share no corner
