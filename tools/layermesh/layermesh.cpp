@@ -1872,11 +1872,11 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
       }
     }
   }
-  // "up to 0.0013 (8.55 voxels) off the surface, at (x, y, z)"; where a node
-  // lies beyond the widened band, "more than" what the band surely reaches:
-  // it holds every voxel within about band + dilation - 1 voxels of the
-  // surface, and a point is known where its cube of eight voxels is, so such
-  // a node lies more than band + dilation - 3 voxels away.
+  // "up to 0.00133093 (8.73322 voxels) off the surface, at (x, y, z)"; where
+  // a node lies beyond the widened band, "more than" what the band surely
+  // reaches: it holds every voxel within about band + dilation - 1 voxels of
+  // the surface, and a point is known where its cube of eight voxels is, so
+  // such a node lies more than band + dilation - 3 voxels away.
   if (off_surface.beyond_the_band)
     off_surface.distance = std::max(off_surface.distance, (band + dilation - 3) * voxel);
   else

@@ -54,6 +54,11 @@ bool share_a_node(const PolygonSet& set, std::uint64_t p, std::uint64_t q) {
   return false;
 }
 
+// Corner K of polygon P of SET, for split_polygon().
+auto corners_of(const PolygonSet& set, std::uint64_t p) {
+  return [&set, b = set.offsets[p]](std::size_t k) -> const std::array<double, 3>& { return set.points[set.nodes[b + k]]; };
+}
+
 // Whether a triangle of TA meets one of TB (exactly; boxes first).
 bool triangles_meet(const std::vector<Triangle>& ta, const std::vector<Triangle>& tb) {
   CGAL::Bbox_3 box_b;
@@ -133,15 +138,12 @@ std::vector<std::pair<std::uint64_t, std::uint64_t>> crossing_polygons(const Pol
   }
   std::sort(candidates.begin(), candidates.end());
   candidates.erase(std::unique(candidates.begin(), candidates.end()), candidates.end());
-  const auto corner_of = [&](std::uint64_t p) {
-    return [&set, b = set.offsets[p]](std::size_t k) -> const std::array<double, 3>& { return set.points[set.nodes[b + k]]; };
-  };
   std::vector<std::pair<std::uint64_t, std::uint64_t>> pairs;
   std::vector<Triangle> tp, tq;
   for (const auto& [p, q] : candidates) {
     tp.clear(), tq.clear();
-    split_polygon(set.offsets[p + 1] - set.offsets[p], corner_of(p), tp);
-    split_polygon(set.offsets[q + 1] - set.offsets[q], corner_of(q), tq);
+    split_polygon(set.offsets[p + 1] - set.offsets[p], corners_of(set, p), tp);
+    split_polygon(set.offsets[q + 1] - set.offsets[q], corners_of(set, q), tq);
     if (triangles_meet(tp, tq)) pairs.emplace_back(p, q);
   }
   return pairs;
@@ -150,11 +152,6 @@ std::vector<std::pair<std::uint64_t, std::uint64_t>> crossing_polygons(const Pol
 FoldedCells folded_cells(const Mesh& mesh, std::size_t keep) {
   const CellFaces cf = cell_faces(mesh);
   const PolygonSet set{mesh.face_offsets.data(), mesh.face_nodes.data(), mesh.nodes.data()};
-  const auto corner_of = [&](std::uint64_t f) {
-    return [&mesh, b = mesh.face_offsets[f]](std::size_t k) -> const std::array<double, 3>& {
-      return mesh.nodes[mesh.face_nodes[b + k]];
-    };
-  };
   std::vector<std::uint8_t> folded(mesh.cell_count(), 0);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mesh.cell_count(), 4096), [&](const auto& range) {
     std::vector<CGAL::Bbox_3> boxes;
@@ -175,8 +172,8 @@ FoldedCells folded_cells(const Mesh& mesh, std::size_t keep) {
           const std::uint32_t p = faces.first[i], q = faces.first[j];
           if (!CGAL::do_overlap(boxes[i], boxes[j]) || share_a_node(set, p, q)) continue;
           tp.clear(), tq.clear();
-          split_polygon(mesh.face_offsets[p + 1] - mesh.face_offsets[p], corner_of(p), tp);
-          split_polygon(mesh.face_offsets[q + 1] - mesh.face_offsets[q], corner_of(q), tq);
+          split_polygon(mesh.face_offsets[p + 1] - mesh.face_offsets[p], corners_of(set, p), tp);
+          split_polygon(mesh.face_offsets[q + 1] - mesh.face_offsets[q], corners_of(set, q), tq);
           folded[c] = triangles_meet(tp, tq);
         }
     }
