@@ -1267,7 +1267,7 @@ int run_meshcheck(const MeshcheckOptions& o, RunContext& ctx) {
     // Cells folded over themselves, the same kind of fault inside the mesh:
     // counted and placed, not gated (layermesh's meshes have some: its node
     // optimiser does not test for them yet).
-    const FoldedCells folded = folded_cells(mesh, 10);
+    const FoldedCells folded = folded_cells(mesh, a.cell_faces, 10);
     std::cout << "note  cells folded over themselves (two faces that share no node cross; counted, not gated): "
               << folded.cells;
     if (folded.cells > 0)

@@ -11,8 +11,6 @@
 #include <algorithm>
 #include <utility>
 
-#include "tools/meshcheck/metrics.hpp"
-
 namespace lm {
 
 namespace {
@@ -52,6 +50,16 @@ bool share_a_node(const PolygonSet& set, std::uint64_t p, std::uint64_t q) {
     for (std::uint64_t j = set.offsets[q]; j < set.offsets[q + 1]; ++j)
       if (set.nodes[i] == set.nodes[j]) return true;
   return false;
+}
+
+// The box of polygon P of SET.
+CGAL::Bbox_3 polygon_box(const PolygonSet& set, std::uint64_t p) {
+  CGAL::Bbox_3 box;
+  for (std::uint64_t k = set.offsets[p]; k < set.offsets[p + 1]; ++k) {
+    const std::array<double, 3>& x = set.points[set.nodes[k]];
+    box += CGAL::Bbox_3(x[0], x[1], x[2], x[0], x[1], x[2]);
+  }
+  return box;
 }
 
 // Corner K of polygon P of SET, for split_polygon().
@@ -109,17 +117,9 @@ std::vector<std::pair<std::uint64_t, std::uint64_t>> crossing_polygons(const Pol
   // triangles would make, and most pairs that meet are neighbours sharing a
   // node), then the triangles of each pair whose boxes meet: the same pairs
   // as comparing every triangle's box.
-  const auto polygon_box = [&](std::uint64_t p) {
-    CGAL::Bbox_3 box;
-    for (std::uint64_t k = set.offsets[p]; k < set.offsets[p + 1]; ++k) {
-      const std::array<double, 3>& x = set.points[set.nodes[k]];
-      box += CGAL::Bbox_3(x[0], x[1], x[2], x[0], x[1], x[2]);
-    }
-    return box;
-  };
   std::vector<Box> all;
   all.reserve(subset.size());
-  for (const std::uint64_t p : subset) all.emplace_back(polygon_box(p), p);
+  for (const std::uint64_t p : subset) all.emplace_back(polygon_box(set, p), p);
   std::vector<std::pair<std::uint64_t, std::uint64_t>> candidates;
   const auto candidate = [&](const Box& x, const Box& y) {
     std::uint64_t p = x.info(), q = y.info();
@@ -149,8 +149,7 @@ std::vector<std::pair<std::uint64_t, std::uint64_t>> crossing_polygons(const Pol
   return pairs;
 }
 
-FoldedCells folded_cells(const Mesh& mesh, std::size_t keep) {
-  const CellFaces cf = cell_faces(mesh);
+FoldedCells folded_cells(const Mesh& mesh, const CellFaces& cf, std::size_t keep) {
   const PolygonSet set{mesh.face_offsets.data(), mesh.face_nodes.data(), mesh.nodes.data()};
   std::vector<std::uint8_t> folded(mesh.cell_count(), 0);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mesh.cell_count(), 4096), [&](const auto& range) {
@@ -159,21 +158,14 @@ FoldedCells folded_cells(const Mesh& mesh, std::size_t keep) {
     for (std::size_t c = range.begin(); c != range.end(); ++c) {
       const FaceList faces = cf.of(c);
       boxes.clear();
-      for (const std::uint32_t f : faces) {
-        CGAL::Bbox_3 box;
-        for (std::uint64_t k = mesh.face_offsets[f]; k < mesh.face_offsets[f + 1]; ++k) {
-          const std::array<double, 3>& x = mesh.nodes[mesh.face_nodes[k]];
-          box += CGAL::Bbox_3(x[0], x[1], x[2], x[0], x[1], x[2]);
-        }
-        boxes.push_back(box);
-      }
+      for (const std::uint32_t f : faces) boxes.push_back(polygon_box(set, f));
       for (std::size_t i = 0; i < faces.count && !folded[c]; ++i)
         for (std::size_t j = i + 1; j < faces.count && !folded[c]; ++j) {
           const std::uint32_t p = faces.first[i], q = faces.first[j];
           if (!CGAL::do_overlap(boxes[i], boxes[j]) || share_a_node(set, p, q)) continue;
           tp.clear(), tq.clear();
-          split_polygon(mesh.face_offsets[p + 1] - mesh.face_offsets[p], corners_of(set, p), tp);
-          split_polygon(mesh.face_offsets[q + 1] - mesh.face_offsets[q], corners_of(set, q), tq);
+          split_polygon(set.offsets[p + 1] - set.offsets[p], corners_of(set, p), tp);
+          split_polygon(set.offsets[q + 1] - set.offsets[q], corners_of(set, q), tq);
           folded[c] = triangles_meet(tp, tq);
         }
     }

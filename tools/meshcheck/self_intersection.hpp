@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "formats/lmsh.hpp"
+#include "tools/meshcheck/metrics.hpp"
 
 namespace lm {
 
@@ -45,13 +46,14 @@ BoundaryCrossings boundary_crossings(const Mesh& mesh, std::size_t keep = 10);
 // the cell's opposite side does it while the cell's volume, every face's
 // pyramid and every metric can still pass (no gate sees it, nor checkMesh),
 // and the cell then overlaps the cells beyond that side: the boundary check
-// above cannot see it either, since the faces are internal. Deterministic;
-// in parallel over the cells.
+// above cannot see it either, since the faces are internal. CF is
+// cell_faces(MESH) (the check has it already). Deterministic; in parallel
+// over the cells.
 struct FoldedCells {
   std::uint64_t cells = 0;
   std::vector<std::uint64_t> first;  // the first such cells by index, at most as many as asked for
 };
-FoldedCells folded_cells(const Mesh& mesh, std::size_t keep = 10);
+FoldedCells folded_cells(const Mesh& mesh, const CellFaces& cf, std::size_t keep = 10);
 
 // Whether the polygons A and B (corner lists of at least 3, split into
 // triangles as above) intersect, exactly. For callers that move nodes and

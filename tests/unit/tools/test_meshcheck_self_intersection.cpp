@@ -58,7 +58,7 @@ TEST(MeshcheckSelfIntersection, ACellWithANodePushedThroughItsOppositeSideIsFold
     return corner ? std::array<double, 3>{0.6, 0.6, -0.3} : p;
   };
   const Mesh folded = test::block(1, 1, 1, push_corner);
-  const FoldedCells f = folded_cells(folded);
+  const FoldedCells f = folded_cells(folded, cell_faces(folded));
   EXPECT_EQ(f.cells, 1u);
   ASSERT_EQ(f.first.size(), 1u);
   EXPECT_EQ(f.first[0], 0u);
@@ -67,17 +67,17 @@ TEST(MeshcheckSelfIntersection, ACellWithANodePushedThroughItsOppositeSideIsFold
     const bool corner = p[0] == 1 && p[1] == 1 && p[2] == 1;
     return corner ? std::array<double, 3>{0.6, 0.6, 0.5} : p;
   });
-  EXPECT_EQ(folded_cells(bent).cells, 0u);
-  EXPECT_EQ(folded_cells(test::block(3, 2, 2, [](const std::array<double, 3>& p) {
-              return std::array<double, 3>{p[0] + 0.3 * p[1] * p[1], p[1], p[2] + 0.1 * p[0]};
-            })).cells,
-            0u);
+  EXPECT_EQ(folded_cells(bent, cell_faces(bent)).cells, 0u);
+  const Mesh block = test::block(3, 2, 2, [](const std::array<double, 3>& p) {
+    return std::array<double, 3>{p[0] + 0.3 * p[1] * p[1], p[1], p[2] + 0.1 * p[0]};
+  });
+  EXPECT_EQ(folded_cells(block, cell_faces(block)).cells, 0u);
   // KEEP bounds the cells listed, not the count: two folded cells of three.
   const Mesh row = test::block(3, 1, 1, [](const std::array<double, 3>& p) {
     if (p[1] == 1 && p[2] == 1 && (p[0] == 1 || p[0] == 3)) return std::array<double, 3>{p[0] - 0.4, 0.6, -0.3};
     return p;
   });
-  const FoldedCells two = folded_cells(row, 1);
+  const FoldedCells two = folded_cells(row, cell_faces(row), 1);
   EXPECT_EQ(two.cells, 2u);
   EXPECT_EQ(two.first.size(), 1u);
 }
