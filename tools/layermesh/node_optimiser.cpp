@@ -337,6 +337,17 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
     std::vector<std::uint32_t> cells(use.cells.begin() + std::ptrdiff_t(use.cell_offsets[v]),
                                      use.cells.begin() + std::ptrdiff_t(use.cell_offsets[v + 1]));
     std::stable_partition(cells.begin(), cells.end(), [&](std::uint32_t c) { return out[c] != 0; });
+    // Which of them are folded over themselves now (cell_folded()): a move
+    // must not fold one that is not. A node pushed through its cell's
+    // opposite side can pass every gate and leaves the cell overlapping its
+    // neighbours (347 such cells on the demo without this test).
+    std::vector<std::uint8_t> folded_at_start(cells.size());
+    for (std::size_t i = 0; i < cells.size(); ++i) folded_at_start[i] = cell_folded(mesh, cf.of(cells[i]));
+    const auto folds_one = [&] {
+      for (std::size_t i = 0; i < cells.size(); ++i)
+        if (!folded_at_start[i] && cell_folded(mesh, cf.of(cells[i]))) return true;
+      return false;
+    };
     Vec best_at = start;
     double average = 0;
     const std::uint64_t nb = use.neighbour_offsets[v], ne = use.neighbour_offsets[v + 1];
@@ -382,6 +393,7 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
           move_crosses_anew({mesh.face_offsets.data(), mesh.face_nodes.data(), mesh.nodes.data()}, v, start, own_faces,
                             near_faces))
         return false;
+      if (folds_one()) return false;
       best = s, best_at = p;
       return true;
     };
@@ -539,6 +551,11 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
   // sound, smoothing to the neighbours' mean untangles (Tutte's theorem in the
   // plane; usually in space). Returns the patches improved.
   std::vector<std::int32_t> in_patch(nc, -1);
+  const auto folded_in = [&](const std::vector<std::size_t>& cells) {
+    std::size_t n = 0;
+    for (std::size_t c : cells) n += cell_folded(mesh, cf.of(c));
+    return n;
+  };
   const auto smooth_patches = [&](int rings) {
     std::vector<std::uint8_t> grown = out;
     for (int r = 0; r < rings; ++r) {
@@ -608,6 +625,7 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
       for (std::uint32_t v : nodes) skin[v] = 0;
       if (moving.empty()) continue;
       const GateStanding before = judge_patch();
+      const std::size_t folded_before = folded_in(cells);
       saved.clear();
       for (std::uint32_t v : moving) saved.push_back(mesh.nodes[v]);
       next.resize(moving.size());
@@ -615,7 +633,10 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
         for (std::size_t i = 0; i < moving.size(); ++i) next[i] = neighbour_mean(moving[i]);
         for (std::size_t i = 0; i < moving.size(); ++i) mesh.nodes[moving[i]] = next[i];
       }
-      if (judge_patch().better_than(before)) {
+      // Kept only if it folds no more cells than there were (a rule of no
+      // cell newly folded kept fewer patches: 320 cells taken out on the
+      // demo against 100).
+      if (judge_patch().better_than(before) && folded_in(cells) <= folded_before) {
         ++improved;
         rejudge_around(cells.data(), cells.size());
       } else {

@@ -149,26 +149,29 @@ std::vector<std::pair<std::uint64_t, std::uint64_t>> crossing_polygons(const Pol
   return pairs;
 }
 
-FoldedCells folded_cells(const Mesh& mesh, const CellFaces& cf, std::size_t keep) {
+bool cell_folded(const Mesh& mesh, FaceList faces) {
   const PolygonSet set{mesh.face_offsets.data(), mesh.face_nodes.data(), mesh.nodes.data()};
+  // Per thread, so that callers in parallel loops allocate once.
+  thread_local std::vector<CGAL::Bbox_3> boxes;
+  thread_local std::vector<Triangle> tp, tq;
+  boxes.clear();
+  for (const std::uint32_t f : faces) boxes.push_back(polygon_box(set, f));
+  for (std::size_t i = 0; i < faces.count; ++i)
+    for (std::size_t j = i + 1; j < faces.count; ++j) {
+      const std::uint32_t p = faces.first[i], q = faces.first[j];
+      if (!CGAL::do_overlap(boxes[i], boxes[j]) || share_a_node(set, p, q)) continue;
+      tp.clear(), tq.clear();
+      split_polygon(set.offsets[p + 1] - set.offsets[p], corners_of(set, p), tp);
+      split_polygon(set.offsets[q + 1] - set.offsets[q], corners_of(set, q), tq);
+      if (triangles_meet(tp, tq)) return true;
+    }
+  return false;
+}
+
+FoldedCells folded_cells(const Mesh& mesh, const CellFaces& cf, std::size_t keep) {
   std::vector<std::uint8_t> folded(mesh.cell_count(), 0);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mesh.cell_count(), 4096), [&](const auto& range) {
-    std::vector<CGAL::Bbox_3> boxes;
-    std::vector<Triangle> tp, tq;
-    for (std::size_t c = range.begin(); c != range.end(); ++c) {
-      const FaceList faces = cf.of(c);
-      boxes.clear();
-      for (const std::uint32_t f : faces) boxes.push_back(polygon_box(set, f));
-      for (std::size_t i = 0; i < faces.count && !folded[c]; ++i)
-        for (std::size_t j = i + 1; j < faces.count && !folded[c]; ++j) {
-          const std::uint32_t p = faces.first[i], q = faces.first[j];
-          if (!CGAL::do_overlap(boxes[i], boxes[j]) || share_a_node(set, p, q)) continue;
-          tp.clear(), tq.clear();
-          split_polygon(set.offsets[p + 1] - set.offsets[p], corners_of(set, p), tp);
-          split_polygon(set.offsets[q + 1] - set.offsets[q], corners_of(set, q), tq);
-          folded[c] = triangles_meet(tp, tq);
-        }
-    }
+    for (std::size_t c = range.begin(); c != range.end(); ++c) folded[c] = cell_folded(mesh, cf.of(c));
   });
   FoldedCells out;
   for (std::size_t c = 0; c < folded.size(); ++c)

@@ -55,6 +55,12 @@ struct FoldedCells {
 };
 FoldedCells folded_cells(const Mesh& mesh, const CellFaces& cf, std::size_t keep = 10);
 
+// Whether the cell whose faces are FACES (of MESH) is folded over itself, the
+// test folded_cells() makes of each cell: for callers that move nodes and
+// must not fold a cell (layermesh's optimiser). Safe to call from several
+// threads at once.
+bool cell_folded(const Mesh& mesh, FaceList faces);
+
 // Whether the polygons A and B (corner lists of at least 3, split into
 // triangles as above) intersect, exactly. For callers that move nodes and
 // must not make faces cross (layermesh); the polygons should share no corner
