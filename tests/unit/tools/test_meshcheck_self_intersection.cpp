@@ -68,6 +68,9 @@ TEST(MeshcheckSelfIntersection, ACellWithANodePushedThroughItsOppositeSideIsFold
     return corner ? std::array<double, 3>{0.6, 0.6, 0.5} : p;
   });
   EXPECT_EQ(folded_cells(bent, cell_faces(bent)).cells, 0u);
+  // The one-cell test layermesh's optimiser asks of the cells a move changes.
+  EXPECT_TRUE(cell_folded(folded, cell_faces(folded).of(0)));
+  EXPECT_FALSE(cell_folded(bent, cell_faces(bent).of(0)));
   const Mesh block = test::block(3, 2, 2, [](const std::array<double, 3>& p) {
     return std::array<double, 3>{p[0] + 0.3 * p[1] * p[1], p[1], p[2] + 0.1 * p[0]};
   });
