@@ -337,6 +337,16 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
     std::vector<std::uint32_t> cells(use.cells.begin() + std::ptrdiff_t(use.cell_offsets[v]),
                                      use.cells.begin() + std::ptrdiff_t(use.cell_offsets[v + 1]));
     std::stable_partition(cells.begin(), cells.end(), [&](std::uint32_t c) { return out[c] != 0; });
+    Vec best_at = start;
+    double average = 0;
+    const std::uint64_t nb = use.neighbour_offsets[v], ne = use.neighbour_offsets[v + 1];
+    for (std::uint64_t i = nb; i < ne; ++i) {
+      const Vec& p = mesh.nodes[use.neighbours[i]];
+      average += std::sqrt((p[0] - start[0]) * (p[0] - start[0]) + (p[1] - start[1]) * (p[1] - start[1]) +
+                           (p[2] - start[2]) * (p[2] - start[2]));
+    }
+    if (ne == nb || !(average > 0)) return false;
+    average /= double(ne - nb);
     // Which of them are folded over themselves now (cell_folded()): a move
     // must not fold one that is not. A node pushed through its cell's
     // opposite side can pass every gate and leaves the cell overlapping its
@@ -348,16 +358,6 @@ NodeOptimisation optimise_nodes(Mesh& mesh, const std::vector<NodeFreedom>& free
         if (!folded_at_start[i] && cell_folded(mesh, cf.of(cells[i]))) return true;
       return false;
     };
-    Vec best_at = start;
-    double average = 0;
-    const std::uint64_t nb = use.neighbour_offsets[v], ne = use.neighbour_offsets[v + 1];
-    for (std::uint64_t i = nb; i < ne; ++i) {
-      const Vec& p = mesh.nodes[use.neighbours[i]];
-      average += std::sqrt((p[0] - start[0]) * (p[0] - start[0]) + (p[1] - start[1]) * (p[1] - start[1]) +
-                           (p[2] - start[2]) * (p[2] - start[2]));
-    }
-    if (ne == nb || !(average > 0)) return false;
-    average /= double(ne - nb);
 
     // A wall node's boundary faces, and the boundary faces near it that they
     // share no node with: those of the cells in its reach (its cells and the
