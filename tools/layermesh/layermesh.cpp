@@ -1837,8 +1837,8 @@ int run_layermesh(const LayermeshOptions& o, RunContext& ctx) {
   // count in the wall area, or the shares would leave them out. How far off
   // the surface that wall lies is measured, not assumed: a cell taken out
   // can be a sliver reaching a millimetre into the fluid, or an 8-voxel
-  // octree cell (the benchmark's flange and blade at level 7: 8.7 voxels,
-  // and more than 15.8), and the user needs to know where to refine.
+  // octree cell (the benchmark's flange and blade at level 7: 6.3 and 11.5
+  // voxels), and the user needs to know where to refine.
   struct OffTheSurface {
     double distance = 0;           // |phi| at the farthest node, in world units
     Vec at{0, 0, 0};               // that node, or the first beyond the band

@@ -1265,8 +1265,8 @@ int run_meshcheck(const MeshcheckOptions& o, RunContext& ctx) {
     std::cout << "\n";
     std::cout.flush();
     // Cells folded over themselves, the same kind of fault inside the mesh:
-    // counted and placed, not gated (layermesh's meshes have some: its node
-    // optimiser does not test for them yet).
+    // counted and placed, not gated (layermesh's node optimiser folds none,
+    // but its meshes keep a few from the layer columns' build).
     const FoldedCells folded = folded_cells(mesh, a.cell_faces, 10);
     std::cout << "note  cells folded over themselves (two faces that share no node cross; counted, not gated): "
               << folded.cells;
